@@ -1,0 +1,49 @@
+# compassd — sequential hard-iron calibration and tilt-compensated heading
+# for embedded Linux. See README.md.
+cmake_minimum_required(VERSION 3.25)
+project(compassd VERSION 0.1.0 LANGUAGES C CXX
+        DESCRIPTION "Compass daemon: RLS hard-iron calibration, heading over LCM")
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+option(COMPASSD_SANITIZE "Build with -fsanitize=address,undefined" OFF)
+option(COMPASSD_WERROR "Treat warnings as errors" ON)
+option(COMPASSD_BUILD_TESTS "Build the test suite" ON)
+option(COMPASSD_BUILD_BENCHMARKS "Build compass-bench and the Google benchmarks" ON)
+
+include(GNUInstallDirs)
+
+add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor
+                    -Wcast-align -Wformat=2 -Wimplicit-fallthrough)
+if(COMPASSD_WERROR)
+  add_compile_options(-Werror)
+endif()
+if(COMPASSD_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined -fno-sanitize-recover=all)
+endif()
+
+# ---- Dependencies (all from Debian's packages; see .ci/install-deps) -------
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+
+# Headers of the public core API.
+set(COMPASSD_INCLUDE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/include)
+
+add_subdirectory(src)
+
+if(COMPASSD_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(test)
+endif()
+
+install(FILES config/compassd.toml
+        DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/compassd)

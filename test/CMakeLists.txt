@@ -1,0 +1,22 @@
+# Tests mirror src/: one directory per module, one *_test.cc per piece.
+# Labels: (none) = unit, "integration" = starts the real daemon,
+# "kernel" = boots a Linux kernel under QEMU (ctest -L kernel).
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# compassd_add_test(NAME SOURCES a.cc b.cc LIBS lib1 lib2 [LABELS l])
+function(compassd_add_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE
+    COMPASSD_SHARED_DIR="${CMAKE_SOURCE_DIR}/../shared"
+    COMPASSD_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${ARG_LABELS}")
+endfunction()
+
+foreach(area core io sim tools config lcm sources daemon hardware integration kernel bench)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt)
+    add_subdirectory(${area})
+  endif()
+endforeach()
