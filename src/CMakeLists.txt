@@ -8,7 +8,7 @@
 #   hardware IIO, raw I²C, data-ready GPIO sources                compassd_hardware
 #   daemon   realtime loop, persistence, process, the executable  compassd
 #   tools    compass-replay, compass-sim, compass-bench
-foreach(module core io sim config lcm sources hardware daemon tools)
+foreach(module ${COMPASSD_MODULES})
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt)
     add_subdirectory(${module})
   endif()

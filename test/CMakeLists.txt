@@ -15,7 +15,16 @@ function(compassd_add_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${ARG_LABELS}")
 endfunction()
 
-foreach(area core io sim tools config lcm sources daemon hardware integration kernel bench)
+# Cross-module suites (integration, kernel, bench) are built whenever the
+# daemon module is.
+set(_areas ${COMPASSD_MODULES})
+if("daemon" IN_LIST COMPASSD_MODULES)
+  list(APPEND _areas integration kernel)
+endif()
+if(COMPASSD_BUILD_BENCHMARKS)
+  list(APPEND _areas bench)
+endif()
+foreach(area ${_areas})
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt)
     add_subdirectory(${area})
   endif()
