@@ -1,0 +1,12 @@
+# compassd_core: calibration + heading math. Eigen only: no I/O, no OS calls
+# beyond the thread CPU clock used for cost accounting.
+add_library(compassd_core
+  calibration.cc            # ToString/Parse of the shared enums
+  rls_calibrator.cc
+  buffered_calibrator.cc
+  calibrator_options.cc     # CalibratorOptions::Validate, MakeCalibrator
+  heading_solver.cc
+)
+target_include_directories(compassd_core PUBLIC
+  $<BUILD_INTERFACE:${COMPASSD_INCLUDE_DIR}>)
+target_link_libraries(compassd_core PUBLIC Eigen3::Eigen)

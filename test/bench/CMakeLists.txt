@@ -1,0 +1,4 @@
+# Google Benchmark binaries (built with COMPASSD_BUILD_BENCHMARKS; not run by
+# ctest — their numbers are reported, never asserted).
+find_package(benchmark REQUIRED)
+# (Owners add their add_executable() calls below.)

@@ -1,0 +1,2 @@
+# Unit tests of compassd_core, one file per piece.
+# (Owners add their compassd_add_test() calls below.)
