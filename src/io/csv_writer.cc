@@ -1,0 +1,2 @@
+// Implementation follows (owner: sim).
+#include "io/csv_writer.h"

@@ -1,0 +1,2 @@
+// Implementation follows (owner: sim).
+#include "io/replay_writer.h"

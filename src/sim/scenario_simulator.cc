@@ -1,0 +1,2 @@
+// Implementation follows (owner: sim).
+#include "sim/scenario_simulator.h"

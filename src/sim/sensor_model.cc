@@ -1,0 +1,2 @@
+// Implementation follows (owner: sim).
+#include "sim/sim_types.h"
