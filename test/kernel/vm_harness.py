@@ -1,0 +1,399 @@
+#!/usr/bin/env python3
+"""compassd QEMU VM harness: boots Debian's own kernel with a small initramfs
+holding compassd, its tools and one scenario script, and returns the verdict.
+
+What one run does (`vm_harness.py --scenario S.sh ...`):
+  1. Reads the scenario's header directives (comment lines at its top):
+       # kernel: linux-6.1            which $KERNEL_CACHE/<link> to boot
+       # modules: i2c-stub i2c-dev hmc5843_i2c   modules to stage (+ deps)
+       # needs: compassd compassctl gpio-sim      binaries / built modules
+       # timeout: 90                  hard limit for the VM, seconds
+       # prepare: gen_motion.py --chip hmc5883l ...  host-side generator run
+       #                              before the boot; its stdout becomes
+       #                              /scenario/prepared.txt in the VM
+  2. Builds an uncompressed initramfs (newc cpio) in the work dir:
+     busybox-static (its applets as symlinks, except where a real tool —
+     i2c-tools, libgpiod tools — is packed: busybox's i2cset would shadow
+     it), the requested binaries with the shared libraries `ldd` lists, the
+     kernel modules with their modules.dep closure (decompressed, depmod'ed
+     for busybox modprobe), /init (init.sh), vmlib.sh and the scenario.
+  3. Boots qemu-system-x86_64 (TCG: /dev/kvm does not work on this machine
+     kind) with `oops=panic panic=-1` and -no-reboot so an oops ends the VM,
+     under a hard timeout, with the serial console captured to a log.
+  4. The verdict is the line `COMPASSD-VM-RESULT: PASS <name>` (or FAIL)
+     that /init prints; no such line (timeout, panic) is a failure.
+
+Exit codes: 0 pass, 1 fail, 77 skipped (qemu or the kernel missing: run
+.ci/kernel-deps), 2 harness misuse.
+"""
+
+import argparse
+import fcntl
+import lzma
+import os
+import re
+import shlex
+import shutil
+import stat
+import subprocess
+import sys
+import tarfile
+import time
+
+SKIP = 77
+HERE = os.path.dirname(os.path.abspath(__file__))
+RESULT_RE = re.compile(r"COMPASSD-VM-RESULT: (PASS|FAIL) (\S+)(.*)")
+# Busybox applets never linked when a real tool of that name is packed.
+REAL_TOOLS = {
+    "i2cset": "/usr/sbin/i2cset", "i2cget": "/usr/sbin/i2cget",
+    "i2cdetect": "/usr/sbin/i2cdetect", "i2cdump": "/usr/sbin/i2cdump",
+    "i2ctransfer": "/usr/sbin/i2ctransfer",
+    "gpiomon": "/usr/bin/gpiomon", "gpioset": "/usr/bin/gpioset",
+    "gpioget": "/usr/bin/gpioget", "gpioinfo": "/usr/bin/gpioinfo",
+    "gpiodetect": "/usr/bin/gpiodetect", "gpiofind": "/usr/bin/gpiofind",
+}
+
+
+def log(msg):
+    print(f"vm-harness: {msg}", flush=True)
+
+
+def skip(msg):
+    log(f"SKIP: {msg}")
+    sys.exit(SKIP)
+
+
+def parse_directives(path):
+    d = {"kernel": "linux-6.1", "modules": [], "needs": [], "timeout": 120,
+         "prepare": None}
+    with open(path) as f:
+        for line in f:
+            if not line.startswith("#"):
+                if line.strip():
+                    break
+                continue
+            m = re.match(r"#\s*(kernel|modules|needs|timeout|prepare):\s*(.*)",
+                         line)
+            if not m:
+                continue
+            key, val = m.group(1), m.group(2).strip()
+            if key in ("modules", "needs"):
+                d[key] += val.split()
+            elif key == "timeout":
+                d[key] = int(val)
+            else:
+                d[key] = val
+    return d
+
+
+class Kernel:
+    """One unpacked Debian kernel: $cache/<release>/root/{boot,lib/modules}."""
+
+    def __init__(self, cache, link):
+        path = os.path.join(cache, link)
+        if not os.path.isdir(path):
+            skip(f"no kernel {path} (run .ci/kernel-deps as root)")
+        self.release = os.path.basename(os.path.realpath(path))
+        self.root = os.path.join(path, "root")
+        self.vmlinuz = os.path.join(self.root, "boot", f"vmlinuz-{self.release}")
+        self.moddir = os.path.join(self.root, "lib", "modules", self.release)
+        depfile = os.path.join(self.moddir, "modules.dep")
+        if not os.path.isfile(self.vmlinuz) or not os.path.isfile(depfile):
+            skip(f"kernel {self.release} incomplete in {path} "
+                 "(run .ci/kernel-deps as root)")
+        self.deps = {}    # module name -> (relative path, [dep rel paths])
+        self.by_path = {}
+        with open(depfile) as f:
+            for line in f:
+                rel, _, rest = line.partition(":")
+                name = self.module_name(rel)
+                self.deps[name] = (rel, rest.split())
+                self.by_path[rel] = name
+
+    @staticmethod
+    def module_name(rel):
+        base = os.path.basename(rel)
+        base = re.sub(r"\.ko(\.xz|\.zst|\.gz)?$", "", base)
+        return base.replace("-", "_")
+
+    def closure(self, names):
+        """Relative paths of the modules and everything they depend on."""
+        out, todo = [], [n.replace("-", "_") for n in names]
+        seen = set()
+        while todo:
+            name = todo.pop()
+            if name in seen:
+                continue
+            seen.add(name)
+            if name not in self.deps:
+                raise SystemExit(f"vm-harness: module '{name}' not in "
+                                 f"{self.release}'s modules.dep")
+            rel, deps = self.deps[name]
+            out.append(rel)
+            todo += [self.by_path[d] for d in deps]
+        return out
+
+
+class Initramfs:
+    """A staging tree written out as a newc cpio archive."""
+
+    def __init__(self, root):
+        shutil.rmtree(root, ignore_errors=True)
+        os.makedirs(root)
+        self.root = root
+        for d in ("bin", "sbin", "usr/bin", "usr/sbin", "lib", "lib64",
+                  "proc", "sys", "dev", "tmp", "run", "etc", "scenario",
+                  "var/lib/compassd", "etc/compassd"):
+            os.makedirs(os.path.join(root, d), exist_ok=True)
+
+    def dest(self, path):
+        d = os.path.join(self.root, path.lstrip("/"))
+        os.makedirs(os.path.dirname(d), exist_ok=True)
+        return d
+
+    def add_file(self, src, dst, mode=None):
+        d = self.dest(dst)
+        shutil.copyfile(src, d)
+        os.chmod(d, mode if mode is not None else os.stat(src).st_mode & 0o777)
+
+    def add_text(self, dst, text, mode=0o644):
+        d = self.dest(dst)
+        with open(d, "w") as f:
+            f.write(text)
+        os.chmod(d, mode)
+
+    def add_binary(self, src, dst):
+        """An ELF with the shared libraries ldd resolves, at their paths."""
+        self.add_file(src, dst, 0o755)
+        out = subprocess.run(["ldd", src], capture_output=True, text=True)
+        for line in out.stdout.splitlines():
+            m = re.search(r"(/\S+)\s+\(0x", line)
+            if m and os.path.exists(m.group(1)):
+                lib = m.group(1)
+                if not os.path.exists(self.dest(lib)):
+                    self.add_file(os.path.realpath(lib), lib, 0o755)
+
+    def add_busybox(self):
+        bb = "/bin/busybox"
+        if not os.path.exists(bb):
+            skip("/bin/busybox missing (apt-get install busybox-static)")
+        self.add_file(bb, "/bin/busybox", 0o755)
+        applets = subprocess.run([bb, "--list-full"], capture_output=True,
+                                 text=True, check=True).stdout.split()
+        for full in applets:
+            name = os.path.basename(full)
+            if name in REAL_TOOLS or name == "busybox":
+                continue
+            link = self.dest("/" + full)
+            if not os.path.lexists(link):
+                os.symlink("/bin/busybox", link)
+
+    def add_modules(self, kernel, names):
+        if not names:
+            return
+        modroot = f"/lib/modules/{kernel.release}"
+        for rel in kernel.closure(names):
+            src = os.path.join(kernel.moddir, rel)
+            plain = re.sub(r"\.(xz|zst|gz)$", "", rel)
+            d = self.dest(f"{modroot}/{plain}")
+            if rel.endswith(".xz"):
+                with lzma.open(src) as fi, open(d, "wb") as fo:
+                    shutil.copyfileobj(fi, fo)
+            elif rel.endswith((".zst", ".gz")):
+                raise SystemExit(f"vm-harness: unsupported compression {rel}")
+            else:
+                shutil.copyfile(src, d)
+        self.depmod(kernel.release)
+
+    def add_extra_module(self, kernel, ko):
+        self.add_file(ko, f"/lib/modules/{kernel.release}/extra/"
+                      f"{os.path.basename(ko)}", 0o644)
+        self.depmod(kernel.release)
+
+    def depmod(self, release):
+        # busybox modprobe needs only modules.dep (names resolve through it).
+        subprocess.run(["depmod", "-b", self.root, release], check=True)
+
+    def write(self, path):
+        files = []
+        for dirpath, dirnames, filenames in os.walk(self.root):
+            for n in dirnames + filenames:
+                files.append(os.path.relpath(os.path.join(dirpath, n), self.root))
+        files.sort()
+        with open(path, "wb") as out:
+            subprocess.run(["cpio", "--quiet", "-o", "-H", "newc", "-R", "0:0"],
+                           input="\n".join(files).encode(), stdout=out,
+                           cwd=self.root, check=True)
+        return os.path.getsize(path)
+
+
+def build_gpio_sim(kernel, work_root):
+    """gpio-sim.ko built out of tree from linux-source-6.1 against the
+    matching linux-headers (Debian ships no gpio-sim); cached per release."""
+    out_dir = os.path.join(work_root, "gpio-sim", kernel.release)
+    ko = os.path.join(out_dir, "gpio-sim.ko")
+    os.makedirs(out_dir, exist_ok=True)
+    with open(os.path.join(out_dir, ".lock"), "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if os.path.exists(ko):
+            return ko
+        headers = f"/usr/src/linux-headers-{kernel.release}"
+        major = ".".join(kernel.release.split(".")[:2])
+        source = f"/usr/src/linux-source-{major}.tar.xz"
+        if not os.path.isdir(headers) or not os.path.exists(source):
+            skip(f"gpio-sim needs {headers} and {source} (run .ci/kernel-deps)")
+        src_dir = os.path.join(out_dir, "src")
+        shutil.rmtree(src_dir, ignore_errors=True)
+        os.makedirs(src_dir)
+        wanted = {"drivers/gpio/gpio-sim.c": "gpio-sim-main.c",
+                  "kernel/irq/irq_sim.c": "irq_sim.c",
+                  "drivers/gpio/gpiolib.h": "gpiolib.h"}
+        t0 = time.time()
+        with tarfile.open(source) as tar:
+            for member in tar:
+                tail = member.name.split("/", 1)[-1]
+                if tail in wanted:
+                    data = tar.extractfile(member).read()
+                    with open(os.path.join(src_dir, wanted[tail]), "wb") as f:
+                        f.write(data)
+        missing = [k for k, v in wanted.items()
+                   if not os.path.exists(os.path.join(src_dir, v))]
+        if missing:
+            raise SystemExit(f"vm-harness: {source} lacks {missing}")
+        # irq_sim.c is built into the module: Debian's kernel has no
+        # CONFIG_IRQ_SIM, so irq_domain_create_sim() is not exported.
+        with open(os.path.join(src_dir, "Kbuild"), "w") as f:
+            f.write("obj-m := gpio-sim.o\n"
+                    "gpio-sim-y := gpio-sim-main.o irq_sim.o\n"
+                    "ccflags-y := -I$(src)\n")
+        r = subprocess.run(["make", "-C", headers, f"M={src_dir}", "-j2",
+                            "modules"], capture_output=True, text=True)
+        if r.returncode != 0:
+            sys.stdout.write(r.stdout[-4000:] + r.stderr[-4000:])
+            raise SystemExit("vm-harness: building gpio-sim failed")
+        shutil.copyfile(os.path.join(src_dir, "gpio-sim.ko"), ko + ".tmp")
+        os.rename(ko + ".tmp", ko)
+        log(f"built gpio-sim.ko for {kernel.release} in {time.time()-t0:.1f} s")
+        return ko
+
+
+def boot(kernel, initrd, timeout_s, log_path, append_extra=""):
+    qemu = shutil.which("qemu-system-x86_64")
+    if not qemu:
+        skip("qemu-system-x86_64 missing (apt-get install qemu-system-x86)")
+    cmd = ["nice", "-n", "10", qemu, "-accel", "tcg,thread=multi",
+           "-cpu", "max", "-smp", "2", "-m", "512", "-nographic", "-no-reboot",
+           "-nic", "none", "-kernel", kernel.vmlinuz, "-initrd", initrd,
+           "-append", "console=ttyS0 oops=panic panic=-1 quiet loglevel=4 "
+                      "rdinit=/init " + append_extra]
+    log("boot: " + " ".join(shlex.quote(c) for c in cmd))
+    t0 = time.time()
+    verdict, detail, init_at = None, "", None
+    with open(log_path, "w") as logf:
+        p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                             stdin=subprocess.DEVNULL)
+        os.set_blocking(p.stdout.fileno(), False)
+        buf = b""
+        deadline = t0 + timeout_s
+        while True:
+            if time.time() > deadline:
+                p.kill()
+                detail = f"timed out after {timeout_s} s"
+                break
+            try:
+                chunk = p.stdout.read()
+            except BlockingIOError:
+                chunk = None
+            if chunk:
+                buf += chunk
+                while b"\n" in buf:
+                    raw, buf = buf.split(b"\n", 1)
+                    line = raw.decode("utf-8", "replace").rstrip("\r")
+                    logf.write(line + "\n")
+                    print("  | " + line, flush=True)
+                    if "COMPASSD-VM-INIT" in line and init_at is None:
+                        init_at = time.time() - t0
+                    m = RESULT_RE.search(line)
+                    if m:
+                        verdict, detail = m.group(1), m.group(3).strip()
+            elif p.poll() is not None:
+                break
+            else:
+                time.sleep(0.05)
+        p.wait()
+    return verdict, detail, time.time() - t0, init_at
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--scenario", required=True)
+    ap.add_argument("--kernel-cache",
+                    default=os.environ.get("COMPASSD_KERNEL_CACHE", "/work/kernel-cache"))
+    ap.add_argument("--work-dir", required=True,
+                    help="scratch dir (build tree): initramfs, logs, gpio-sim cache")
+    ap.add_argument("--binary", action="append", default=[],
+                    help="NAME=PATH: an ELF packed as /usr/bin/NAME")
+    ap.add_argument("--file", action="append", default=[],
+                    help="DEST=SRC: a file copied into the initramfs at DEST")
+    ap.add_argument("--kernel", help="override the scenario's kernel link")
+    args = ap.parse_args()
+
+    scenario = os.path.abspath(args.scenario)
+    name = os.path.basename(scenario).removesuffix(".sh")
+    d = parse_directives(scenario)
+    kernel = Kernel(args.kernel_cache, args.kernel or d["kernel"])
+    binaries = dict(b.split("=", 1) for b in args.binary)
+    work = os.path.join(os.path.abspath(args.work_dir), name)
+    os.makedirs(work, exist_ok=True)
+
+    t0 = time.time()
+    fs = Initramfs(os.path.join(work, "root"))
+    fs.add_busybox()
+    for tool, path in REAL_TOOLS.items():
+        if os.path.exists(path):
+            fs.add_binary(path, path)
+    for need in d["needs"]:
+        if need == "gpio-sim":
+            continue
+        if need not in binaries or not os.path.exists(binaries[need]):
+            raise SystemExit(f"vm-harness: scenario needs '{need}': pass "
+                             f"--binary {need}=PATH (built by the main build)")
+    for bname, path in binaries.items():
+        fs.add_binary(path, f"/usr/bin/{bname}")
+    for spec in args.file:
+        dst, src = spec.split("=", 1)
+        fs.add_file(src, dst)
+    fs.add_modules(kernel, d["modules"])
+    if "gpio-sim" in d["needs"]:
+        fs.add_extra_module(kernel, build_gpio_sim(kernel, os.path.abspath(args.work_dir)))
+    if d["prepare"]:
+        argv = shlex.split(d["prepare"])
+        if argv[0].endswith(".py"):
+            argv = [sys.executable, os.path.join(HERE, argv[0])] + argv[1:]
+        r = subprocess.run(argv, capture_output=True, text=True, cwd=HERE,
+                           env=dict(os.environ, COMPASSD_VM_WORK=work))
+        if r.returncode != 0:
+            sys.stdout.write(r.stderr)
+            raise SystemExit(f"vm-harness: prepare step failed: {d['prepare']}")
+        fs.add_text("/scenario/prepared.txt", r.stdout)
+    fs.add_file(os.path.join(HERE, "init.sh"), "/init", 0o755)
+    fs.add_file(os.path.join(HERE, "vmlib.sh"), "/scenario/vmlib.sh", 0o644)
+    fs.add_file(scenario, "/scenario/scenario.sh", 0o755)
+    fs.add_text("/scenario/name", name + "\n")
+    initrd = os.path.join(work, "initramfs.cpio")
+    size = fs.write(initrd)
+    t_build = time.time() - t0
+    log(f"initramfs {size/1e6:.1f} MB built in {t_build:.1f} s; kernel "
+        f"{kernel.release}; timeout {d['timeout']} s")
+
+    verdict, detail, t_vm, t_init = boot(kernel, initrd, d["timeout"],
+                                         os.path.join(work, "console.log"))
+    init_s = f"{t_init:.1f} s" if t_init is not None else "never"
+    log(f"{name}: {verdict or 'NO VERDICT'} {detail} (VM {t_vm:.1f} s, /init "
+        f"reached at {init_s}, initramfs {t_build:.1f} s; log {work}/console.log)")
+    return 0 if verdict == "PASS" else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
