@@ -33,6 +33,8 @@
 
 #include "compassd/calibrator_options.h"
 #include "compassd/heading_solver.h"
+#include "sim/handheld_simulator.h"
+#include "sim/sim_types.h"
 
 namespace compassd {
 
@@ -46,19 +48,16 @@ enum class SensorSourceKind : uint8_t {
   kI2c = 3,     // "i2c": chips driven directly over /dev/i2c-N
 };
 
-// [sensor.sim]: the built-in simulated device (compassd_sim), a phone
-// carried and turned by hand with a hard-iron offset and, optionally, magnets
-// passing by.
+// [sensor.sim]: the built-in simulated device (compassd_sim): a phone
+// handled by hand — turned, tilted, put down — with a hard-iron offset and
+// now and then a passing magnet. One flat table whose keys are the members
+// of the simulator's own option structs (their defaults are the defaults),
+// e.g. sensor.sim.earth_field_uT → device.earth_field_uT,
+// sensor.sim.magnets_per_minute → handheld.magnets_per_minute. Not a key:
+// device.start_utime (the daemon stamps samples with CLOCK_MONOTONIC).
 struct SimSensorConfig {
-  int64_t seed = 1;                    // random seed, >= 0 (same seed = same run)
-  double rate_hz = 100.0;              // sample rate, (0, 1000]
-  double noise_uT = 0.3;               // per-axis 1-σ magnetometer white noise, [0, 50]
-  double accel_noise_mps2 = 0.05;      // per-axis 1-σ accelerometer white noise, [0, 10]
-  // Hard-iron offset of the simulated device, device frame; each |x| <= 2000.
-  Eigen::Vector3d offset_uT = Eigen::Vector3d(25.0, -40.0, 12.0);
-  double field_uT = 48.0;              // Earth's field magnitude, [1, 200]
-  double dip_deg = 60.0;               // inclination below horizontal, [-90, 90]
-  bool magnets = false;                // true: magnets pass by now and then (disturbances)
+  SimDeviceOptions device;    // sensor, field, noise (sim/sim_types.h)
+  HandheldOptions handheld;   // motion and magnets (sim/handheld_simulator.h)
 };
 
 // [sensor.replay] pace.
@@ -170,7 +169,8 @@ struct LoopConfig {
 // where M_kernel is the IIO in_*_mount_matrix (identity when the kernel has
 // none, and for the sim, replay and i2c sources). To override the kernel's
 // matrix set use_kernel_mount_matrix = false and give the full matrix here.
-// Each matrix must be orthonormal (M·Mᵀ = I, det = ±1 within 1e-6).
+// Each matrix must be orthonormal (M·Mᵀ = I, det = ±1, within 1e-3 per
+// element so that 0.7071 may stand for √½).
 struct FramesConfig {
   bool use_kernel_mount_matrix = true;
   Eigen::Matrix3d mag_mount_matrix = Eigen::Matrix3d::Identity();    // rows = device axes
