@@ -1,0 +1,646 @@
+// compassctl — talk to a running compassd over LCM.
+//
+//   compassctl watch [--json] [--count N] [--rate HZ]
+//   compassctl status [--json]
+//   compassctl reset | save | mode rls|buffered [--no-wait]
+//
+// watch prints live heading / calibration / status lines (or one JSON object
+// per line with --json); status prints one snapshot and exits 0 when the
+// daemon is healthy, 1 with the reason when it is not, 2 when no daemon was
+// heard within --timeout; reset, save and mode send a command_t on the
+// command channel and wait until a status_t echoes its nonce
+// (status_t.last_command_nonce), exit 2 if none does within --timeout.
+#include <lcm/lcm.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <exception>
+#include <optional>
+#include <random>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "compassd/calibration_t.hpp"
+#include "compassd/command_t.hpp"
+#include "compassd/heading_t.hpp"
+#include "compassd/status_t.hpp"
+#include "config/config.h"
+#include "lcm/lcm_handle.h"
+
+namespace compassd {
+namespace {
+
+constexpr int kExitOk = 0;
+constexpr int kExitUnhealthy = 1;
+constexpr int kExitNoDaemon = 2;
+constexpr int kExitUsage = 64;
+constexpr int kExitUnavailable = 69;
+
+constexpr const char* kUsage = R"(usage: compassctl [options] <command>
+
+Talks to a running compassd over LCM.
+
+commands:
+  watch              print live heading, calibration and status lines until
+                     interrupted (or --count lines); exit 2 when compassd is
+                     silent for --timeout seconds
+  status             print one snapshot of the daemon's health; exit 0 when
+                     healthy, 1 (with the reason) when not, 2 when no daemon
+                     was heard within --timeout
+  reset              forget the calibration, start again from the configured
+                     initial values
+  save               persist the current calibration now
+  mode rls|buffered  switch the calibration method
+                     (reset, save and mode wait until the daemon's status
+                     acknowledges the command; exit 2 if it does not)
+
+options:
+  --url URL          LCM URL (default: $LCM_DEFAULT_URL or compassd's default
+                     udpm://239.255.76.67:7667?ttl=0)
+  --timeout S        seconds to wait for the daemon (default 5)
+  --json             machine-readable output: one JSON object per line
+  --count N          watch: exit 0 after N lines
+  --rate HZ          watch: at most HZ heading lines per second (default 5;
+                     0 = every message)
+  --no-wait          reset/save/mode: send and exit without waiting
+  --heading-channel NAME, --calibration-channel NAME,
+  --status-channel NAME, --command-channel NAME
+                     channel names, if [lcm] in compassd.toml changes them
+  -h, --help         this text
+
+exit status: 0 ok/healthy, 1 unhealthy, 2 no daemon heard / no
+acknowledgement, 64 usage error, 69 LCM unavailable
+)";
+
+struct Options {
+  std::string command;
+  std::string argument;
+  LcmConfig lcm;
+  double timeout_s = 5.0;
+  bool json = false;
+  long count = 0;
+  double rate_hz = 5.0;
+  bool wait = true;
+};
+
+std::string_view StateName(int state) {
+  switch (state) {
+    case calibration_t::STATE_UNCALIBRATED: return "uncalibrated";
+    case calibration_t::STATE_CONVERGING: return "converging";
+    case calibration_t::STATE_CALIBRATED: return "calibrated";
+    case calibration_t::STATE_DISTURBED: return "disturbed";
+    default: return "unknown";
+  }
+}
+
+std::string_view QualityName(int quality) {
+  switch (quality) {
+    case heading_t::QUALITY_INVALID: return "invalid";
+    case heading_t::QUALITY_ACCELERATING: return "accelerating";
+    case heading_t::QUALITY_GOOD: return "good";
+    default: return "unknown";
+  }
+}
+
+std::string_view InvalidReasonName(int reason) {
+  switch (reason) {
+    case heading_t::INVALID_NONE: return "none";
+    case heading_t::INVALID_NON_FINITE: return "non-finite input";
+    case heading_t::INVALID_FREE_FALL: return "free fall";
+    case heading_t::INVALID_VERTICAL: return "device vertical";
+    case heading_t::INVALID_NO_HORIZONTAL_FIELD: return "no horizontal field";
+    case heading_t::INVALID_SENSOR_FAILED: return "sensor failed";
+    default: return "unknown";
+  }
+}
+
+std::string_view ModeName(int mode) {
+  switch (mode) {
+    case calibration_t::MODE_RLS: return "rls";
+    case calibration_t::MODE_BUFFERED: return "buffered";
+    default: return "unknown";
+  }
+}
+
+// ---- tiny JSON writer (numbers, strings, booleans) -------------------------
+class Json {
+ public:
+  explicit Json(std::string_view type) { Add("type", type); }
+  Json& Add(std::string_view key, double v) {
+    char text[64];
+    if (std::isfinite(v)) {
+      std::snprintf(text, sizeof text, "%.10g", v);
+    } else {
+      std::snprintf(text, sizeof text, "null");
+    }
+    return Raw(key, text);
+  }
+  Json& Add(std::string_view key, int64_t v) { return Raw(key, std::to_string(v)); }
+  Json& Add(std::string_view key, int v) { return Raw(key, std::to_string(v)); }
+  Json& Add(std::string_view key, bool v) { return Raw(key, v ? "true" : "false"); }
+  Json& Add(std::string_view key, std::string_view v) { return Raw(key, Quote(v)); }
+  Json& Add(std::string_view key, const char* v) { return Add(key, std::string_view(v)); }
+  Json& Add(std::string_view key, const double* v, int n) {
+    std::string array = "[";
+    for (int i = 0; i < n; ++i) {
+      char text[64];
+      std::snprintf(text, sizeof text, std::isfinite(v[i]) ? "%.10g" : "null", v[i]);
+      array += (i ? "," : "") + std::string(text);
+    }
+    return Raw(key, array + "]");
+  }
+  std::string str() const { return body_ + "}"; }
+
+ private:
+  static std::string Quote(std::string_view s) {
+    std::string out = "\"";
+    for (char c : s) {
+      if (c == '"' || c == '\\') {
+        out += '\\';
+        out += c;
+      } else if (static_cast<unsigned char>(c) < 0x20) {
+        char esc[8];
+        std::snprintf(esc, sizeof esc, "\\u%04x", static_cast<unsigned>(c));
+        out += esc;
+      } else {
+        out += c;
+      }
+    }
+    return out + "\"";
+  }
+  Json& Raw(std::string_view key, const std::string& value) {
+    body_ += (body_.size() > 1 ? "," : "") + Quote(key) + ":" + value;
+    return *this;
+  }
+  std::string body_ = "{";
+};
+
+std::string HeadingJson(const heading_t& m) {
+  return Json("heading")
+      .Add("utime", m.utime)
+      .Add("magnetic_heading_deg", m.magnetic_heading_deg)
+      .Add("true_heading_deg", m.true_heading_deg)
+      .Add("pitch_deg", m.pitch_deg)
+      .Add("roll_deg", m.roll_deg)
+      .Add("inclination_deg", m.inclination_deg)
+      .Add("mag_cal_device_uT", m.mag_cal_device_uT, 3)
+      .Add("field_magnitude_uT", m.field_magnitude_uT)
+      .Add("quality", QualityName(m.quality))
+      .Add("invalid_reason", InvalidReasonName(m.invalid_reason))
+      .Add("calibration_state", StateName(m.calibration_state))
+      .Add("disturbed", static_cast<bool>(m.disturbed))
+      .Add("sensor_ok", static_cast<bool>(m.sensor_ok))
+      .Add("confidence", m.confidence)
+      .str();
+}
+
+std::string CalibrationJson(const calibration_t& m) {
+  double soft_iron[9];
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) soft_iron[3 * r + c] = m.soft_iron_correction[r][c];
+  }
+  return Json("calibration")
+      .Add("utime", m.utime)
+      .Add("offset_uT", m.offset_uT, 3)
+      .Add("field_uT", m.field_uT)
+      .Add("offset_sigma_uT", m.offset_sigma_uT, 3)
+      .Add("soft_iron_correction_row_major", soft_iron, 9)
+      .Add("confidence", m.confidence)
+      .Add("residual_rms_uT", m.residual_rms_uT)
+      .Add("mode", ModeName(m.mode))
+      .Add("state", StateName(m.state))
+      .Add("accepted_samples", m.accepted_samples)
+      .Add("rejected_samples", m.rejected_samples)
+      .Add("skipped_samples", m.skipped_samples)
+      .Add("update_ns_per_sample", m.update_ns_per_sample)
+      .Add("fits", m.fits)
+      .Add("last_fit_cpu_ns", m.last_fit_cpu_ns)
+      .Add("total_fit_cpu_ns", m.total_fit_cpu_ns)
+      .str();
+}
+
+std::string StatusJson(const status_t& m) {
+  return Json("status")
+      .Add("utime", m.utime)
+      .Add("loop_rate_hz", m.loop_rate_hz)
+      .Add("loop_jitter_p99_us", m.loop_jitter_p99_us)
+      .Add("overruns", m.overruns)
+      .Add("samples", m.samples)
+      .Add("sensor_errors", m.sensor_errors)
+      .Add("rejected_samples", m.rejected_samples)
+      .Add("sensor_ok", static_cast<bool>(m.sensor_ok))
+      .Add("uptime_s", m.uptime_s)
+      .Add("cpu_percent", m.cpu_percent)
+      .Add("publish_latency_p99_us", m.publish_latency_p99_us)
+      .Add("publish_latency_max_us", m.publish_latency_max_us)
+      .Add("published_messages", m.published_messages)
+      .Add("publish_errors", m.publish_errors)
+      .Add("commands_accepted", m.commands_accepted)
+      .Add("commands_rejected", m.commands_rejected)
+      .Add("last_command_nonce", m.last_command_nonce)
+      .Add("version", m.version)
+      .str();
+}
+
+std::string HeadingLine(const heading_t& m) {
+  char text[320];
+  if (m.quality == heading_t::QUALITY_INVALID) {
+    std::snprintf(text, sizeof text,
+                  "heading  invalid (%s)  pitch %6.1f°  roll %6.1f°  field %5.1f µT  %s%s",
+                  std::string(InvalidReasonName(m.invalid_reason)).c_str(), m.pitch_deg,
+                  m.roll_deg, m.field_magnitude_uT,
+                  std::string(StateName(m.calibration_state)).c_str(),
+                  m.disturbed ? "  DISTURBED" : "");
+  } else {
+    std::snprintf(text, sizeof text,
+                  "heading %6.1f° magnetic %6.1f° true  pitch %6.1f°  roll %6.1f°  field %5.1f µT"
+                  "  %s  %s  confidence %.2f%s",
+                  m.magnetic_heading_deg, m.true_heading_deg, m.pitch_deg, m.roll_deg,
+                  m.field_magnitude_uT, std::string(QualityName(m.quality)).c_str(),
+                  std::string(StateName(m.calibration_state)).c_str(), m.confidence,
+                  m.disturbed ? "  DISTURBED" : "");
+  }
+  return text;
+}
+
+std::string CalibrationLine(const calibration_t& m) {
+  char text[320];
+  std::snprintf(text, sizeof text,
+                "calibration  %s %s  offset (%.2f, %.2f, %.2f) µT ± (%.2f, %.2f, %.2f)  field "
+                "%.2f µT  residual %.2f µT  confidence %.2f  samples %lld accepted %lld rejected "
+                "%lld skipped  %.0f ns/sample",
+                std::string(ModeName(m.mode)).c_str(), std::string(StateName(m.state)).c_str(),
+                m.offset_uT[0], m.offset_uT[1], m.offset_uT[2], m.offset_sigma_uT[0],
+                m.offset_sigma_uT[1], m.offset_sigma_uT[2], m.field_uT, m.residual_rms_uT,
+                m.confidence, static_cast<long long>(m.accepted_samples),
+                static_cast<long long>(m.rejected_samples),
+                static_cast<long long>(m.skipped_samples), m.update_ns_per_sample);
+  return text;
+}
+
+std::string StatusLine(const status_t& m) {
+  char text[400];
+  std::snprintf(text, sizeof text,
+                "status  compassd %s  up %.0f s  loop %.1f Hz  jitter p99 %.0f µs  overruns %lld  "
+                "samples %lld  sensor %s (%lld errors, %lld rejected)  cpu %.1f %%  publish "
+                "latency p99 %.0f µs max %.0f µs",
+                m.version.c_str(), m.uptime_s, m.loop_rate_hz, m.loop_jitter_p99_us,
+                static_cast<long long>(m.overruns), static_cast<long long>(m.samples),
+                m.sensor_ok ? "ok" : "FAILING", static_cast<long long>(m.sensor_errors),
+                static_cast<long long>(m.rejected_samples), m.cpu_percent,
+                m.publish_latency_p99_us, m.publish_latency_max_us);
+  return text;
+}
+
+// Why a status snapshot is unhealthy; empty when healthy.
+std::string Unhealthy(const status_t& m) {
+  std::string why;
+  auto add = [&why](const std::string& reason) { why += (why.empty() ? "" : "; ") + reason; };
+  if (!m.sensor_ok) add("the sensor is failing (" + std::to_string(m.sensor_errors) + " read errors)");
+  if (!(m.loop_rate_hz > 0.0)) add("the realtime loop is not running (0 Hz)");
+  return why;
+}
+
+// ---- receiving ----------------------------------------------------------------
+template <typename Message>
+bool Decode(const lcm_recv_buf_t* rbuf, Message* msg) {
+  try {  // lcm-gen 1.3.1 decoders trust string lengths: guard against garbage
+    return msg->decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) ==
+           static_cast<int>(rbuf->data_size);
+  } catch (const std::exception&) {
+    return false;
+  }
+}
+
+struct Receiver {
+  std::optional<heading_t> heading;
+  std::optional<calibration_t> calibration;
+  std::optional<status_t> status;
+  uint64_t received = 0;
+};
+
+template <typename Message>
+void Store(const lcm_recv_buf_t* rbuf, std::optional<Message>* slot, Receiver* receiver) {
+  Message msg;
+  if (!Decode(rbuf, &msg)) return;
+  *slot = std::move(msg);
+  ++receiver->received;
+}
+
+void OnHeading(const lcm_recv_buf_t* rbuf, const char*, void* user) {
+  auto* r = static_cast<Receiver*>(user);
+  Store(rbuf, &r->heading, r);
+}
+void OnCalibration(const lcm_recv_buf_t* rbuf, const char*, void* user) {
+  auto* r = static_cast<Receiver*>(user);
+  Store(rbuf, &r->calibration, r);
+}
+void OnStatus(const lcm_recv_buf_t* rbuf, const char*, void* user) {
+  auto* r = static_cast<Receiver*>(user);
+  Store(rbuf, &r->status, r);
+}
+
+using Clock = std::chrono::steady_clock;
+
+double SecondsSince(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+// Handles messages until pred() is true or timeout_s passed. Returns pred().
+template <typename Pred>
+bool HandleUntil(lcm_t* lcm, double timeout_s, Pred pred) {
+  const auto start = Clock::now();
+  while (!pred()) {
+    const double left_s = timeout_s - SecondsSince(start);
+    if (left_s <= 0) return pred();
+    const int ms = static_cast<int>(std::ceil(std::min(left_s, 0.25) * 1000.0));
+    if (lcm_handle_timeout(lcm, ms) < 0) {
+      std::fprintf(stderr, "compassctl: LCM receive failed\n");
+      return false;
+    }
+  }
+  return true;
+}
+
+std::string NoDaemon(const Options& o) {
+  char text[512];
+  std::snprintf(text, sizeof text,
+                "compassctl: no compassd heard on \"%s\" within %.1f s (is it running? "
+                "systemctl status compassd; same --url and channels as [lcm] in "
+                "compassd.toml? a multicast route: ip route add 239.0.0.0/8 dev lo)",
+                o.lcm.url.c_str(), o.timeout_s);
+  return text;
+}
+
+int Status(lcm_t* lcm, const Options& o) {
+  Receiver r;
+  lcm_subscribe(lcm, o.lcm.status_channel.c_str(), OnStatus, &r);
+  lcm_subscribe(lcm, o.lcm.calibration_channel.c_str(), OnCalibration, &r);
+  lcm_subscribe(lcm, o.lcm.heading_channel.c_str(), OnHeading, &r);
+  const auto start = Clock::now();
+  if (!HandleUntil(lcm, o.timeout_s, [&] { return r.status.has_value(); })) {
+    std::fprintf(stderr, "%s\n", NoDaemon(o).c_str());
+    return kExitNoDaemon;
+  }
+  // A little longer for the calibration snapshot (same default rate).
+  HandleUntil(lcm, std::max(0.0, std::min(o.timeout_s - SecondsSince(start), 1.5)),
+              [&] { return r.calibration.has_value() && r.heading.has_value(); });
+  const std::string why = Unhealthy(*r.status);
+  if (o.json) {
+    std::printf("%s\n", StatusJson(*r.status).c_str());
+    if (r.calibration) std::printf("%s\n", CalibrationJson(*r.calibration).c_str());
+    if (r.heading) std::printf("%s\n", HeadingJson(*r.heading).c_str());
+    std::printf("%s\n", Json("health")
+                            .Add("healthy", why.empty())
+                            .Add("reason", why)
+                            .str()
+                            .c_str());
+  } else {
+    std::printf("%s\n", StatusLine(*r.status).c_str());
+    if (r.calibration) std::printf("%s\n", CalibrationLine(*r.calibration).c_str());
+    if (r.heading) std::printf("%s\n", HeadingLine(*r.heading).c_str());
+    std::printf("%s\n", why.empty() ? "healthy" : ("UNHEALTHY: " + why).c_str());
+  }
+  return why.empty() ? kExitOk : kExitUnhealthy;
+}
+
+struct WatchState {
+  const Options* options;
+  long lines = 0;
+  Clock::time_point last_heading_print{};
+  Clock::time_point last_message = Clock::now();
+  bool done() const { return options->count > 0 && lines >= options->count; }
+  void Print(const std::string& line) {
+    if (done()) return;
+    std::printf("%s\n", line.c_str());
+    std::fflush(stdout);
+    ++lines;
+  }
+};
+
+void WatchHeading(const lcm_recv_buf_t* rbuf, const char*, void* user) {
+  auto* w = static_cast<WatchState*>(user);
+  heading_t m;
+  if (!Decode(rbuf, &m)) return;
+  w->last_message = Clock::now();
+  if (w->options->rate_hz > 0 &&
+      std::chrono::duration<double>(w->last_message - w->last_heading_print).count() <
+          1.0 / w->options->rate_hz) {
+    return;
+  }
+  w->last_heading_print = w->last_message;
+  w->Print(w->options->json ? HeadingJson(m) : HeadingLine(m));
+}
+void WatchCalibration(const lcm_recv_buf_t* rbuf, const char*, void* user) {
+  auto* w = static_cast<WatchState*>(user);
+  calibration_t m;
+  if (!Decode(rbuf, &m)) return;
+  w->last_message = Clock::now();
+  w->Print(w->options->json ? CalibrationJson(m) : CalibrationLine(m));
+}
+void WatchStatus(const lcm_recv_buf_t* rbuf, const char*, void* user) {
+  auto* w = static_cast<WatchState*>(user);
+  status_t m;
+  if (!Decode(rbuf, &m)) return;
+  w->last_message = Clock::now();
+  w->Print(w->options->json ? StatusJson(m) : StatusLine(m));
+}
+
+int Watch(lcm_t* lcm, const Options& o) {
+  WatchState w{&o};
+  lcm_subscribe(lcm, o.lcm.heading_channel.c_str(), WatchHeading, &w);
+  lcm_subscribe(lcm, o.lcm.calibration_channel.c_str(), WatchCalibration, &w);
+  lcm_subscribe(lcm, o.lcm.status_channel.c_str(), WatchStatus, &w);
+  while (!w.done()) {
+    if (SecondsSince(w.last_message) > o.timeout_s) {
+      std::fprintf(stderr, "%s\n", NoDaemon(o).c_str());
+      return kExitNoDaemon;
+    }
+    if (lcm_handle_timeout(lcm, 250) < 0) {
+      std::fprintf(stderr, "compassctl: LCM receive failed\n");
+      return kExitUnavailable;
+    }
+  }
+  return kExitOk;
+}
+
+int SendCommand(lcm_t* lcm, const Options& o) {
+  Receiver r;
+  lcm_subscribe(lcm, o.lcm.status_channel.c_str(), OnStatus, &r);
+  command_t cmd;
+  std::random_device random;
+  std::mt19937_64 generator((static_cast<uint64_t>(random()) << 32) ^ random() ^
+                            static_cast<uint64_t>(Clock::now().time_since_epoch().count()));
+  do {
+    cmd.nonce = static_cast<int64_t>(generator() >> 1);
+  } while (cmd.nonce == 0);
+  cmd.utime = std::chrono::duration_cast<std::chrono::microseconds>(
+                  std::chrono::system_clock::now().time_since_epoch())
+                  .count();
+  cmd.command = o.command;
+  cmd.argument = o.argument;
+  std::vector<uint8_t> buffer(static_cast<size_t>(cmd.getEncodedSize()));
+  cmd.encode(buffer.data(), 0, static_cast<int>(buffer.size()));
+  if (lcm_publish(lcm, o.lcm.command_channel.c_str(), buffer.data(),
+                  static_cast<unsigned>(buffer.size())) != 0) {
+    std::fprintf(stderr, "compassctl: could not send on \"%s\" via \"%s\"\n",
+                 o.lcm.command_channel.c_str(), o.lcm.url.c_str());
+    return kExitUnavailable;
+  }
+  if (!o.wait) {
+    std::printf("sent %s (nonce %lld)\n", o.command.c_str(), static_cast<long long>(cmd.nonce));
+    return kExitOk;
+  }
+  const bool acknowledged = HandleUntil(lcm, o.timeout_s, [&] {
+    return r.status.has_value() && r.status->last_command_nonce == cmd.nonce;
+  });
+  if (!acknowledged) {
+    if (r.status) {
+      std::fprintf(stderr,
+                   "compassctl: compassd is running but did not acknowledge '%s' within %.1f s "
+                   "(it ignored %lld commands so far: see its log, journalctl -u compassd)\n",
+                   o.command.c_str(), o.timeout_s,
+                   static_cast<long long>(r.status->commands_rejected));
+    } else {
+      std::fprintf(stderr, "%s\n", NoDaemon(o).c_str());
+    }
+    return kExitNoDaemon;
+  }
+  if (o.json) {
+    std::printf("%s\n", Json("acknowledged")
+                            .Add("command", o.command)
+                            .Add("argument", o.argument)
+                            .Add("nonce", cmd.nonce)
+                            .str()
+                            .c_str());
+  } else {
+    std::printf("%s%s%s: acknowledged by compassd\n", o.command.c_str(),
+                o.argument.empty() ? "" : " ", o.argument.c_str());
+  }
+  return kExitOk;
+}
+
+bool ParseNumber(const char* text, double* value) {
+  char* end = nullptr;
+  *value = std::strtod(text, &end);
+  return end != text && *end == '\0' && std::isfinite(*value);
+}
+
+int Usage(const std::string& error) {
+  std::fprintf(stderr, "compassctl: %s\n(see compassctl --help)\n", error.c_str());
+  return kExitUsage;
+}
+
+int Main(int argc, char** argv) {
+  Options o;
+  if (const char* env = std::getenv("LCM_DEFAULT_URL"); env != nullptr && *env != '\0') {
+    o.lcm.url = env;
+  }
+  std::vector<std::string> positional;
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    auto value = [&](const char* name) -> const char* {
+      if (i + 1 >= argc) return nullptr;
+      (void)name;
+      return argv[++i];
+    };
+    std::string key = arg;
+    std::optional<std::string> inline_value;
+    if (arg.rfind("--", 0) == 0 && arg.find('=') != std::string::npos) {
+      key = arg.substr(0, arg.find('='));
+      inline_value = arg.substr(arg.find('=') + 1);
+    }
+    auto take = [&](std::string* out) -> bool {
+      if (inline_value) {
+        *out = *inline_value;
+        return true;
+      }
+      const char* v = value(key.c_str());
+      if (v == nullptr) return false;
+      *out = v;
+      return true;
+    };
+    std::string v;
+    if (key == "-h" || key == "--help") {
+      std::fputs(kUsage, stdout);
+      return kExitOk;
+    } else if (key == "--json") {
+      o.json = true;
+    } else if (key == "--no-wait") {
+      o.wait = false;
+    } else if (key == "--url") {
+      if (!take(&o.lcm.url)) return Usage("--url needs a value");
+    } else if (key == "--timeout") {
+      double t = 0;
+      if (!take(&v) || !ParseNumber(v.c_str(), &t) || t <= 0 || t > 86400) {
+        return Usage("--timeout needs a number of seconds in (0, 86400]");
+      }
+      o.timeout_s = t;
+    } else if (key == "--count") {
+      double n = 0;
+      if (!take(&v) || !ParseNumber(v.c_str(), &n) || n < 1 || n != std::floor(n)) {
+        return Usage("--count needs a positive whole number");
+      }
+      o.count = static_cast<long>(n);
+    } else if (key == "--rate") {
+      double hz = 0;
+      if (!take(&v) || !ParseNumber(v.c_str(), &hz) || hz < 0) {
+        return Usage("--rate needs a number of Hz >= 0");
+      }
+      o.rate_hz = hz;
+    } else if (key == "--heading-channel") {
+      if (!take(&o.lcm.heading_channel)) return Usage("--heading-channel needs a name");
+    } else if (key == "--calibration-channel") {
+      if (!take(&o.lcm.calibration_channel)) return Usage("--calibration-channel needs a name");
+    } else if (key == "--status-channel") {
+      if (!take(&o.lcm.status_channel)) return Usage("--status-channel needs a name");
+    } else if (key == "--command-channel") {
+      if (!take(&o.lcm.command_channel)) return Usage("--command-channel needs a name");
+    } else if (!arg.empty() && arg[0] == '-') {
+      return Usage("unknown option '" + arg + "'");
+    } else {
+      positional.push_back(arg);
+    }
+  }
+  if (positional.empty()) return Usage("no command given (watch, status, reset, save, mode)");
+  o.command = positional[0];
+  const size_t want_args = o.command == "mode" ? 2 : 1;
+  if (o.command != "watch" && o.command != "status" && o.command != "reset" &&
+      o.command != "save" && o.command != "mode") {
+    return Usage("unknown command '" + o.command + "' (watch, status, reset, save, mode)");
+  }
+  if (positional.size() != want_args) {
+    return Usage(o.command == "mode" ? "mode needs one argument: rls or buffered"
+                                     : "'" + o.command + "' takes no argument");
+  }
+  if (o.command == "mode") {
+    o.argument = positional[1];
+    if (o.argument != "rls" && o.argument != "buffered") {
+      return Usage("mode needs rls or buffered, not '" + o.argument + "'");
+    }
+  }
+  for (const std::string* channel : {&o.lcm.heading_channel, &o.lcm.calibration_channel,
+                                     &o.lcm.status_channel, &o.lcm.command_channel}) {
+    std::string error;
+    if (!ValidateChannelName(*channel, &error)) return Usage(error);
+  }
+  try {
+    LcmHandle lcm = LcmHandle::Open(o.lcm.url);
+    if (o.command == "watch") return Watch(lcm.get(), o);
+    if (o.command == "status") return Status(lcm.get(), o);
+    return SendCommand(lcm.get(), o);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "compassctl: %s\n", e.what());
+    return kExitUnavailable;
+  }
+}
+
+}  // namespace
+}  // namespace compassd
+
+int main(int argc, char** argv) { return compassd::Main(argc, argv); }

@@ -1,0 +1,112 @@
+#include "lcm/lcm_publisher.h"
+
+#include <time.h>
+
+#include <iostream>
+#include <stdexcept>
+#include <utility>
+
+namespace compassd {
+namespace {
+
+void CheckChannel(const char* key, const std::string& channel) {
+  std::string error;
+  if (!ValidateChannelName(channel, &error)) {
+    throw std::runtime_error(std::string("[lcm] ") + key + ": " + error);
+  }
+}
+
+const LcmConfig& Checked(const LcmConfig& config) {
+  CheckChannel("heading_channel", config.heading_channel);
+  CheckChannel("calibration_channel", config.calibration_channel);
+  CheckChannel("status_channel", config.status_channel);
+  CheckChannel("raw_channel", config.raw_channel);
+  CheckChannel("command_channel", config.command_channel);
+  return config;
+}
+
+}  // namespace
+
+std::string LcmPublisher::DefaultVersion() { return COMPASSD_VERSION_STRING; }
+
+int64_t LcmPublisher::MonotonicNowUs() noexcept {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1000000 + ts.tv_nsec / 1000;
+}
+
+LcmPublisher::LcmPublisher(const LcmConfig& config, std::string version, Logger logger)
+    : config_(Checked(config)),
+      version_(std::move(version)),
+      logger_(std::move(logger)),
+      lcm_(LcmHandle::Open(config.url)),
+      heading_limit_(config.heading_rate_hz),
+      calibration_limit_(config.calibration_rate_hz),
+      status_limit_(config.status_rate_hz) {
+  buffer_.resize(1024);
+}
+
+template <typename Message>
+bool LcmPublisher::Send(const std::string& channel, const Message& message) {
+  const int size = message.getEncodedSize();
+  if (static_cast<size_t>(size) > buffer_.size()) buffer_.resize(static_cast<size_t>(size));
+  const int encoded = message.encode(buffer_.data(), 0, size);
+  if (encoded != size ||
+      lcm_publish(lcm_.get(), channel.c_str(), buffer_.data(), static_cast<unsigned>(size)) != 0) {
+    ++errors_;
+    if (errors_ <= 10 || errors_ % 1000 == 0) {
+      const std::string line = "LCM: publishing on \"" + channel + "\" via \"" + config_.url +
+                               "\" failed (" + std::to_string(errors_) +
+                               " failures so far); is the network up and is there a multicast "
+                               "route (ip route add 239.0.0.0/8 dev lo)?";
+      if (logger_) {
+        logger_(line);
+      } else {
+        std::cerr << "compassd: " << line << '\n';
+      }
+    }
+    return false;
+  }
+  ++published_;
+  return true;
+}
+
+bool LcmPublisher::Publish(const HeadingRecord& record) {
+  if (!heading_limit_.Admit(record.utime)) return false;
+  const bool ok = Send(config_.heading_channel, ToHeadingMessage(record));
+  if (ok && record.publish_deadline_utime > 0) {
+    latency_.Record(MonotonicNowUs() - record.publish_deadline_utime);
+  }
+  return ok;
+}
+
+bool LcmPublisher::Publish(const CalibrationRecord& record) {
+  if (!calibration_limit_.Admit(record.utime)) return false;
+  return Send(config_.calibration_channel, ToCalibrationMessage(record));
+}
+
+bool LcmPublisher::Publish(const StatusRecord& record) {
+  if (!status_limit_.Admit(record.utime)) return false;
+  return Send(config_.status_channel, ToStatusMessage(record, statistics(), version_));
+}
+
+bool LcmPublisher::PublishRaw(const ImuSample& sample) {
+  if (!config_.raw_enabled) return false;
+  return Send(config_.raw_channel, ToRawMessage(sample));
+}
+
+PublisherStatistics LcmPublisher::statistics() const {
+  PublisherStatistics s;
+  s.publish_latency_p99_us = latency_.Percentile(0.99);
+  s.publish_latency_max_us = static_cast<double>(latency_.max_us());
+  s.published_messages = published_;
+  s.publish_errors = errors_;
+  if (commands_ != nullptr) {
+    s.commands_accepted = commands_->accepted();
+    s.commands_rejected = commands_->rejected();
+    s.last_command_nonce = commands_->last_nonce();
+  }
+  return s;
+}
+
+}  // namespace compassd
