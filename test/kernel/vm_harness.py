@@ -227,6 +227,43 @@ class Initramfs:
         return os.path.getsize(path)
 
 
+def uncompressed_kernel(kernel, work_root):
+    """The vmlinux ELF inside Debian's bzImage, booted through its PVH entry
+    point: under TCG, decompressing the bzImage in the guest costs 10-15 s
+    per boot (xz on 6.1, zstd on 6.12); unpacking it once on the host saves
+    that on every scenario. Cached per release in the work dir."""
+    out_dir = os.path.join(work_root, "vmlinux", kernel.release)
+    elf = os.path.join(out_dir, "vmlinux")
+    os.makedirs(out_dir, exist_ok=True)
+    with open(os.path.join(out_dir, ".lock"), "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if os.path.exists(elf):
+            return elf
+        data = open(kernel.vmlinuz, "rb").read()
+        for magic in (b"\xfd7zXZ\x00", b"\x28\xb5\x2f\xfd"):
+            off = data.find(magic)
+            while off >= 0:
+                body = b""
+                if magic.startswith(b"\xfd"):
+                    try:
+                        body = lzma.LZMADecompressor(lzma.FORMAT_XZ).decompress(data[off:])
+                    except lzma.LZMAError:
+                        body = b""
+                elif shutil.which("zstd"):
+                    # zstd exits 1 on the bzImage's trailing bytes after the
+                    # frame; the decompressed frame is complete nonetheless.
+                    body = subprocess.run(["zstd", "-dcq"], input=data[off:],
+                                          capture_output=True).stdout
+                if body[:4] == b"\x7fELF":
+                    with open(elf + ".tmp", "wb") as f:
+                        f.write(body)
+                    os.rename(elf + ".tmp", elf)
+                    return elf
+                off = data.find(magic, off + 1)
+        log(f"cannot unpack {kernel.vmlinuz} (zstd missing?); booting the bzImage")
+        return kernel.vmlinuz
+
+
 def build_gpio_sim(kernel, work_root):
     """gpio-sim.ko built out of tree from linux-source-6.1 against the
     matching linux-headers (Debian ships no gpio-sim); cached per release."""
@@ -277,13 +314,13 @@ def build_gpio_sim(kernel, work_root):
         return ko
 
 
-def boot(kernel, initrd, timeout_s, log_path, append_extra=""):
+def boot(kernel_image, initrd, timeout_s, log_path, append_extra=""):
     qemu = shutil.which("qemu-system-x86_64")
     if not qemu:
         skip("qemu-system-x86_64 missing (apt-get install qemu-system-x86)")
     cmd = ["nice", "-n", "10", qemu, "-accel", "tcg,thread=multi",
            "-cpu", "max", "-smp", "2", "-m", "512", "-nographic", "-no-reboot",
-           "-nic", "none", "-kernel", kernel.vmlinuz, "-initrd", initrd,
+           "-nic", "none", "-kernel", kernel_image, "-initrd", initrd,
            "-append", "console=ttyS0 oops=panic panic=-1 quiet loglevel=4 "
                       "rdinit=/init " + append_extra]
     log("boot: " + " ".join(shlex.quote(c) for c in cmd))
@@ -387,7 +424,8 @@ def main():
     log(f"initramfs {size/1e6:.1f} MB built in {t_build:.1f} s; kernel "
         f"{kernel.release}; timeout {d['timeout']} s")
 
-    verdict, detail, t_vm, t_init = boot(kernel, initrd, d["timeout"],
+    image = uncompressed_kernel(kernel, os.path.abspath(args.work_dir))
+    verdict, detail, t_vm, t_init = boot(image, initrd, d["timeout"],
                                          os.path.join(work, "console.log"))
     init_s = f"{t_init:.1f} s" if t_init is not None else "never"
     log(f"{name}: {verdict or 'NO VERDICT'} {detail} (VM {t_vm:.1f} s, /init "

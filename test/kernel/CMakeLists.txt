@@ -1,0 +1,46 @@
+# QEMU VM scenarios (label "kernel"): each boots Debian's own kernel under
+# TCG with an initramfs holding compassd, its tools and one scenario script
+# (see vm_harness.py), and passes when the VM prints its PASS line.
+# Needs the packages and kernels from .ci/kernel-deps; a test reports SKIP
+# (exit 77) when qemu or the unpacked kernel is missing.
+#   ctest --test-dir build -L kernel --output-on-failure
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+set(COMPASSD_KERNEL_CACHE "/work/kernel-cache" CACHE PATH
+    "Where .ci/kernel-deps unpacked Debian's kernels (linux-6.1, linux-6.12)")
+
+# compassd_add_vm_test(SCENARIO [BINARIES target...] [FILES dest=src...])
+# Registers test kernel.SCENARIO for scenarios/SCENARIO.sh; every BINARIES
+# target is packed as /usr/bin/<target>. The CTest timeout is the scenario's
+# own "# timeout:" plus a margin for building the initramfs (and, once per
+# build tree, gpio-sim.ko and the unpacked vmlinux).
+function(compassd_add_vm_test scenario)
+  cmake_parse_arguments(ARG "" "" "BINARIES;FILES" ${ARGN})
+  set(script ${CMAKE_CURRENT_SOURCE_DIR}/scenarios/${scenario}.sh)
+  file(STRINGS ${script} timeout_line REGEX "^# timeout: *[0-9]+")
+  string(REGEX MATCH "[0-9]+" vm_timeout "${timeout_line}")
+  if(NOT vm_timeout)
+    set(vm_timeout 120)
+  endif()
+  math(EXPR ctest_timeout "${vm_timeout} + 120")
+  set(args)
+  foreach(target ${ARG_BINARIES})
+    list(APPEND args --binary ${target}=$<TARGET_FILE:${target}>)
+  endforeach()
+  foreach(file ${ARG_FILES})
+    list(APPEND args --file ${file})
+  endforeach()
+  add_test(NAME kernel.${scenario}
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/vm_harness.py
+                   --scenario ${script}
+                   --kernel-cache ${COMPASSD_KERNEL_CACHE}
+                   --work-dir ${CMAKE_CURRENT_BINARY_DIR}/vm
+                   ${args})
+  set_tests_properties(kernel.${scenario} PROPERTIES
+    LABELS kernel TIMEOUT ${ctest_timeout} SKIP_RETURN_CODE 77
+    # One VM at a time: each uses both cores under TCG.
+    RESOURCE_LOCK compassd_vm)
+endfunction()
+
+# Infrastructure: no compassd needed.
+compassd_add_vm_test(boot_smoke)
+compassd_add_vm_test(iio_driver_probe)
