@@ -19,8 +19,10 @@
 #include <cstdint>
 #include <string>
 
+#include "sim/sensor_model.h"
 #include "sim/sim_random.h"
 #include "sim/sim_types.h"
+#include "sim/trajectory.h"
 
 namespace compassd {
 
@@ -49,23 +51,8 @@ class HandheldSimulator {
   int64_t samples_produced() const noexcept { return sample_index_; }
 
  private:
-  // The trajectory is a chain of moves; each move interpolates smoothly
+  // The trajectory is a chain of moves (trajectory.h segments); each starts
   // from the pose where the previous one ended.
-  enum class MoveKind : uint8_t { kRest, kTurn, kTilt, kWobble };
-  struct Move {
-    MoveKind kind = MoveKind::kRest;
-    double start_s = 0.0;
-    double duration_s = 1.0;
-    double heading0_deg = 0.0, pitch0_deg = 0.0, roll0_deg = 0.0;
-    double heading1_deg = 0.0, pitch1_deg = 0.0, roll1_deg = 0.0;
-    double wobble_deg = 0.0;  // amplitude of the wobble
-  };
-  struct Magnet {
-    double start_s = -1.0;  // < 0: none scheduled
-    double duration_s = 2.0;
-    Eigen::Vector3d direction_world = Eigen::Vector3d::UnitX();
-  };
-
   void StartNextMove() noexcept;
   void ScheduleMagnet(double after_s) noexcept;
 
@@ -73,9 +60,12 @@ class HandheldSimulator {
   HandheldOptions handheld_;
   SimRandom trajectory_rng_;  // moves and magnets
   SimRandom noise_rng_;       // sensor noise (separate: noise settings don't change the path)
+  SimSensorModel sensor_;
   int64_t sample_index_ = 0;
-  Move move_;
-  Magnet magnet_;
+  Segment move_;
+  double magnet_start_s_ = -1.0;  // < 0: none scheduled
+  double magnet_duration_s_ = 2.0;
+  Eigen::Vector3d magnet_direction_world_ = Eigen::Vector3d::UnitX();
 };
 
 }  // namespace compassd

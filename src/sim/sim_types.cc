@@ -1,2 +1,58 @@
-// Implementation follows (owner: sim).
+// compassd — SimDeviceOptions::Validate (see sim/sim_types.h).
 #include "sim/sim_types.h"
+
+#include <cmath>
+#include <sstream>
+
+#include <Eigen/SVD>
+
+namespace compassd {
+namespace {
+
+bool InRange(std::string_view key, double value, double lo, double hi, bool lo_open,
+             std::string* error) {
+  const bool ok = std::isfinite(value) && (lo_open ? value > lo : value >= lo) && value <= hi;
+  if (!ok && error != nullptr) {
+    std::ostringstream message;
+    message << key << ": must be in " << (lo_open ? "(" : "[") << lo << ", " << hi << "], got "
+            << value;
+    *error = message.str();
+  }
+  return ok;
+}
+
+}  // namespace
+
+bool SimDeviceOptions::Validate(std::string* error) const {
+  if (!InRange("rate_hz", rate_hz, 0.0, 10000.0, true, error) ||
+      !InRange("earth_field_uT", earth_field_uT, 1.0, 200.0, false, error) ||
+      !InRange("dip_deg", dip_deg, -90.0, 90.0, false, error) ||
+      !InRange("hard_iron_offset_uT.x", hard_iron_offset_uT.x(), -2000.0, 2000.0, false, error) ||
+      !InRange("hard_iron_offset_uT.y", hard_iron_offset_uT.y(), -2000.0, 2000.0, false, error) ||
+      !InRange("hard_iron_offset_uT.z", hard_iron_offset_uT.z(), -2000.0, 2000.0, false, error) ||
+      !InRange("mag_noise_uT", mag_noise_uT, 0.0, 100.0, false, error) ||
+      !InRange("mag_quantum_uT", mag_quantum_uT, 0.0, 10.0, false, error) ||
+      !InRange("accel_noise_mps2", accel_noise_mps2, 0.0, 20.0, false, error) ||
+      !InRange("accel_quantum_mps2", accel_quantum_mps2, 0.0, 1.0, false, error) ||
+      !InRange("gravity_mps2", gravity_mps2, 0.0, 20.0, true, error)) {
+    return false;
+  }
+  if (!soft_iron.allFinite()) {
+    if (error != nullptr) *error = "soft_iron: must be finite";
+    return false;
+  }
+  const Eigen::Vector3d singular_values =
+      Eigen::JacobiSVD<Eigen::Matrix3d>(soft_iron).singularValues();
+  if (!(singular_values[2] > 0.0) || singular_values[0] / singular_values[2] > 10.0) {
+    if (error != nullptr) {
+      std::ostringstream message;
+      message << "soft_iron: must be invertible with condition number <= 10, got singular values "
+              << singular_values.transpose();
+      *error = message.str();
+    }
+    return false;
+  }
+  return true;
+}
+
+}  // namespace compassd
