@@ -1,4 +1,12 @@
 // compassd — choice of calibrator and its tuning: the [calibration] table.
+//
+// mode selects the calibrator ("rls", the paper's sequential method and the
+// default, or "buffered", the conventional batch fit kept for comparison);
+// the [calibration.rls] and [calibration.buffered] tables map one to one
+// onto RlsCalibratorOptions and BufferedCalibratorOptions (field name = TOML
+// key). Validate() checks both tables whatever the mode, and every message
+// names the key ("calibration.rls.forgetting_factor must be in (0, 1], got
+// 1.5").
 #ifndef COMPASSD_CALIBRATOR_OPTIONS_H_
 #define COMPASSD_CALIBRATOR_OPTIONS_H_
 
@@ -21,7 +29,8 @@ struct CalibratorOptions {
 };
 
 // Builds the calibrator the options select. Called at start-up and on
-// reload, never from the realtime loop.
+// reload, never from the realtime loop. Throws std::invalid_argument with
+// Validate()'s message if the options are invalid.
 std::unique_ptr<Calibrator> MakeCalibrator(const CalibratorOptions& options);
 
 }  // namespace compassd

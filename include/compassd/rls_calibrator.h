@@ -1,12 +1,137 @@
 // compassd — sequential hard-iron calibration by recursive least squares.
 //
-// OWNER NOTE (remove when written): the long-prose header comment stating the
-// math (eqs. 7–9 of the paper), the invariants, and the design of the
-// robustness extensions (anti-windup, disturbance gating, re-convergence,
-// state/confidence, plausibility) goes here.
+// THE METHOD (the paper)
+// ----------------------
+// A magnetometer fixed in a device measures m = B + c + n: the ambient
+// (Earth's) field B rotated into the device frame, a hard-iron offset c from
+// magnetised parts of the device, and noise n. While the device turns, B
+// stays on a sphere of radius R = |B|, so the raw samples lie on a sphere of
+// radius R centred on c. Expanding |m − c|² = R² gives a model that is LINEAR
+// in a transformed state:
+//
+//     |m|² = 2 m·c + (R² − |c|²) = zᵀθ,   z = (2m, 1),  θ = (c, R² − |c|²).
+//
+// The paper estimates θ sample by sample with recursive least squares
+// (eqs. 7–9), error e_n = |m_n − c|² − R² = |m_n|² − z_nᵀθ, forgetting
+// factor ρ, P0 = α·I:
+//
+//     η   = P z e / (ρ + zᵀ P z)                     (7, the gain times e)
+//     P_n = (P − P z zᵀ P / (ρ + zᵀ P z)) / ρ        (8)
+//     x_n = x_{n−1} + η                              (9)
+//
+// There is no buffer: one 4×4 update per sample, O(1) time and memory.
+//
+// NUMERICS: CENTRING AND SCALING
+// ------------------------------
+// In the raw form the scales are badly mixed: with offsets up to 300 µT,
+// |m|² reaches 10⁵ µT², the last state component R² − |c|² is of the order
+// of −10⁵ µT² while c is of the order of 10² µT, and the columns of z differ
+// by a factor of 600. The normal matrix is then ill conditioned, the
+// covariance update loses digits every sample, and "α·I" means a prior of
+// σ = √α on c but an absurdly tight one on R² − |c|². This class therefore
+// runs the same least-squares problem in a centred, scaled parametrisation:
+//
+//     u = m − c_ref                     (c_ref: a reference point near c)
+//     y = |u|² / R0,  z = (2u/R0, 1),   θ = (a, b) = (c − c_ref, (R² − |a|²)/R0)
+//
+// with R0 = initial_field_uT, a constant. The model is still y = zᵀθ, every
+// component of z is O(1) and every component of θ is in µT; the error
+// y − zᵀθ equals the paper's e divided by the constant R0 (so the
+// minimiser is the same). When |a| grows beyond R0/4 the reference is moved
+// onto the estimate (c_ref ← c_ref + a); this is an EXACT affine change of
+// parameters, θ' = J θ + t with J = [[I, 0], [2aᵀ/R0, 1]], P' = J P Jᵀ, and
+// leaves every residual — hence the least-squares cost — unchanged.
+// Consequently: with ρ = 1 and every sample accepted, this calibrator
+// computes exactly the batch least-squares solution
+//
+//     θ* = argmin Σ_k (y_k − z_kᵀθ)² + (θ − θ0)ᵀ (α·I)⁻¹ (θ − θ0)
+//
+// in the parametrisation centred on initial_offset_uT (θ0 = (0, R0)), up to
+// rounding; test/core/rls_calibrator_test.cc checks this. α is therefore the
+// prior variance, in µT², of both the offset components and of b.
+//
+// ROBUSTNESS EXTENSIONS (what the bare update lacks in real use)
+// --------------------------------------------------------------
+// 1. Still or slowly moving device (anti-windup). With ρ < 1, eq. 8 divides
+//    ALL of P by ρ every sample, but a sample only brings information along
+//    its own regressor z. A device at rest (one z repeated) or turning in one
+//    plane (z in a 3-D subspace) lets P grow as ρ⁻ⁿ in the unexcited
+//    directions (10 min at 100 Hz and ρ = 0.995: a factor 10¹³⁰), after
+//    which noise drags the estimate anywhere. Two measures:
+//    (a) Novelty gate: a sample closer than min_sample_spacing_uT to the
+//        last accepted one carries (almost) no new information and is
+//        skipped (counted in skipped_samples): a resting device updates
+//        nothing at all.
+//    (b) Directional forgetting (Kulhavý 1987): the information matrix
+//        Λ = P⁻¹ is forgotten only along the direction the new sample
+//        informs, Λ ← Λ − (1−ρ)·z zᵀ/(zᵀPz) + z zᵀ. By Sherman–Morrison
+//        the gain becomes P z/(ρ + zᵀPz) — exactly eq. 7, so the state
+//        update (9) is the paper's — and the covariance update becomes
+//            P_n = P − w P z zᵀ P / (ρ + zᵀPz),   w = 1 − (1 − ρ)/(zᵀPz),
+//        instead of eq. 8. Information in directions the data do not touch
+//        is kept, so P is bounded without excitation; along a direction
+//        that is excited repeatedly the information settles at the same
+//        level as exponential forgetting (zᵀPz → 1 − ρ, memory ≈ 1/(1−ρ)
+//        samples). For ρ = 1 the two updates coincide.
+//    Invariant: P stays symmetric positive definite (1 + w·zᵀPz = ρ + zᵀPz
+//    > 0); it is re-symmetrised after every update.
+// 2. Disturbances. Once the estimate is locked (it has reached the
+//    calibrated state), a sample whose residual r = |m − c| − R exceeds the
+//    gate max(disturbance_gate_uT, 3·residual_rms) is inconsistent with the
+//    sphere: a magnet passing, a motor starting, a steel cabinet, a field-
+//    cancelling coil (|m − c| ≈ 0). It does not touch the estimate; the
+//    verdict says disturbed and the state is kDisturbed until
+//    disturbed_hold_s after the last such sample. Inside the gate, samples
+//    are Huber-weighted (weight min(1, (gate/2)/|r|)), so the tails of a
+//    disturbance move the estimate only a little.
+// 3. Real changes (re-learning). A real change of the offset (a part got
+//    magnetised) looks exactly like a disturbance that does not end. On the
+//    first gated sample a CHALLENGER estimator is started from the current
+//    estimate with P = α·I; while it lives it is fed every sample that passes
+//    its own novelty gate (gated or not — near the intersection of the old and
+//    the new sphere samples fit both). It replaces the established estimate
+//    only when all of these hold:
+//      * the misfit has lasted relearn_after_s and the established estimate
+//        rejected at least half of the recent samples;
+//      * the challenger has relearn_min_samples accepted samples and its
+//        offset σ (from its P and residuals) is below calibrated_sigma_uT —
+//        this is the rotation-coverage condition: a turn in one plane leaves
+//        the normal direction unresolved and the challenger is not adopted;
+//      * it explains its samples: residual RMS below disturbance_gate_uT / 2;
+//      * its field magnitude is plausible (item 5) and within
+//        relearn_field_tolerance_uT of the established one — the Earth's
+//        field did not change, so a "sphere" fitted to a moving magnet's
+//        field, with some other radius, is not taken for a new offset.
+//    The challenger is dropped when the established estimate has explained
+//    every sample for 2·relearn_after_s. A passing magnet therefore leaves
+//    the estimate alone, while a step of the offset is tracked after about
+//    one turn of ordinary handling.
+// 4. State and confidence (CalibrationEstimate). kUncalibrated until a
+//    plausible estimate from at least kMinSamplesToAdopt samples exists;
+//    kConverging while the offset σ is above calibrated_sigma_uT; kCalibrated
+//    when below (it falls back to kConverging above 2·calibrated_sigma_uT);
+//    kDisturbed as described in 2. Offset σ_i = √P_ii · σ_y, where
+//    σ_y = 2·R·residual_rms/R0 is the standard deviation of the scaled error
+//    (residual_rms: exponentially weighted RMS of the a-priori residuals of
+//    accepted samples, floored at 0.1 µT). confidence =
+//    1/(1 + (σ_max/calibrated_sigma)²) · 1/(1 + (residual_rms/gate)²) ·
+//    (1 − recent fraction of disturbed samples); 0 while uncalibrated.
+// 5. Plausibility. An estimate whose R lies outside [field_min_uT,
+//    field_max_uT] (default 22–67 µT, the Earth's field everywhere) or with
+//    R² ≤ 0 is never published or adopted; the published estimate then stays
+//    at the last plausible one (or the initial values).
+//
+// REALTIME CONTRACT
+// -----------------
+// AddSample() is noexcept, allocates nothing (fixed-size Eigen only), does
+// no I/O and runs in constant time (two 4×4 updates at most). Non-finite
+// samples and samples above kMaxPlausibleMagnitudeUt are rejected and never
+// reach the state. Time may be any monotonic base in seconds; a clock going
+// backwards is treated as no time elapsing.
 #ifndef COMPASSD_RLS_CALIBRATOR_H_
 #define COMPASSD_RLS_CALIBRATOR_H_
 
+#include <cstdint>
 #include <string>
 
 #include <Eigen/Core>
@@ -20,15 +145,19 @@ namespace compassd {
 // the [calibration.rls] table (see config/compassd.toml).
 struct RlsCalibratorOptions {
   double forgetting_factor = 0.995;       // ρ in (0, 1]
-  double initial_covariance = 1.0e4;      // α: P0 = α·I
+  double initial_covariance = 1.0e4;      // α: P0 = α·I, µT² (centred, scaled form)
   Eigen::Vector3d initial_offset_uT = Eigen::Vector3d::Zero();
-  double initial_field_uT = 45.0;         // initial R
+  double initial_field_uT = 45.0;         // initial R, also the scale R0; in [field_min, field_max]
   double field_min_uT = 22.0;             // plausible range of R (Earth's field)
   double field_max_uT = 67.0;
-  double min_sample_spacing_uT = 1.5;     // anti-windup: novelty needed to update
-  double disturbance_gate_uT = 4.0;       // |residual| above this rejects a sample
-  double relearn_after_s = 1.0;           // persistent misfit before re-learning
-  double calibrated_sigma_uT = 1.0;       // offset σ below which state = calibrated
+  double min_sample_spacing_uT = 1.5;     // anti-windup: novelty needed to update (≥ 0)
+  double disturbance_gate_uT = 4.0;       // |residual| above this rejects a sample (> 0)
+  double relearn_after_s = 1.0;           // persistent misfit before re-learning (≥ 0)
+  double calibrated_sigma_uT = 1.0;       // offset σ below which state = calibrated (> 0)
+  // Added by calib (not in the lead's placeholder):
+  double disturbed_hold_s = 0.5;          // state stays kDisturbed this long after a gated sample (≥ 0)
+  double relearn_field_tolerance_uT = 5.0;  // challenger R must be this close to the established R (> 0)
+  int relearn_min_samples = 60;           // challenger samples needed before adoption (≥ 4)
 
   // Returns false and explains in *error if a value is out of range.
   bool Validate(std::string* error) const;
@@ -36,8 +165,74 @@ struct RlsCalibratorOptions {
 
 class RlsCalibrator final : public Calibrator {
  public:
+  // Samples larger than this are sensor garbage (no hard iron is that big).
+  static constexpr double kMaxPlausibleMagnitudeUt = 5000.0;
+  // Accepted samples needed before an estimate can be published.
+  static constexpr uint64_t kMinSamplesToAdopt = 20;
+
+  // Throws std::invalid_argument with Validate()'s message if the options
+  // are invalid (never called from the realtime loop).
   explicit RlsCalibrator(const RlsCalibratorOptions& options);
-  // ... (owner completes)
+
+  CalibratorMode mode() const noexcept override { return CalibratorMode::kRls; }
+  SampleVerdict AddSample(double time_s, const Eigen::Vector3d& mag_device_uT) noexcept override;
+  const CalibrationEstimate& estimate() const noexcept override { return estimate_; }
+  void Reset() noexcept override;
+  // covariance = P of (a, b) centred on snapshot.offset_uT (a = 0), scaled
+  // by R0 = initial_field_uT as described above.
+  CalibrationSnapshot Snapshot() const noexcept override;
+  bool Restore(const CalibrationSnapshot& snapshot, std::string* error) override;
+
+  const RlsCalibratorOptions& options() const noexcept { return options_; }
+  // Introspection (tests, bench, telemetry).
+  // P of the established estimator, centred on its current reference.
+  const Eigen::Matrix4d& covariance() const noexcept { return primary_.P; }
+  bool relearning() const noexcept { return challenger_active_; }
+  uint64_t relearn_count() const noexcept { return relearn_count_; }
+
+ private:
+  // One RLS estimator in the centred, scaled parametrisation.
+  struct Filter {
+    Eigen::Vector3d reference_uT = Eigen::Vector3d::Zero();  // c_ref
+    Eigen::Vector4d theta = Eigen::Vector4d::Zero();          // (a, b), µT
+    Eigen::Matrix4d P = Eigen::Matrix4d::Identity();
+    Eigen::Vector3d last_accepted_uT = Eigen::Vector3d::Zero();
+    bool has_last_accepted = false;
+    uint64_t accepted = 0;
+    double residual_ms_uT2 = 0.0;  // EWMA of squared a-priori residuals
+    double residual_weight = 0.0;  // EWMA normaliser (bias correction)
+
+    Eigen::Vector3d Offset() const { return reference_uT + theta.head<3>(); }
+    double FieldSquared(double r0) const { return theta(3) * r0 + theta.head<3>().squaredNorm(); }
+  };
+
+  void InitFilter(Filter* filter, const Eigen::Vector3d& offset_uT, double field_uT) const noexcept;
+  void Recentre(Filter* filter) const noexcept;
+  // One RLS step with Huber weight q ∈ (0, 1].
+  void Update(Filter* filter, const Eigen::Vector3d& m, double weight) const noexcept;
+  // Residual |m − c| − R of a filter; NaN-free (R² ≤ 0 gives R = 0).
+  double Residual(const Filter& filter, const Eigen::Vector3d& m) const noexcept;
+  double ResidualRms(const Filter& filter) const noexcept;
+  double OffsetSigmaMax(const Filter& filter, Eigen::Vector3d* sigma) const noexcept;
+  bool Plausible(double field_squared) const noexcept;
+  void FeedChallenger(double time_s, const Eigen::Vector3d& m) noexcept;
+  void Publish(double time_s) noexcept;
+
+  RlsCalibratorOptions options_;
+  double r0_uT_;  // scale R0 = initial_field_uT
+  Filter primary_;
+  Filter challenger_;
+  bool challenger_active_ = false;
+  double challenger_start_s_ = 0.0;
+  double primary_rejected_fraction_ = 0.0;  // EWMA over samples while relearning
+  bool locked_ = false;       // has reached kCalibrated: disturbance gate active
+  bool published_ = false;    // a plausible estimate has been published
+  bool have_time_ = false;
+  double now_s_ = 0.0;
+  double last_disturbed_s_ = -1e300;
+  double disturbed_level_ = 0.0;  // EWMA of the disturbed indicator
+  uint64_t relearn_count_ = 0;
+  CalibrationEstimate estimate_;
 };
 
 }  // namespace compassd

@@ -1,1 +1,404 @@
-// Placeholder: to be written by the module owner.
+// compassd — sequential hard-iron calibration by recursive least squares.
+// See include/compassd/rls_calibrator.h for the math and the design.
+#include "compassd/rls_calibrator.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+#include <Eigen/Cholesky>
+
+namespace compassd {
+namespace {
+
+// EWMA factor of the residual statistics: ~32 accepted samples of memory.
+constexpr double kResidualLambda = 1.0 / 32.0;
+// EWMA factor of the disturbed indicator and of the primary's rejection rate.
+constexpr double kDisturbedLambda = 1.0 / 32.0;
+// Floor of the residual RMS used for σ (no sensor is noise-free).
+constexpr double kResidualFloorUt = 0.1;
+
+std::string Num(double value) {
+  char buffer[64];
+  std::snprintf(buffer, sizeof buffer, "%g", value);
+  return buffer;
+}
+
+bool Fail(std::string* error, const std::string& message) {
+  if (error != nullptr) *error = message;
+  return false;
+}
+
+}  // namespace
+
+bool RlsCalibratorOptions::Validate(std::string* error) const {
+  const std::string p = "calibration.rls.";
+  if (!(forgetting_factor > 0.0 && forgetting_factor <= 1.0))
+    return Fail(error, p + "forgetting_factor must be in (0, 1], got " + Num(forgetting_factor));
+  if (!(initial_covariance > 0.0 && std::isfinite(initial_covariance)))
+    return Fail(error, p + "initial_covariance must be a finite number > 0, got " +
+                           Num(initial_covariance));
+  if (!initial_offset_uT.allFinite() ||
+      initial_offset_uT.norm() > RlsCalibrator::kMaxPlausibleMagnitudeUt)
+    return Fail(error, p + "initial_offset_uT must be finite with a norm below " +
+                           Num(RlsCalibrator::kMaxPlausibleMagnitudeUt) + " uT");
+  if (!(field_min_uT > 0.0 && std::isfinite(field_min_uT)))
+    return Fail(error, p + "field_min_uT must be a finite number > 0, got " + Num(field_min_uT));
+  if (!(field_max_uT > field_min_uT && std::isfinite(field_max_uT)))
+    return Fail(error, p + "field_max_uT must be finite and greater than field_min_uT (" +
+                           Num(field_min_uT) + "), got " + Num(field_max_uT));
+  if (!(initial_field_uT >= field_min_uT && initial_field_uT <= field_max_uT))
+    return Fail(error, p + "initial_field_uT must be in [field_min_uT, field_max_uT] = [" +
+                           Num(field_min_uT) + ", " + Num(field_max_uT) + "], got " +
+                           Num(initial_field_uT));
+  if (!(min_sample_spacing_uT >= 0.0 && min_sample_spacing_uT < field_min_uT))
+    return Fail(error, p + "min_sample_spacing_uT must be in [0, field_min_uT), got " +
+                           Num(min_sample_spacing_uT));
+  if (!(disturbance_gate_uT > 0.0 && std::isfinite(disturbance_gate_uT)))
+    return Fail(error, p + "disturbance_gate_uT must be a finite number > 0, got " +
+                           Num(disturbance_gate_uT));
+  if (!(relearn_after_s >= 0.0 && std::isfinite(relearn_after_s)))
+    return Fail(error, p + "relearn_after_s must be a finite number >= 0, got " +
+                           Num(relearn_after_s));
+  if (!(calibrated_sigma_uT > 0.0 && std::isfinite(calibrated_sigma_uT)))
+    return Fail(error, p + "calibrated_sigma_uT must be a finite number > 0, got " +
+                           Num(calibrated_sigma_uT));
+  if (!(disturbed_hold_s >= 0.0 && std::isfinite(disturbed_hold_s)))
+    return Fail(error, p + "disturbed_hold_s must be a finite number >= 0, got " +
+                           Num(disturbed_hold_s));
+  if (!(relearn_field_tolerance_uT > 0.0 && std::isfinite(relearn_field_tolerance_uT)))
+    return Fail(error, p + "relearn_field_tolerance_uT must be a finite number > 0, got " +
+                           Num(relearn_field_tolerance_uT));
+  if (relearn_min_samples < 4)
+    return Fail(error, p + "relearn_min_samples must be >= 4 (a sphere has 4 parameters), got " +
+                           std::to_string(relearn_min_samples));
+  return true;
+}
+
+RlsCalibrator::RlsCalibrator(const RlsCalibratorOptions& options)
+    : options_(options), r0_uT_(options.initial_field_uT) {
+  std::string error;
+  if (!options_.Validate(&error)) throw std::invalid_argument(error);
+  Reset();
+}
+
+void RlsCalibrator::InitFilter(Filter* filter, const Eigen::Vector3d& offset_uT,
+                               double field_uT) const noexcept {
+  filter->reference_uT = offset_uT;
+  filter->theta << 0.0, 0.0, 0.0, field_uT * field_uT / r0_uT_;
+  filter->P = Eigen::Matrix4d::Identity() * options_.initial_covariance;
+  filter->last_accepted_uT.setZero();
+  filter->has_last_accepted = false;
+  filter->accepted = 0;
+  filter->residual_ms_uT2 = 0.0;
+  filter->residual_weight = 0.0;
+}
+
+void RlsCalibrator::Reset() noexcept {
+  InitFilter(&primary_, options_.initial_offset_uT, options_.initial_field_uT);
+  challenger_active_ = false;
+  challenger_start_s_ = 0.0;
+  primary_rejected_fraction_ = 0.0;
+  locked_ = false;
+  published_ = false;
+  have_time_ = false;
+  now_s_ = 0.0;
+  last_disturbed_s_ = -std::numeric_limits<double>::infinity();
+  disturbed_level_ = 0.0;
+  relearn_count_ = 0;
+  estimate_ = CalibrationEstimate{};
+  estimate_.offset_uT = options_.initial_offset_uT;
+  estimate_.field_uT = options_.initial_field_uT;
+  estimate_.offset_sigma_uT.setConstant(std::sqrt(options_.initial_covariance));
+}
+
+void RlsCalibrator::Recentre(Filter* filter) const noexcept {
+  // Exact change of parameters c_ref ← c_ref + δ with δ = a (see header):
+  // a' = a − δ = 0, b' = b + (2δ·a − |δ|²)/R0, P' = J P Jᵀ.
+  const Eigen::Vector3d delta = filter->theta.head<3>();
+  Eigen::Matrix4d jacobian = Eigen::Matrix4d::Identity();
+  jacobian.block<1, 3>(3, 0) = 2.0 * delta.transpose() / r0_uT_;
+  filter->reference_uT += delta;
+  filter->theta(3) += delta.squaredNorm() / r0_uT_;
+  filter->theta.head<3>().setZero();
+  filter->P = jacobian * filter->P * jacobian.transpose();
+}
+
+void RlsCalibrator::Update(Filter* filter, const Eigen::Vector3d& m,
+                           double weight) const noexcept {
+  const Eigen::Vector3d u = m - filter->reference_uT;
+  Eigen::Vector4d z;
+  z << 2.0 * u / r0_uT_, 1.0;
+  const double y = u.squaredNorm() / r0_uT_;
+  const double e = y - z.dot(filter->theta);
+  const Eigen::Vector4d pz = filter->P * z;
+  const double r = z.dot(pz);
+  if (!(r > 0.0) || !std::isfinite(r) || !std::isfinite(e)) return;
+  const double rho = options_.forgetting_factor;
+  // Directional forgetting: info += w·z zᵀ, w = q·(1 − (1−ρ)/r).
+  const double w = weight * (1.0 - (1.0 - rho) / r);
+  const double denominator = 1.0 + w * r;  // = ρ + r for q = 1; > 0 always
+  filter->theta += (weight * e / denominator) * pz;
+  filter->P -= (w / denominator) * (pz * pz.transpose());
+  filter->P = 0.5 * (filter->P + filter->P.transpose()).eval();
+  filter->last_accepted_uT = m;
+  filter->has_last_accepted = true;
+  ++filter->accepted;
+  if (filter->theta.head<3>().squaredNorm() > 0.0625 * r0_uT_ * r0_uT_) Recentre(filter);
+}
+
+double RlsCalibrator::Residual(const Filter& filter, const Eigen::Vector3d& m) const noexcept {
+  const double field_squared = filter.FieldSquared(r0_uT_);
+  const double field = field_squared > 0.0 ? std::sqrt(field_squared) : 0.0;
+  return (m - filter.Offset()).norm() - field;
+}
+
+double RlsCalibrator::ResidualRms(const Filter& filter) const noexcept {
+  if (!(filter.residual_weight > 0.0)) return 0.0;
+  return std::sqrt(filter.residual_ms_uT2 / filter.residual_weight);
+}
+
+double RlsCalibrator::OffsetSigmaMax(const Filter& filter, Eigen::Vector3d* sigma) const noexcept {
+  const double rms = std::max(ResidualRms(filter), kResidualFloorUt);
+  const double field_squared = filter.FieldSquared(r0_uT_);
+  const double field = field_squared > 0.0 ? std::sqrt(field_squared) : r0_uT_;
+  const double sigma_y = 2.0 * field * rms / r0_uT_;
+  const Eigen::Vector3d s = filter.P.diagonal().head<3>().cwiseMax(0.0).cwiseSqrt() * sigma_y;
+  if (sigma != nullptr) *sigma = s;
+  return s.maxCoeff();
+}
+
+bool RlsCalibrator::Plausible(double field_squared) const noexcept {
+  return field_squared >= options_.field_min_uT * options_.field_min_uT &&
+         field_squared <= options_.field_max_uT * options_.field_max_uT;
+}
+
+namespace {
+void AddResidual(double residual_uT, double cap_uT, double* ms, double* weight) {
+  const double r = std::min(std::abs(residual_uT), cap_uT);
+  *ms = (1.0 - kResidualLambda) * *ms + kResidualLambda * r * r;
+  *weight = (1.0 - kResidualLambda) * *weight + kResidualLambda;
+}
+}  // namespace
+
+void RlsCalibrator::FeedChallenger(double time_s, const Eigen::Vector3d& m) noexcept {
+  Filter& ch = challenger_;
+  if (ch.has_last_accepted &&
+      (m - ch.last_accepted_uT).squaredNorm() <
+          options_.min_sample_spacing_uT * options_.min_sample_spacing_uT) {
+    return;
+  }
+  AddResidual(Residual(ch, m), 2.0 * options_.disturbance_gate_uT, &ch.residual_ms_uT2,
+              &ch.residual_weight);
+  Update(&ch, m, 1.0);
+
+  // Adoption test (header, item 3).
+  if (time_s - challenger_start_s_ < options_.relearn_after_s) return;
+  if (primary_rejected_fraction_ < 0.5) return;
+  if (ch.accepted < static_cast<uint64_t>(options_.relearn_min_samples)) return;
+  const double field_squared = ch.FieldSquared(r0_uT_);
+  if (!Plausible(field_squared)) return;
+  const double primary_field_squared = primary_.FieldSquared(r0_uT_);
+  const double primary_field = primary_field_squared > 0.0 ? std::sqrt(primary_field_squared) : 0.0;
+  if (std::abs(std::sqrt(field_squared) - primary_field) > options_.relearn_field_tolerance_uT)
+    return;
+  if (ResidualRms(ch) > 0.5 * options_.disturbance_gate_uT) return;
+  if (OffsetSigmaMax(ch, nullptr) > options_.calibrated_sigma_uT) return;
+
+  const uint64_t accepted_total = primary_.accepted;
+  primary_ = ch;
+  primary_.accepted = accepted_total + ch.accepted;
+  challenger_active_ = false;
+  ++relearn_count_;
+  last_disturbed_s_ = -std::numeric_limits<double>::infinity();
+  disturbed_level_ = 0.0;
+}
+
+void RlsCalibrator::Publish(double time_s) noexcept {
+  const double field_squared = primary_.FieldSquared(r0_uT_);
+  const bool plausible = Plausible(field_squared) && primary_.accepted >= kMinSamplesToAdopt;
+  CalibrationState base = CalibrationState::kUncalibrated;
+  if (plausible) {
+    Eigen::Vector3d sigma;
+    const double sigma_max = OffsetSigmaMax(primary_, &sigma);
+    estimate_.offset_uT = primary_.Offset();
+    estimate_.field_uT = std::sqrt(field_squared);
+    estimate_.offset_sigma_uT = sigma;
+    estimate_.residual_rms_uT = ResidualRms(primary_);
+    published_ = true;
+    const bool was_calibrated = estimate_.state == CalibrationState::kCalibrated ||
+                                estimate_.state == CalibrationState::kDisturbed;
+    if (sigma_max <= options_.calibrated_sigma_uT ||
+        (was_calibrated && sigma_max <= 2.0 * options_.calibrated_sigma_uT)) {
+      base = CalibrationState::kCalibrated;
+      locked_ = true;
+    } else {
+      base = CalibrationState::kConverging;
+    }
+    const double gate = std::max(options_.disturbance_gate_uT, 3.0 * estimate_.residual_rms_uT);
+    const double s = sigma_max / options_.calibrated_sigma_uT;
+    const double q = estimate_.residual_rms_uT / gate;
+    estimate_.confidence =
+        std::clamp((1.0 / (1.0 + s * s)) * (1.0 / (1.0 + q * q)) * (1.0 - disturbed_level_),
+                   0.0, 1.0);
+  } else if (published_) {
+    base = CalibrationState::kConverging;
+    estimate_.confidence = std::min(estimate_.confidence, 0.25);
+  } else {
+    estimate_.confidence = 0.0;
+  }
+  if (locked_ && published_ && time_s - last_disturbed_s_ < options_.disturbed_hold_s) {
+    base = CalibrationState::kDisturbed;
+  }
+  estimate_.state = base;
+}
+
+SampleVerdict RlsCalibrator::AddSample(double time_s,
+                                       const Eigen::Vector3d& mag_device_uT) noexcept {
+  SampleVerdict verdict;
+  if (!mag_device_uT.allFinite() || !std::isfinite(time_s) ||
+      mag_device_uT.squaredNorm() > kMaxPlausibleMagnitudeUt * kMaxPlausibleMagnitudeUt) {
+    ++estimate_.rejected_samples;
+    return verdict;
+  }
+  if (!have_time_ || time_s > now_s_) now_s_ = time_s;
+  have_time_ = true;
+  const double now = now_s_;
+
+  const double residual = Residual(primary_, mag_device_uT);
+  verdict.residual_uT = residual;
+  const double rms = ResidualRms(primary_);
+  const double gate = std::max(options_.disturbance_gate_uT, 3.0 * rms);
+  const bool disturbed = locked_ && std::abs(residual) > gate;
+  disturbed_level_ = (1.0 - kDisturbedLambda) * disturbed_level_ +
+                     (disturbed ? kDisturbedLambda : 0.0);
+
+  if (disturbed) {
+    verdict.disturbed = true;
+    last_disturbed_s_ = now;
+    ++estimate_.rejected_samples;
+    if (!challenger_active_) {
+      const double f2 = primary_.FieldSquared(r0_uT_);
+      InitFilter(&challenger_, primary_.Offset(), f2 > 0.0 ? std::sqrt(f2) : r0_uT_);
+      challenger_active_ = true;
+      challenger_start_s_ = now;
+      primary_rejected_fraction_ = 1.0;
+    }
+  }
+  if (challenger_active_) {
+    primary_rejected_fraction_ = (1.0 - kDisturbedLambda) * primary_rejected_fraction_ +
+                                 (disturbed ? kDisturbedLambda : 0.0);
+    const uint64_t before = relearn_count_;
+    FeedChallenger(now, mag_device_uT);
+    if (relearn_count_ != before) {
+      verdict.accepted = true;
+      verdict.disturbed = false;
+      Publish(now);
+      return verdict;
+    }
+    if (challenger_active_ && now - last_disturbed_s_ > 2.0 * options_.relearn_after_s) {
+      challenger_active_ = false;
+    }
+  }
+
+  if (!disturbed) {
+    const double spacing = options_.min_sample_spacing_uT;
+    if (primary_.has_last_accepted &&
+        (mag_device_uT - primary_.last_accepted_uT).squaredNorm() < spacing * spacing) {
+      ++estimate_.skipped_samples;
+    } else {
+      double weight = 1.0;
+      if (locked_ && std::abs(residual) > 0.5 * gate) weight = 0.5 * gate / std::abs(residual);
+      AddResidual(residual, 2.0 * options_.disturbance_gate_uT, &primary_.residual_ms_uT2,
+                  &primary_.residual_weight);
+      Update(&primary_, mag_device_uT, weight);
+      ++estimate_.accepted_samples;
+      verdict.accepted = true;
+    }
+  }
+  Publish(now);
+  return verdict;
+}
+
+CalibrationSnapshot RlsCalibrator::Snapshot() const noexcept {
+  CalibrationSnapshot snapshot;
+  snapshot.mode = CalibratorMode::kRls;
+  snapshot.accepted_samples = estimate_.accepted_samples;
+  snapshot.rejected_samples = estimate_.rejected_samples;
+  snapshot.residual_rms_uT = estimate_.residual_rms_uT;
+  snapshot.confidence = estimate_.confidence;
+  snapshot.state = estimate_.state;
+  const double field_squared = primary_.FieldSquared(r0_uT_);
+  if (published_ && Plausible(field_squared)) {
+    Filter centred = primary_;
+    Recentre(&centred);
+    snapshot.offset_uT = centred.reference_uT;
+    snapshot.field_uT = std::sqrt(centred.FieldSquared(r0_uT_));
+    snapshot.covariance = centred.P;
+  } else {
+    snapshot.offset_uT = estimate_.offset_uT;
+    snapshot.field_uT = estimate_.field_uT;
+    snapshot.covariance = Eigen::Matrix4d::Identity() * options_.initial_covariance;
+    snapshot.state = CalibrationState::kUncalibrated;
+    snapshot.confidence = 0.0;
+  }
+  return snapshot;
+}
+
+bool RlsCalibrator::Restore(const CalibrationSnapshot& snapshot, std::string* error) {
+  if (snapshot.mode != CalibratorMode::kRls)
+    return Fail(error, "calibration snapshot is for mode '" +
+                           std::string(ToString(snapshot.mode)) + "', not 'rls'");
+  if (!snapshot.offset_uT.allFinite() ||
+      snapshot.offset_uT.norm() > kMaxPlausibleMagnitudeUt)
+    return Fail(error, "calibration snapshot offset is not finite or larger than " +
+                           Num(kMaxPlausibleMagnitudeUt) + " uT");
+  if (!(snapshot.field_uT >= options_.field_min_uT && snapshot.field_uT <= options_.field_max_uT))
+    return Fail(error, "calibration snapshot field " + Num(snapshot.field_uT) +
+                           " uT is outside the plausible range [" + Num(options_.field_min_uT) +
+                           ", " + Num(options_.field_max_uT) + "] uT");
+  if (!snapshot.covariance.allFinite())
+    return Fail(error, "calibration snapshot covariance is not finite");
+  const double asymmetry = (snapshot.covariance - snapshot.covariance.transpose()).norm();
+  if (asymmetry > 1e-9 * std::max(1.0, snapshot.covariance.norm()))
+    return Fail(error, "calibration snapshot covariance is not symmetric");
+  Eigen::LLT<Eigen::Matrix4d> llt(snapshot.covariance);
+  if (llt.info() != Eigen::Success)
+    return Fail(error, "calibration snapshot covariance is not positive definite");
+  if (!(snapshot.residual_rms_uT >= 0.0 && std::isfinite(snapshot.residual_rms_uT)))
+    return Fail(error, "calibration snapshot residual_rms_uT must be finite and >= 0");
+  if (!(snapshot.confidence >= 0.0 && snapshot.confidence <= 1.0))
+    return Fail(error, "calibration snapshot confidence must be in [0, 1]");
+  if (static_cast<unsigned>(snapshot.state) > static_cast<unsigned>(CalibrationState::kDisturbed))
+    return Fail(error, "calibration snapshot state " +
+                           std::to_string(static_cast<unsigned>(snapshot.state)) + " is unknown");
+  if (!snapshot.soft_iron_correction.isIdentity(1e-12))
+    return Fail(error, "calibration snapshot has a soft-iron correction; the RLS calibrator "
+                       "estimates none");
+
+  Reset();
+  InitFilter(&primary_, snapshot.offset_uT, snapshot.field_uT);
+  primary_.P = snapshot.covariance;
+  primary_.accepted = std::max<uint64_t>(snapshot.accepted_samples, kMinSamplesToAdopt);
+  primary_.residual_ms_uT2 = snapshot.residual_rms_uT * snapshot.residual_rms_uT;
+  primary_.residual_weight = 1.0;
+  estimate_.accepted_samples = snapshot.accepted_samples;
+  estimate_.rejected_samples = snapshot.rejected_samples;
+  if (snapshot.state == CalibrationState::kCalibrated ||
+      snapshot.state == CalibrationState::kDisturbed) {
+    estimate_.state = CalibrationState::kCalibrated;  // hysteresis starts from calibrated
+  }
+  Publish(0.0);
+  // Only a state that was calibrated and still is by its σ re-arms the gate.
+  locked_ = estimate_.state == CalibrationState::kCalibrated &&
+            (snapshot.state == CalibrationState::kCalibrated ||
+             snapshot.state == CalibrationState::kDisturbed);
+  if (!locked_ && estimate_.state == CalibrationState::kCalibrated)
+    estimate_.state = CalibrationState::kConverging;
+  return true;
+}
+
+}  // namespace compassd

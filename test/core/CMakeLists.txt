@@ -1,2 +1,8 @@
 # Unit tests of compassd_core, one file per piece.
 # (Owners add their compassd_add_test() calls below.)
+
+# --- calibrators (owner: calib) ---
+compassd_add_test(calibration_test SOURCES calibration_test.cc LIBS compassd_core)
+compassd_add_test(rls_calibrator_test SOURCES rls_calibrator_test.cc LIBS compassd_core)
+compassd_add_test(buffered_calibrator_test SOURCES buffered_calibrator_test.cc LIBS compassd_core)
+compassd_add_test(calibrator_allocation_test SOURCES calibrator_allocation_test.cc LIBS compassd_core)

@@ -1,0 +1,83 @@
+// Proves that AddSample() of both calibrators performs no heap allocation:
+// a counting global operator new (this test binary only) counts every
+// allocation while samples are fed, including through disturbance gating,
+// re-learning and the buffered fits.
+#include <atomic>
+#include <cstdlib>
+#include <new>
+
+#include <gtest/gtest.h>
+
+#include "calibration_test_util.h"
+#include "compassd/buffered_calibrator.h"
+#include "compassd/rls_calibrator.h"
+
+namespace {
+std::atomic<long> g_allocations{0};
+}  // namespace
+
+void* operator new(std::size_t size) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t size) { return ::operator new(size); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+
+namespace compassd {
+namespace {
+
+using testing::Stream;
+using testing::TumbleOrientation;
+
+// Every path of AddSample: converging, calibrated, skipped (rest),
+// disturbed (coil), re-learning after an offset step.
+template <typename Cal>
+long AllocationsWhileFeeding(Cal* cal) {
+  Stream s;
+  s.offset_uT = Eigen::Vector3d(100.0, -50.0, 200.0);
+  s.noise_uT = 0.4;
+  // Precompute the samples so only AddSample runs while counting.
+  constexpr int kSamples = 4000;
+  static Eigen::Vector3d samples[kSamples];
+  for (int i = 0; i < kSamples; ++i) {
+    const double t = 0.01 * i;
+    if (i == 1500) s.field_world_uT.setZero();                  // coil
+    if (i == 1800) s.field_world_uT = testing::EarthFieldWorld();
+    if (i == 2200) s.offset_uT.x() += 60.0;                     // step
+    samples[i] = s.Sample(i >= 1500 && i < 1800 ? Eigen::Matrix3d::Identity()
+                                                 : TumbleOrientation(t, 4.0));
+  }
+  samples[100].x() = std::numeric_limits<double>::quiet_NaN();
+  const long before = g_allocations.load();
+  for (int i = 0; i < kSamples; ++i) cal->AddSample(0.01 * i, samples[i]);
+  return g_allocations.load() - before;
+}
+
+TEST(CalibratorAllocationTest, CounterWorks) {
+  const long before = g_allocations.load();
+  auto* p = new int(3);
+  delete p;
+  EXPECT_EQ(g_allocations.load() - before, 1);
+}
+
+TEST(CalibratorAllocationTest, RlsAddSampleAllocatesNothing) {
+  RlsCalibrator cal({});
+  EXPECT_EQ(AllocationsWhileFeeding(&cal), 0);
+  EXPECT_EQ(cal.relearn_count(), 1u);  // the re-learning path ran too
+  EXPECT_GT(cal.estimate().rejected_samples, 100u);
+}
+
+TEST(CalibratorAllocationTest, BufferedAddSampleAllocatesNothing) {
+  BufferedCalibratorOptions options;
+  options.buffer_size = 300;
+  BufferedCalibrator cal(options);
+  EXPECT_EQ(AllocationsWhileFeeding(&cal), 0);
+  EXPECT_GT(cal.cost().fits, 10u);
+}
+
+}  // namespace
+}  // namespace compassd
