@@ -36,10 +36,6 @@ std::string Describe(const IioDeviceInfo& device) {
 }  // namespace
 
 std::string IioSourceOptions::Validate() const {
-  if (magnetometer.empty()) {
-    return "[sensor.iio] magnetometer is empty; set it to the magnetometer's IIO name (e.g. "
-           "\"hmc5883l\"), label or iio:deviceN path";
-  }
   if (!(sampling_frequency_hz >= 0.0) || !std::isfinite(sampling_frequency_hz)) {
     return "[sensor.iio] sampling_frequency_hz must be >= 0 (0 keeps the device's rate)";
   }
@@ -55,15 +51,6 @@ std::string IioSourceOptions::Validate() const {
   }
   if (sysfs_root.empty() || dev_root.empty() || configfs_root.empty()) {
     return "[sensor.iio] sysfs_root, dev_root and configfs_root must not be empty";
-  }
-  for (const auto* matrix : {&R_device_mag, &R_device_accel}) {
-    if (!matrix->has_value()) continue;
-    const Eigen::Matrix3d& R = **matrix;
-    if (!R.allFinite() ||
-        ((R * R.transpose() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-2)) {
-      return std::string("[frames] ") + (matrix == &R_device_mag ? "magnetometer" : "accelerometer") +
-             " mount matrix is not a rotation (rows must be orthogonal unit vectors)";
-    }
   }
   return {};
 }
@@ -157,20 +144,14 @@ bool IioSource::OpenLocked(std::string* error) {
   notes_.clear();
   nominal_rate_hz_ = 0.0;
   IioDeviceInfo mag_device;
-  if (!FindIioDevice(options_.sysfs_root, options_.magnetometer, "magnetometer",
+  if (!FindIioDevice(options_.sysfs_root, options_.magnetometer, "magn", "magnetometer",
                      "[sensor.iio] magnetometer", &mag_device, error)) {
     return false;
   }
   IioDeviceInfo accel_device = mag_device;
-  if (options_.accelerometer.empty()) {
-    if (!IioHasVectorChannel(mag_device.dir, "accel")) {
-      *error = "IIO device " + mag_device.dir + " ('" + mag_device.name +
-               "') has no accelerometer channels (in_accel_x_raw); set [sensor.iio] "
-               "accelerometer to the accelerometer's name, label or iio:deviceN path";
-      return false;
-    }
-  } else if (!FindIioDevice(options_.sysfs_root, options_.accelerometer, "accelerometer",
-                            "[sensor.iio] accelerometer", &accel_device, error)) {
+  if (!(options_.accelerometer.empty() && IioHasVectorChannel(mag_device.dir, "accel")) &&
+      !FindIioDevice(options_.sysfs_root, options_.accelerometer, "accel", "accelerometer",
+                     "[sensor.iio] accelerometer", &accel_device, error)) {
     return false;
   }
   const bool same_device = RealPathOr(mag_device.dir) == RealPathOr(accel_device.dir);
@@ -186,20 +167,18 @@ bool IioSource::OpenLocked(std::string* error) {
   notes_.push_back("accelerometer " + accel_device.dir + " '" + accel_device.name +
                    "', scale from " + accel_.scale_source);
 
-  // Mount matrices: [frames] override, else the device's, else identity.
+  // Kernel mount matrices (identity when absent or not wanted).
   struct MatrixJob {
-    const std::optional<Eigen::Matrix3d>* override_matrix;
     const IioDeviceInfo* device;
     const char* type;
     Eigen::Matrix3d* out;
   };
-  for (const MatrixJob& job : {MatrixJob{&options_.R_device_mag, &mag_device, "magn", &R_device_mag_},
-                               MatrixJob{&options_.R_device_accel, &accel_device, "accel",
-                                         &R_device_accel_}}) {
-    if (job.override_matrix->has_value()) {
-      *job.out = **job.override_matrix;
-      notes_.push_back(std::string(job.type) + " mount matrix from [frames]: " +
-                       FormatIioMountMatrix(*job.out));
+  for (const MatrixJob& job : {MatrixJob{&mag_device, "magn", &R_device_mag_},
+                               MatrixJob{&accel_device, "accel", &R_device_accel_}}) {
+    if (!options_.use_kernel_mount_matrix) {
+      *job.out = Eigen::Matrix3d::Identity();
+      notes_.push_back(std::string(job.type) +
+                       " kernel mount matrix ignored ([frames] use_kernel_mount_matrix = false)");
       continue;
     }
     std::string attribute;
@@ -214,7 +193,7 @@ bool IioSource::OpenLocked(std::string* error) {
   }
 
   accel_in_scan_ = false;
-  if (options_.mode == IioMode::kPolled) {
+  if (options_.mode == IioReadMode::kPolled) {
     if (!mag_reader_.Open(mag_, error) || !accel_reader_.Open(accel_, error)) return false;
   } else {
     IioBufferOptions buffer_options;
@@ -276,16 +255,16 @@ void IioSource::Close() noexcept {
 }
 
 int IioSource::event_fd() const noexcept {
-  return open_ && options_.mode == IioMode::kBuffered ? buffer_.fd() : -1;
+  return open_ && options_.mode == IioReadMode::kBuffered ? buffer_.fd() : -1;
 }
 
 short IioSource::event_mask() const noexcept {
-  return options_.mode == IioMode::kBuffered ? POLLIN : 0;
+  return options_.mode == IioReadMode::kBuffered ? POLLIN : 0;
 }
 
 ReadResult IioSource::Read(ImuSample* sample) noexcept {
   if (!open_) return {ReadStatus::kError, EBADF, "IIO source is not open"};
-  return options_.mode == IioMode::kPolled ? ReadPolled(sample) : ReadBuffered(sample);
+  return options_.mode == IioReadMode::kPolled ? ReadPolled(sample) : ReadBuffered(sample);
 }
 
 ReadResult IioSource::ReadPolled(ImuSample* sample) noexcept {

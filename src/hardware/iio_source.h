@@ -3,19 +3,22 @@
 //
 // Devices: `magnetometer` and `accelerometer` select devices under
 // sysfs_root by label, name, "iio:deviceN" or absolute path
-// (FindIioDevice). An empty `accelerometer` means the magnetometer device
-// also carries the accelerometer channels (combo chips such as FXOS8700,
-// LSM303 in one device). Open() re-runs the search every time, so after a
+// (FindIioDevice); "" picks the first device with in_magn_x_raw /
+// in_accel_x_raw, and an empty `accelerometer` prefers the magnetometer
+// device itself when it carries accelerometer channels (combo chips). Open() re-runs the search every time, so after a
 // driver re-bind (the device may come back as iio:device7) the daemon's
 // Close()/Open() recovery finds it again.
 //
 // Values: per axis  v_sensor = (raw + offset) × scale  (IioVectorChannel),
 // magnetometer Gauss → µT (×100), accelerometer m/s² as is; then
-//   mag_device_uT     = R_device_mag   · v_sensor_mag
-//   accel_device_mps2 = R_device_accel · v_sensor_accel
-// where R_device_* is the option override (from [frames]) or the device's
-// mount matrix (iio_mount_matrix.h: the ABI's direction, v_board = M·v_chip)
-// or the identity.
+//   mag_device_uT     = M_kernel_mag   · v_sensor_mag
+//   accel_device_mps2 = M_kernel_accel · v_sensor_accel
+// where M_kernel_* is the device's mount matrix (iio_mount_matrix.h: the
+// ABI's direction, v_board = M·v_chip), or the identity when the device has
+// none or use_kernel_mount_matrix is false. The [frames] matrices of the
+// config (M_config) are applied by the daemon on top, for every source
+// (v_device = M_config · M_kernel · v_sensor, see config.h), so this source
+// never applies them itself.
 //
 // Modes:
 //   kPolled    Read() pread()s the in_*_raw attributes (kept open) and stamps
@@ -66,12 +69,12 @@
 
 namespace compassd {
 
-enum class IioMode { kPolled, kBuffered };
+enum class IioReadMode { kPolled, kBuffered };
 
 struct IioSourceOptions {
-  std::string magnetometer;   // label, name, "iio:deviceN" or path (required)
-  std::string accelerometer;  // same; empty = the magnetometer device
-  IioMode mode = IioMode::kPolled;
+  std::string magnetometer;   // label, name, "iio:deviceN" or path; "" = first with in_magn_x_raw
+  std::string accelerometer;  // same; "" = the magnetometer device if a combo, else first with in_accel_x_raw
+  IioReadMode mode = IioReadMode::kPolled;
   // Wanted sample rate; the nearest value of *_sampling_frequency_available
   // is written (and reported). 0 = leave the device's rate alone.
   double sampling_frequency_hz = 0.0;
@@ -86,9 +89,9 @@ struct IioSourceOptions {
   std::string sysfs_root = kIioDefaultSysfsRoot;
   std::string dev_root = kIioDefaultDevRoot;
   std::string configfs_root = kIioDefaultConfigfsRoot;
-  // [frames] overrides of the devices' mount matrices (v_device = R · v_sensor).
-  std::optional<Eigen::Matrix3d> R_device_mag;
-  std::optional<Eigen::Matrix3d> R_device_accel;
+  // [frames] use_kernel_mount_matrix: false ignores the devices' mount
+  // matrices (the config's own matrix then stands for the whole mounting).
+  bool use_kernel_mount_matrix = true;
   // Receives one line per choice Open() made (devices, scale files, mount
   // matrix, chosen sampling frequency, trigger). Called outside the loop.
   std::function<void(const std::string&)> log;
@@ -113,7 +116,7 @@ class IioSource final : public SensorSource {
 
   // What the last Open() chose (same lines as passed to options.log).
   const std::vector<std::string>& notes() const noexcept { return notes_; }
-  // Effective matrices (override, mount matrix or identity).
+  // Effective kernel mount matrices (identity when none or not used).
   const Eigen::Matrix3d& R_device_mag() const noexcept { return R_device_mag_; }
   const Eigen::Matrix3d& R_device_accel() const noexcept { return R_device_accel_; }
 

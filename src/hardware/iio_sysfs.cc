@@ -176,11 +176,21 @@ std::string DescribeIioDevices(const std::vector<IioDeviceInfo>& devices) {
 }
 
 bool FindIioDevice(const std::string& sysfs_root, const std::string& selector,
-                   std::string_view role, std::string_view config_key, IioDeviceInfo* device,
-                   std::string* error) {
+                   std::string_view channel_type, std::string_view role,
+                   std::string_view config_key, IioDeviceInfo* device, std::string* error) {
   if (selector.empty()) {
-    *error = "no IIO " + std::string(role) + " configured; set " + std::string(config_key) +
-             " to the device's name, label or iio:deviceN path";
+    std::vector<IioDeviceInfo> devices;
+    if (!ListIioDevices(sysfs_root, &devices, error)) return false;
+    const std::string raw = "/in_" + std::string(channel_type) + "_x_raw";
+    for (const IioDeviceInfo& candidate : devices) {
+      if (IioPathExists(candidate.dir + raw)) {
+        *device = candidate;
+        return true;
+      }
+    }
+    *error = "no IIO " + std::string(role) + " (a device with " + raw.substr(1) + ") under " +
+             sysfs_root + " (found: " + DescribeIioDevices(devices) + "); set " +
+             std::string(config_key) + " or load the driver";
     return false;
   }
   // An explicit path or directory name.

@@ -71,6 +71,9 @@ bool ListIioDevices(const std::string& sysfs_root, std::vector<IioDeviceInfo>* d
 std::string DescribeIioDevices(const std::vector<IioDeviceInfo>& devices);
 
 // Finds a device by `selector`:
+//   * "" : the first device (lowest N) with in_<channel_type>_x_raw — for
+//     boards with one magnetometer; ambiguity is not an error here because the
+//     identity (path + chip) persisted with the calibration catches a swap;
 //   * an absolute path ("/sys/bus/iio/devices/iio:device3") or a directory
 //     name "iio:deviceN" (relative to sysfs_root): that device;
 //   * otherwise a `label` or `name` attribute value (label wins; two devices
@@ -81,8 +84,8 @@ std::string DescribeIioDevices(const std::vector<IioDeviceInfo>& devices);
 //   no IIO device named 'hmc5883l' under /sys/bus/iio/devices (found:
 //   iio:device0 'mxc4005'); check [sensor.iio] magnetometer or load the driver
 bool FindIioDevice(const std::string& sysfs_root, const std::string& selector,
-                   std::string_view role, std::string_view config_key, IioDeviceInfo* device,
-                   std::string* error);
+                   std::string_view channel_type, std::string_view role,
+                   std::string_view config_key, IioDeviceInfo* device, std::string* error);
 
 // Parses a `*_available` list: space-separated numbers ("0.75 1.5 3 7.5")
 // or an IIO range "[min step max]". Ranges are expanded only as needed by
