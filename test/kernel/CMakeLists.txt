@@ -44,3 +44,4 @@ endfunction()
 # Infrastructure: no compassd needed.
 compassd_add_vm_test(boot_smoke)
 compassd_add_vm_test(iio_driver_probe)
+compassd_add_vm_test(gpio_sim_edge)

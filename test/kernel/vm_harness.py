@@ -189,6 +189,7 @@ class Initramfs:
                 os.symlink("/bin/busybox", link)
 
     def add_modules(self, kernel, names):
+        self.kernel_moddir = kernel.moddir
         if not names:
             return
         modroot = f"/lib/modules/{kernel.release}"
@@ -206,12 +207,19 @@ class Initramfs:
         self.depmod(kernel.release)
 
     def add_extra_module(self, kernel, ko):
+        self.kernel_moddir = kernel.moddir
         self.add_file(ko, f"/lib/modules/{kernel.release}/extra/"
                       f"{os.path.basename(ko)}", 0o644)
         self.depmod(kernel.release)
 
     def depmod(self, release):
-        # busybox modprobe needs only modules.dep (names resolve through it).
+        # busybox modprobe reads modules.dep (names resolve through it);
+        # modules.builtin lets it treat built-in drivers as present.
+        moddir = self.dest(f"/lib/modules/{release}/x")[:-2]
+        for f in ("modules.order", "modules.builtin", "modules.builtin.modinfo"):
+            src = os.path.join(self.kernel_moddir, f)
+            if os.path.exists(src) and not os.path.exists(os.path.join(moddir, f)):
+                shutil.copyfile(src, os.path.join(moddir, f))
         subprocess.run(["depmod", "-b", self.root, release], check=True)
 
     def write(self, path):
@@ -297,6 +305,17 @@ def build_gpio_sim(kernel, work_root):
                    if not os.path.exists(os.path.join(src_dir, v))]
         if missing:
             raise SystemExit(f"vm-harness: {source} lacks {missing}")
+        # Out of tree, irq_sim.c cannot reach irq_to_desc() (not exported):
+        # generic_handle_irq_safe() runs the same handle_simple_irq flow
+        # handler through an exported entry point.
+        irq_sim = os.path.join(src_dir, "irq_sim.c")
+        text = open(irq_sim).read()
+        patched = text.replace("handle_simple_irq(irq_to_desc(irqnum));",
+                               "generic_handle_irq_safe(irqnum);")
+        if patched == text and "irq_to_desc(" in text:
+            raise SystemExit(f"vm-harness: {source}: irq_sim.c changed, "
+                             "adapt the irq_to_desc() substitution")
+        open(irq_sim, "w").write(patched)
         # irq_sim.c is built into the module: Debian's kernel has no
         # CONFIG_IRQ_SIM, so irq_domain_create_sim() is not exported.
         with open(os.path.join(src_dir, "Kbuild"), "w") as f:

@@ -76,3 +76,23 @@ expect_eq() {
   [ "$2" = "$3" ] || fail "$1: expected '$2', got '$3'"
   note "ok: $1 = $3"
 }
+
+# gpiosim_setup LINES [LABEL] — creates and enables one gpio-sim chip (one
+# bank of LINES lines) through configfs; sets GPIOSIM_CHIP (gpiochipN, the
+# /dev name libgpiod opens) and GPIOSIM_SYSFS (the dir holding sim_gpioK/pull).
+gpiosim_setup() {
+  modprobe gpio-sim || fail "modprobe gpio-sim (out-of-tree build)"
+  _cfg=/sys/kernel/config/gpio-sim/compassd
+  mkdir "$_cfg" && mkdir "$_cfg/bank0" || fail "mkdir $_cfg/bank0 (configfs mounted?)"
+  echo "$1" > "$_cfg/bank0/num_lines"
+  [ -n "$2" ] && echo "$2" > "$_cfg/bank0/label"
+  echo 1 > "$_cfg/live" || fail "gpio-sim: enabling $_cfg failed"
+  GPIOSIM_CHIP=$(cat "$_cfg/bank0/chip_name")
+  GPIOSIM_SYSFS=/sys/devices/platform/$(cat "$_cfg/dev_name")/$GPIOSIM_CHIP
+  wait_until 5 test -c "/dev/$GPIOSIM_CHIP" || fail "/dev/$GPIOSIM_CHIP missing"
+  note "gpio-sim: $GPIOSIM_CHIP with $1 lines ($GPIOSIM_SYSFS)"
+}
+# gpiosim_pull LINE up|down — drives the simulated line's input level.
+gpiosim_pull() {
+  echo "pull-$2" > "$GPIOSIM_SYSFS/sim_gpio$1/pull" || fail "gpio-sim pull $1 $2"
+}
