@@ -145,7 +145,7 @@ namespace compassd {
 // the [calibration.rls] table (see config/compassd.toml).
 struct RlsCalibratorOptions {
   double forgetting_factor = 0.995;       // ρ in (0, 1]
-  double initial_covariance = 1.0e4;      // α: P0 = α·I, µT² (centred, scaled form)
+  double initial_covariance = 1.0e6;      // α: P0 = α·I, µT² (centred, scaled form): σ 1000 µT
   Eigen::Vector3d initial_offset_uT = Eigen::Vector3d::Zero();
   double initial_field_uT = 45.0;         // initial R, also the scale R0; in [field_min, field_max]
   double field_min_uT = 22.0;             // plausible range of R (Earth's field)
@@ -229,6 +229,7 @@ class RlsCalibrator final : public Calibrator {
   bool published_ = false;    // a plausible estimate has been published
   bool have_time_ = false;
   double now_s_ = 0.0;
+  Eigen::Vector3d lowpass_uT_ = Eigen::Vector3d::Zero();  // novelty gate input
   double last_disturbed_s_ = -1e300;
   double disturbed_level_ = 0.0;  // EWMA of the disturbed indicator
   uint64_t relearn_count_ = 0;

@@ -18,6 +18,8 @@ namespace {
 constexpr double kResidualLambda = 1.0 / 32.0;
 // EWMA factor of the disturbed indicator and of the primary's rejection rate.
 constexpr double kDisturbedLambda = 1.0 / 32.0;
+// Low-pass factor of the novelty gate's sample: noise σ × 0.38, lag 3 samples.
+constexpr double kNoveltyLowpass = 0.25;
 // Floor of the residual RMS used for σ (no sensor is noise-free).
 constexpr double kResidualFloorUt = 0.1;
 
@@ -144,7 +146,7 @@ void RlsCalibrator::Update(Filter* filter, const Eigen::Vector3d& m,
   filter->theta += (weight * e / denominator) * pz;
   filter->P -= (w / denominator) * (pz * pz.transpose());
   filter->P = 0.5 * (filter->P + filter->P.transpose()).eval();
-  filter->last_accepted_uT = m;
+  filter->last_accepted_uT = lowpass_uT_;
   filter->has_last_accepted = true;
   ++filter->accepted;
   if (filter->theta.head<3>().squaredNorm() > 0.0625 * r0_uT_ * r0_uT_) Recentre(filter);
@@ -187,7 +189,7 @@ void AddResidual(double residual_uT, double cap_uT, double* ms, double* weight) 
 void RlsCalibrator::FeedChallenger(double time_s, const Eigen::Vector3d& m) noexcept {
   Filter& ch = challenger_;
   if (ch.has_last_accepted &&
-      (m - ch.last_accepted_uT).squaredNorm() <
+      (lowpass_uT_ - ch.last_accepted_uT).squaredNorm() <
           options_.min_sample_spacing_uT * options_.min_sample_spacing_uT) {
     return;
   }
@@ -265,8 +267,12 @@ SampleVerdict RlsCalibrator::AddSample(double time_s,
     return verdict;
   }
   if (!have_time_ || time_s > now_s_) now_s_ = time_s;
-  have_time_ = true;
   const double now = now_s_;
+  // Low-passed sample for the novelty gate only (the estimators get the raw
+  // sample): noise excursions of a resting device must not look like motion.
+  if (!have_time_) lowpass_uT_ = mag_device_uT;
+  lowpass_uT_ += kNoveltyLowpass * (mag_device_uT - lowpass_uT_);
+  have_time_ = true;
 
   const double residual = Residual(primary_, mag_device_uT);
   verdict.residual_uT = residual;
@@ -307,7 +313,7 @@ SampleVerdict RlsCalibrator::AddSample(double time_s,
   if (!disturbed) {
     const double spacing = options_.min_sample_spacing_uT;
     if (primary_.has_last_accepted &&
-        (mag_device_uT - primary_.last_accepted_uT).squaredNorm() < spacing * spacing) {
+        (lowpass_uT_ - primary_.last_accepted_uT).squaredNorm() < spacing * spacing) {
       ++estimate_.skipped_samples;
     } else {
       double weight = 1.0;

@@ -68,7 +68,9 @@ TEST(BufferedCalibratorTest, FitCostIsAccountedPerFit) {
 
 TEST(BufferedCalibratorTest, ImplausibleFieldIsNeverAdopted) {
   for (double field : {15.0, 90.0}) {
-    BufferedCalibrator cal({});
+    BufferedCalibratorOptions options;
+    options.buffer_size = 50;  // a 15 µT sphere holds few samples 5 µT apart
+    BufferedCalibrator cal(options);
     Stream s;
     s.offset_uT = Eigen::Vector3d(50.0, -30.0, 70.0);
     s.field_world_uT = s.field_world_uT.normalized() * field;

@@ -58,9 +58,10 @@ long AllocationsWhileFeeding(Cal* cal) {
 }
 
 TEST(CalibratorAllocationTest, CounterWorks) {
+  static int* volatile sink = nullptr;
   const long before = g_allocations.load();
-  auto* p = new int(3);
-  delete p;
+  sink = new int(3);
+  delete sink;
   EXPECT_EQ(g_allocations.load() - before, 1);
 }
 
