@@ -71,6 +71,12 @@ class SensorSource {
   // Nominal sample rate in Hz, or 0 when the loop's configured rate rules.
   virtual double nominal_rate_hz() const noexcept { return 0.0; }
 
+  // True when Read() hands out samples as fast as it is called without
+  // waiting for real time (replay with pace = "fast"): the loop then runs
+  // back to back instead of sleeping, and waits for the publisher instead of
+  // dropping records.
+  virtual bool free_running() const noexcept { return false; }
+
   virtual const SensorIdentity& identity() const noexcept = 0;
 };
 

@@ -1,0 +1,43 @@
+# compassd (the executable) and compassd_daemon (everything but main, so the
+# tests can drive the loop and the persistence code directly).
+#   spsc_queue.h, latency_histogram.h   lock-free hand-off, jitter histogram
+#   realtime_loop.*                     the realtime loop
+#   persistence.*, crc32.*              the calibration state file
+#   sd_notify.*, log.*                  systemd notification, log lines
+#   daemon.*                            threads, signals, reload, shutdown
+add_library(compassd_daemon STATIC
+  crc32.cc
+  persistence.cc
+  realtime_loop.cc
+  sd_notify.cc
+  log.cc
+  daemon.cc
+)
+target_include_directories(compassd_daemon PUBLIC
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src>)
+target_link_libraries(compassd_daemon PUBLIC compassd_core compassd_config compassd_sources
+                      Threads::Threads)
+if(TARGET compassd_lcm AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/lcm_sink.cc
+   AND EXISTS ${PROJECT_SOURCE_DIR}/src/lcm/lcm_publisher.h)
+  target_sources(compassd_daemon PRIVATE lcm_sink.cc)
+  target_link_libraries(compassd_daemon PUBLIC compassd_lcm)
+  target_compile_definitions(compassd_daemon PRIVATE COMPASSD_HAVE_LCM=1)
+  message(STATUS "compassd: publishing over LCM")
+else()
+  message(STATUS "compassd: built without LCM (module lcm absent): telemetry not published")
+endif()
+
+add_executable(compassd main.cc)
+target_link_libraries(compassd PRIVATE compassd_daemon)
+target_compile_definitions(compassd PRIVATE
+  COMPASSD_VERSION_STRING="${PROJECT_VERSION}"
+  COMPASSD_DEFAULT_CONFIG="/etc/compassd/compassd.toml")
+install(TARGETS compassd RUNTIME DESTINATION ${CMAKE_INSTALL_SBINDIR})
+
+# The systemd unit, with the installed binary path substituted.
+set(COMPASSD_INSTALLED_BINARY ${CMAKE_INSTALL_FULL_SBINDIR}/compassd)
+set(COMPASSD_INSTALLED_CONFIG ${CMAKE_INSTALL_FULL_SYSCONFDIR}/compassd/compassd.toml)
+configure_file(${PROJECT_SOURCE_DIR}/systemd/compassd.service
+               ${CMAKE_CURRENT_BINARY_DIR}/compassd.service @ONLY)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/compassd.service
+        DESTINATION lib/systemd/system)

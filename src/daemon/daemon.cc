@@ -1,0 +1,709 @@
+#include "daemon/daemon.h"
+
+#include <poll.h>
+#include <pthread.h>
+#include <sched.h>
+#include <signal.h>
+#include <sys/mman.h>
+#include <sys/signalfd.h>
+#include <sys/stat.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdarg>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "compassd/calibrator_options.h"
+#include "config/config_loader.h"
+#include "daemon/log.h"
+#include "sources/sensor_factory.h"
+
+#ifdef COMPASSD_HAVE_LCM
+#include "daemon/lcm_sink.h"
+#include "lcm/command_listener.h"
+#else
+namespace compassd {
+class CommandListener {};  // no command channel without LCM
+}  // namespace compassd
+#endif
+
+namespace compassd {
+namespace {
+
+double MonotonicSeconds() { return 1e-6 * static_cast<double>(MonotonicMicros()); }
+
+std::string Format(const char* format, ...) __attribute__((format(printf, 1, 2)));
+std::string Format(const char* format, ...) {
+  char buffer[1024];
+  va_list args;
+  va_start(args, format);
+  std::vsnprintf(buffer, sizeof buffer, format, args);
+  va_end(args);
+  return buffer;
+}
+
+std::string StateName(CalibrationState state) {
+  static constexpr const char* kNames[] = {"uncalibrated", "converging", "calibrated", "disturbed"};
+  const auto i = static_cast<unsigned>(state);
+  return i < 4 ? kNames[i] : "unknown";
+}
+std::string ModeName(CalibratorMode mode) {
+  return mode == CalibratorMode::kRls ? "rls" : "buffered";
+}
+
+bool AnyKeyWithPrefix(const std::vector<std::string>& keys, const std::string& prefix) {
+  for (const auto& key : keys) {
+    if (key.compare(0, prefix.size(), prefix) == 0) return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+Daemon::Daemon(std::string config_path, const DaemonConfig& config)
+    : config_path_(std::move(config_path)), config_(config) {}
+
+Daemon::~Daemon() {
+  control_.stop = true;
+  if (loop_thread_.joinable()) loop_thread_.join();
+  StopMaintenance();
+  StopPublisher();
+}
+
+std::string Daemon::DeviceName() const {
+  std::string name = identity_.source;
+  if (!identity_.mag_device.empty() && identity_.mag_device != identity_.source) {
+    name += " " + identity_.mag_device;
+  }
+  if (!identity_.mag_chip.empty() && identity_.mag_chip != identity_.source) {
+    name += " (" + identity_.mag_chip + ")";
+  }
+  return name;
+}
+
+bool Daemon::Start(std::string* error) {
+  SetLogLevel(config_.log.level);
+  if (config_.realtime.lock_memory && ::mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
+    LogWarning(Format("[realtime] lock_memory: mlockall failed: %s; running without locked "
+                      "memory (grant LimitMEMLOCK=infinity in compassd.service, or "
+                      "CAP_IPC_LOCK)",
+                      std::strerror(errno)));
+  }
+
+  const std::string dir = ResolveStateDirectory(config_.persistence.state_directory);
+  struct stat st {};
+  if (::stat(dir.c_str(), &st) != 0 && ::mkdir(dir.c_str(), 0755) != 0) {
+    LogWarning(Format("state directory %s does not exist and cannot be created: %s; the "
+                      "calibration will not be saved (set [persistence] state_directory or "
+                      "StateDirectory= in compassd.service)",
+                      dir.c_str(), std::strerror(errno)));
+  }
+  state_path_ = dir + "/" + kStateFileName;
+  {
+    std::lock_guard<std::mutex> lock(policy_mutex_);
+    policy_ = SavePolicy(config_.persistence.min_offset_change_uT,
+                         config_.persistence.save_interval_s);
+  }
+
+  source_ = MakeSensorSource(config_.sensor, error);
+  if (!source_) return false;
+  calibrator_ = MakeCalibrator(config_.calibration);
+  if (!calibrator_) {
+    *error = "cannot build the calibrator for [calibration] mode " +
+             ModeName(config_.calibration.mode);
+    return false;
+  }
+
+  std::string open_error;
+  const bool opened = source_->Open(&open_error);
+  identity_ = source_->identity();
+  if (!opened) {
+    LogWarning("sensor " + DeviceName() + ": " + open_error +
+               "; retrying in the background, heading invalid until it opens");
+    control_.reopen_not_before_us = MonotonicMicros() + config_.sensor.faults.retry_initial_ms * 1000;
+    control_.source_state = static_cast<int>(SourceState::kReopenRequested);
+  } else {
+    LogInfo("sensor " + DeviceName() + " open");
+  }
+  LoadState();
+
+  outputs_ = std::make_unique<LoopOutputs>();
+  loop_ = std::make_unique<RealtimeLoop>(LoopSettingsFromConfig(config_), source_.get(),
+                                         calibrator_.get(), outputs_.get(), &control_);
+  StartPublisher();
+  StartMaintenance();
+  StartCommands();
+  StartLoop();
+  return true;
+}
+
+void Daemon::LoadState() {
+  restored_ = false;
+  LoadResult result = LoadCalibrationState(state_path_, identity_, calibrator_.get());
+  switch (result.outcome) {
+    case LoadOutcome::kNoFile:
+      LogInfo(result.message);
+      break;
+    case LoadOutcome::kRestored: {
+      restored_ = true;
+      const CalibrationSnapshot& s = result.state.snapshot;
+      LogInfo(Format("restored calibration from %s: mode %s, state %s, offset (%.3f, %.3f, "
+                     "%.3f) uT, field %.3f uT, confidence %.2f",
+                     state_path_.c_str(), ModeName(s.mode).c_str(), StateName(s.state).c_str(),
+                     s.offset_uT.x(), s.offset_uT.y(), s.offset_uT.z(), s.field_uT,
+                     s.confidence));
+      std::lock_guard<std::mutex> lock(policy_mutex_);
+      policy_.MarkSaved(calibrator_->Snapshot(), MonotonicSeconds());
+      break;
+    }
+    case LoadOutcome::kQuarantined:
+      LogWarning(result.message);
+      break;
+  }
+}
+
+void Daemon::SaveNow(const CalibrationSnapshot& snapshot, const char* why) {
+  std::string error;
+  if (SaveCalibrationState(state_path_, identity_, snapshot, &error)) {
+    {
+      std::lock_guard<std::mutex> lock(policy_mutex_);
+      policy_.MarkSaved(snapshot, MonotonicSeconds());
+    }
+    LogDebug(Format("saved calibration to %s (%s): offset (%.3f, %.3f, %.3f) uT, state %s",
+                    state_path_.c_str(), why, snapshot.offset_uT.x(), snapshot.offset_uT.y(),
+                    snapshot.offset_uT.z(), StateName(snapshot.state).c_str()));
+  } else {
+    LogWarning("cannot save the calibration: " + error);
+  }
+}
+
+std::unique_ptr<TelemetrySink> Daemon::MakeSink() {
+#ifdef COMPASSD_HAVE_LCM
+  std::string error;
+  auto sink = MakeLcmSink(config_.lcm, &error);
+  if (sink) return sink;
+  LogWarning("LCM publishing disabled: " + error);
+#endif
+  return std::make_unique<NullTelemetrySink>();
+}
+
+void Daemon::StartCommands() {
+#ifdef COMPASSD_HAVE_LCM
+  try {
+    commands_ = std::make_unique<CommandListener>(
+        config_.lcm.url, config_.lcm.command_channel,
+        [](const std::string& line) { LogInfo(line); },
+        [this](const DaemonCommand& command) {
+          switch (command.kind) {
+            case DaemonCommandKind::kReset:
+              control_.reset_requested = true;
+              break;
+            case DaemonCommandKind::kSave:
+              force_save_ = true;
+              control_.snapshot_requested = true;
+              break;
+            case DaemonCommandKind::kMode:
+              mode_request_ = static_cast<int>(command.mode);
+              break;
+          }
+        });
+    commands_->Start();
+  } catch (const std::exception& e) {
+    LogWarning(std::string("command channel disabled: ") + e.what());
+    commands_.reset();
+  }
+#endif
+}
+
+// ---- loop thread ----------------------------------------------------------
+
+void Daemon::StartLoop() {
+  control_.stop = false;
+  loop_thread_ = std::thread([this] { LoopThreadMain(); });
+}
+
+void Daemon::StopLoop() {
+  control_.stop = true;
+  if (loop_thread_.joinable()) loop_thread_.join();
+}
+
+void Daemon::LoopThreadMain() {
+  pthread_setname_np(pthread_self(), "compassd-loop");
+  // Set-up (before the loop proper, so logging is still allowed here).
+  if (config_.realtime.cpu_affinity >= 0) {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    CPU_SET(config_.realtime.cpu_affinity, &set);
+    const int rc = pthread_setaffinity_np(pthread_self(), sizeof set, &set);
+    if (rc != 0) {
+      LogWarning(Format("[realtime] cpu_affinity = %d: cannot pin the loop thread: %s (is that "
+                        "CPU online and allowed by CPUAffinity=?)",
+                        config_.realtime.cpu_affinity, std::strerror(rc)));
+    }
+  }
+  if (config_.realtime.sched_fifo_priority > 0) {
+    sched_param param{};
+    param.sched_priority = config_.realtime.sched_fifo_priority;
+    const int rc = pthread_setschedparam(pthread_self(), SCHED_FIFO, &param);
+    if (rc != 0) {
+      LogWarning(Format("[realtime] sched_fifo_priority = %d: cannot switch the loop thread to "
+                        "SCHED_FIFO: %s; running with normal scheduling (allow it with "
+                        "LimitRTPRIO=%d in compassd.service, CAP_SYS_NICE, or an rtprio limit "
+                        "in /etc/security/limits.conf)",
+                        param.sched_priority, std::strerror(rc), param.sched_priority));
+    } else {
+      LogInfo(Format("loop thread runs SCHED_FIFO priority %d", param.sched_priority));
+    }
+  }
+  loop_->Run();
+}
+
+// ---- publisher thread -------------------------------------------------------
+
+void Daemon::StartPublisher() {
+  sink_ = MakeSink();
+  publisher_stop_ = false;
+  publisher_thread_ = std::thread([this] { PublisherMain(); });
+}
+
+void Daemon::StopPublisher() {
+  if (!publisher_thread_.joinable()) return;
+  publisher_stop_ = true;
+  outputs_->publisher_wake.fetch_add(1);
+  outputs_->publisher_wake.notify_all();
+  publisher_thread_.join();
+}
+
+void Daemon::PublisherMain() {
+  pthread_setname_np(pthread_self(), "compassd-pub");
+  static bool first_heading_logged = false;  // once per process
+  const std::string device = DeviceName();
+  double last_cost_log_s = MonotonicSeconds();
+  double cost_sum_ns = 0.0;
+  int cost_periods = 0;
+  CalibrationState last_state = calibrator_->estimate().state;
+  HeadingRecord heading;
+  bool have_heading = false;
+  for (;;) {
+    const uint32_t seen = outputs_->publisher_wake.load(std::memory_order_acquire);
+    LoopEvent event;
+    while (outputs_->events.TryPop(&event)) {
+      switch (event.kind) {
+        case LoopEventKind::kFirstSample:
+          LogDebug("first sample from " + device);
+          break;
+        case LoopEventKind::kSensorFault:
+          LogWarning(Format("sensor %s: %s: %s; heading invalid, re-opening with backoff "
+                            "(%d ms doubling to %d ms); the calibration is kept",
+                            device.c_str(), event.what ? event.what : "read failed",
+                            event.errno_value ? std::strerror(event.errno_value) : "error",
+                            config_.sensor.faults.retry_initial_ms,
+                            config_.sensor.faults.retry_max_ms));
+          break;
+        case LoopEventKind::kSensorRecovered:
+          LogInfo(Format("sensor %s recovered after %llu failed reads", device.c_str(),
+                         static_cast<unsigned long long>(event.count)));
+          break;
+        case LoopEventKind::kSamplesRejected:
+          LogWarning(Format("sensor %s: rejecting samples: %s", device.c_str(),
+                            event.what ? event.what : "unusable"));
+          break;
+        case LoopEventKind::kRejectionEnded:
+          LogInfo(Format("sensor %s: good samples again after %llu rejected", device.c_str(),
+                         static_cast<unsigned long long>(event.count)));
+          break;
+        case LoopEventKind::kEventTimeout:
+          LogWarning(Format("sensor %s: no data-ready event within %d ms; polling on the timer "
+                            "until events resume (check the [sensor.data_ready] line and wiring)",
+                            device.c_str(), config_.sensor.data_ready.timeout_ms));
+          break;
+        case LoopEventKind::kEventsResumed:
+          LogInfo(Format("sensor %s: data-ready events resumed after %llu time-outs",
+                         device.c_str(), static_cast<unsigned long long>(event.count)));
+          break;
+        case LoopEventKind::kEndOfStream:
+          LogInfo(Format("sensor %s: %s after %llu samples", device.c_str(),
+                         event.what ? event.what : "end of stream",
+                         static_cast<unsigned long long>(event.count)));
+          break;
+        case LoopEventKind::kQueueOverflow:
+          LogWarning(Format("publisher too slow: heading records dropped (%llu so far)",
+                            static_cast<unsigned long long>(event.count)));
+          break;
+      }
+    }
+    HeadingRecord record;
+    while (outputs_->headings.TryPop(&record)) {
+      sink_->PublishHeading(record);
+      heading = record;
+      have_heading = true;
+      if (!first_heading_logged && record.sensor_ok) {
+        first_heading_logged = true;
+        const Eigen::Vector3d offset = record.raw.mag_device_uT - record.mag_cal_device_uT;
+        LogInfo(Format("first heading %.1f deg (%s), calibration %s, offset (%.3f, %.3f, %.3f) "
+                       "uT%s",
+                       record.heading.magnetic_heading_deg,
+                       record.heading.valid() ? "valid" : "invalid",
+                       StateName(record.calibration_state).c_str(), offset.x(), offset.y(),
+                       offset.z(), restored_ ? ", restored from the state file" : ""));
+      }
+    }
+    CalibrationRecord calibration;
+    while (outputs_->calibrations.TryPop(&calibration)) {
+      sink_->PublishCalibration(calibration);
+      if (calibration.estimate.state != last_state) {
+        const auto& e = calibration.estimate;
+        LogInfo(Format("calibration %s -> %s: offset (%.2f, %.2f, %.2f) uT, field %.2f uT, "
+                       "confidence %.2f",
+                       StateName(last_state).c_str(), StateName(e.state).c_str(),
+                       e.offset_uT.x(), e.offset_uT.y(), e.offset_uT.z(), e.field_uT,
+                       e.confidence));
+        last_state = e.state;
+      }
+      cost_sum_ns += calibration.update_ns_per_sample;
+      ++cost_periods;
+      const double now_s = MonotonicSeconds();
+      if (config_.log.cpu_cost_interval_s > 0 &&
+          now_s - last_cost_log_s >= config_.log.cpu_cost_interval_s) {
+        std::string line = Format("calibrator cpu cost (%s): %.0f ns per sample (mean of the "
+                                  "last %.0f s)",
+                                  ModeName(calibration.mode).c_str(),
+                                  cost_periods ? cost_sum_ns / cost_periods : 0.0,
+                                  now_s - last_cost_log_s);
+        if (calibration.mode == CalibratorMode::kBuffered) {
+          line += Format(", %llu fits, last fit %.0f us, mean fit %.0f us",
+                         static_cast<unsigned long long>(calibration.cost.fits),
+                         1e-3 * calibration.cost.last_fit_cpu_ns,
+                         calibration.cost.fits
+                             ? 1e-3 * calibration.cost.total_fit_cpu_ns /
+                                   static_cast<double>(calibration.cost.fits)
+                             : 0.0);
+        }
+        LogInfo(line);
+        last_cost_log_s = now_s;
+        cost_sum_ns = 0.0;
+        cost_periods = 0;
+      }
+    }
+    StatusRecord status;
+    while (outputs_->statuses.TryPop(&status)) {
+      sink_->PublishStatus(status);
+      std::string text;
+      if (!status.sensor_ok) {
+        text = "STATUS=sensor " + device + " failing; heading invalid";
+      } else if (have_heading && heading.heading.valid()) {
+        text = Format("STATUS=heading %.1f deg, calibration %s, %.0f Hz, jitter p99 %.0f us",
+                      heading.heading.magnetic_heading_deg,
+                      StateName(heading.calibration_state).c_str(), status.loop_rate_hz,
+                      status.loop_jitter_p99_us);
+      } else {
+        text = Format("STATUS=heading invalid, calibration %s, %.0f Hz",
+                      StateName(heading.calibration_state).c_str(), status.loop_rate_hz);
+      }
+      notifier_.Notify(text);
+    }
+    if (publisher_stop_.load(std::memory_order_acquire)) {
+      if (outputs_->headings.empty() && outputs_->events.empty()) break;
+      continue;
+    }
+    outputs_->publisher_wake.wait(seen, std::memory_order_acquire);
+  }
+}
+
+// ---- maintenance thread -------------------------------------------------------
+
+void Daemon::StartMaintenance() {
+  maintenance_stop_ = false;
+  maintenance_thread_ = std::thread([this] { MaintenanceMain(); });
+}
+
+void Daemon::StopMaintenance() {
+  maintenance_stop_ = true;
+  if (maintenance_thread_.joinable()) maintenance_thread_.join();
+}
+
+void Daemon::MaintenanceMain() {
+  pthread_setname_np(pthread_self(), "compassd-maint");
+  CalibrationSnapshot latest;
+  bool have_latest = false;
+  int open_failures = 0;
+  const timespec tick{0, 20'000'000};
+  while (!maintenance_stop_.load(std::memory_order_acquire)) {
+    CalibrationSnapshot snapshot;
+    while (outputs_->snapshots.TryPop(&snapshot)) {
+      latest = snapshot;
+      have_latest = true;
+    }
+    if (have_latest) {
+      bool save = force_save_.exchange(false);
+      const char* why = save ? "requested" : "changed";
+      if (!save) {
+        std::lock_guard<std::mutex> lock(policy_mutex_);
+        save = policy_.ShouldSave(latest, MonotonicSeconds());
+      }
+      if (save) {
+        SaveNow(latest, why);
+        have_latest = false;
+      }
+    }
+    if (control_.source_state.load(std::memory_order_acquire) ==
+            static_cast<int>(SourceState::kReopenRequested) &&
+        MonotonicMicros() >= control_.reopen_not_before_us.load()) {
+      std::lock_guard<std::mutex> lock(source_mutex_);
+      source_->Close();
+      std::string error;
+      if (source_->Open(&error)) {
+        if (open_failures > 0) {
+          LogInfo(Format("sensor %s re-opened after %d failed attempts", DeviceName().c_str(),
+                         open_failures));
+        }
+        open_failures = 0;
+        control_.source_state.store(static_cast<int>(SourceState::kOk),
+                                    std::memory_order_release);
+      } else {
+        if (open_failures == 0) LogWarning("sensor " + DeviceName() + ": " + error);
+        ++open_failures;
+        int64_t backoff_ms = config_.sensor.faults.retry_initial_ms;
+        for (int i = 0; i < open_failures && backoff_ms < config_.sensor.faults.retry_max_ms; ++i) {
+          backoff_ms *= 2;
+        }
+        if (backoff_ms > config_.sensor.faults.retry_max_ms) {
+          backoff_ms = config_.sensor.faults.retry_max_ms;
+        }
+        control_.reopen_not_before_us = MonotonicMicros() + backoff_ms * 1000;
+      }
+    }
+    clock_nanosleep(CLOCK_MONOTONIC, 0, &tick, nullptr);
+  }
+}
+
+// ---- control (main) thread -------------------------------------------------------
+
+int Daemon::Run() {
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGHUP);
+  // Blocked in every thread (inherited), delivered through the signalfd.
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  ::signal(SIGPIPE, SIG_IGN);
+  const int signal_fd = signalfd(-1, &signals, SFD_CLOEXEC | SFD_NONBLOCK);
+  if (signal_fd < 0) {
+    LogError(Format("signalfd: %s", std::strerror(errno)));
+    return 1;
+  }
+  std::string error;
+  if (!Start(&error)) {
+    LogError(error);
+    ::close(signal_fd);
+    return 1;
+  }
+  ControlLoop(signal_fd);
+  ::close(signal_fd);
+  Shutdown();
+  return 0;
+}
+
+void Daemon::ControlLoop(int signal_fd) {
+  bool ready_sent = false;
+  const uint64_t watchdog_usec = notifier_.watchdog_usec();
+  const int64_t pet_interval_us =
+      watchdog_usec > 0 ? static_cast<int64_t>(watchdog_usec / 2) : 0;
+  int64_t next_pet_us = MonotonicMicros();
+  uint64_t cycles_at_last_pet = control_.cycles.load();
+  bool stall_logged = false;
+  if (watchdog_usec > 0) {
+    LogInfo(Format("systemd watchdog: %.1f s; petting every %.1f s while the loop runs",
+                   1e-6 * static_cast<double>(watchdog_usec),
+                   1e-6 * static_cast<double>(pet_interval_us)));
+  }
+  for (;;) {
+    pollfd pfd{signal_fd, POLLIN, 0};
+    const int rc = ::poll(&pfd, 1, 20);
+    if (rc > 0) {
+      signalfd_siginfo info{};
+      bool terminate = false;
+      while (::read(signal_fd, &info, sizeof info) == static_cast<ssize_t>(sizeof info)) {
+        if (info.ssi_signo == SIGHUP) {
+          Reload();
+        } else {
+          LogInfo(Format("received %s: saving and exiting", strsignal(static_cast<int>(info.ssi_signo))));
+          terminate = true;
+        }
+      }
+      if (terminate) return;
+    }
+    if (control_.end_of_stream.load(std::memory_order_acquire)) return;
+    const int mode = mode_request_.exchange(-1);
+    if (mode >= 0) SwitchMode(static_cast<CalibratorMode>(mode));
+    if (!ready_sent && control_.samples.load(std::memory_order_acquire) > 0) {
+      ready_sent = true;
+      notifier_.Notify("READY=1\nSTATUS=running");
+      LogInfo("ready: first sample processed");
+    }
+    if (pet_interval_us > 0 && MonotonicMicros() >= next_pet_us) {
+      const uint64_t cycles = control_.cycles.load(std::memory_order_acquire);
+      if (cycles != cycles_at_last_pet) {
+        notifier_.Notify("WATCHDOG=1");
+        cycles_at_last_pet = cycles;
+        next_pet_us = MonotonicMicros() + pet_interval_us;
+        stall_logged = false;
+      } else if (!stall_logged) {
+        stall_logged = true;
+        LogError("the realtime loop made no progress for " +
+                 Format("%.1f s", 1e-6 * static_cast<double>(pet_interval_us)) +
+                 " (sensor " + DeviceName() + " read blocked?); not petting the watchdog");
+      }
+    }
+  }
+}
+
+void Daemon::SwitchMode(CalibratorMode mode) {
+  if (mode == calibrator_->mode()) return;
+  StopLoop();
+  CalibratorOptions options = config_.calibration;
+  options.mode = mode;
+  calibrator_ = MakeCalibrator(options);
+  config_.calibration.mode = mode;
+  loop_->Reconfigure(LoopSettingsFromConfig(config_), source_.get(), calibrator_.get());
+  LogInfo("calibrator switched to " + ModeName(mode) + " by command; starting a fresh calibration");
+  StartLoop();
+}
+
+void Daemon::Reload() {
+  notifier_.Notify("RELOADING=1");
+  DaemonConfig fresh;
+  std::string error;
+  if (!LoadConfigFile(config_path_, &fresh, &error)) {
+    LogError("reload: " + config_path_ + " is invalid; keeping the running configuration:");
+    std::size_t pos = 0;
+    while (pos < error.size()) {
+      const std::size_t nl = error.find('\n', pos);
+      const std::string line = error.substr(pos, nl == std::string::npos ? nl : nl - pos);
+      if (!line.empty()) LogError("  " + line);
+      if (nl == std::string::npos) break;
+      pos = nl + 1;
+    }
+    notifier_.Notify("READY=1");
+    return;
+  }
+  const std::vector<std::string> changed = ChangedKeys(config_, fresh);
+  if (changed.empty()) {
+    LogInfo("reload: " + config_path_ + " unchanged");
+    notifier_.Notify("READY=1");
+    return;
+  }
+  for (const auto& line : changed) LogInfo("reload: " + line);
+  const bool sensor_changed = AnyKeyWithPrefix(changed, "sensor.");
+  const bool calibration_changed = AnyKeyWithPrefix(changed, "calibration.");
+  const bool lcm_changed = AnyKeyWithPrefix(changed, "lcm.");
+  const bool restart_publisher = lcm_changed || sensor_changed || AnyKeyWithPrefix(changed, "log.");
+
+  std::unique_ptr<SensorSource> new_source;
+  if (sensor_changed) {
+    new_source = MakeSensorSource(fresh.sensor, &error);
+    if (!new_source) {
+      LogError("reload: " + error + "; keeping the running configuration");
+      notifier_.Notify("READY=1");
+      return;
+    }
+  }
+
+  StopLoop();
+  StopMaintenance();
+  if (restart_publisher) StopPublisher();
+  if (lcm_changed) {
+#ifdef COMPASSD_HAVE_LCM
+    if (commands_) commands_->Stop();
+    commands_.reset();
+#endif
+  }
+  // Drain what the stopped loop left for the saver.
+  const CalibrationSnapshot before = calibrator_->Snapshot();
+  const DaemonConfig old = config_;
+  config_ = fresh;
+  SetLogLevel(config_.log.level);
+  {
+    std::lock_guard<std::mutex> lock(policy_mutex_);
+    SavePolicy policy(config_.persistence.min_offset_change_uT,
+                      config_.persistence.save_interval_s);
+    policy_ = policy;
+  }
+  const std::string dir = ResolveStateDirectory(config_.persistence.state_directory);
+  const std::string new_state_path = dir + "/" + kStateFileName;
+
+  bool identity_changed = false;
+  if (new_source) {
+    std::lock_guard<std::mutex> lock(source_mutex_);
+    source_->Close();
+    source_ = std::move(new_source);
+    std::string open_error;
+    const bool opened = source_->Open(&open_error);
+    identity_changed = !(source_->identity() == identity_);
+    if (identity_changed) SaveNow(before, "sensor changed");
+    identity_ = source_->identity();
+    if (opened) {
+      control_.source_state = static_cast<int>(SourceState::kOk);
+      LogInfo("reload: sensor " + DeviceName() + " open");
+    } else {
+      LogWarning("reload: sensor " + DeviceName() + ": " + open_error + "; retrying in the background");
+      control_.reopen_not_before_us = MonotonicMicros() + config_.sensor.faults.retry_initial_ms * 1000;
+      control_.source_state = static_cast<int>(SourceState::kReopenRequested);
+    }
+  }
+  state_path_ = new_state_path;
+  if (calibration_changed || identity_changed) {
+    calibrator_ = MakeCalibrator(config_.calibration);
+    if (identity_changed) {
+      LoadState();
+    } else {
+      std::string restore_error;
+      if (calibrator_->Restore(before, &restore_error)) {
+        LogInfo("reload: calibrator rebuilt, keeping the current estimate");
+      } else {
+        LogInfo("reload: calibrator rebuilt; the current estimate does not carry over (" +
+                restore_error + "): starting a fresh calibration");
+      }
+    }
+  }
+  loop_->Reconfigure(LoopSettingsFromConfig(config_), source_.get(), calibrator_.get());
+  if (restart_publisher) StartPublisher();
+  if (lcm_changed) StartCommands();
+  StartMaintenance();
+  StartLoop();
+  (void)old;
+  LogInfo("reload: " + config_path_ + " applied");
+  notifier_.Notify("READY=1");
+}
+
+void Daemon::Shutdown() {
+  notifier_.Notify("STOPPING=1");
+  StopLoop();
+#ifdef COMPASSD_HAVE_LCM
+  if (commands_) commands_->Stop();
+#endif
+  StopMaintenance();
+  const CalibrationSnapshot final_snapshot = calibrator_->Snapshot();
+  bool differs;
+  {
+    std::lock_guard<std::mutex> lock(policy_mutex_);
+    differs = policy_.Differs(final_snapshot);
+  }
+  if (differs) {
+    SaveNow(final_snapshot, "shutdown");
+    LogInfo(Format("saved calibration to %s: state %s, offset (%.3f, %.3f, %.3f) uT",
+                   state_path_.c_str(), StateName(final_snapshot.state).c_str(),
+                   final_snapshot.offset_uT.x(), final_snapshot.offset_uT.y(),
+                   final_snapshot.offset_uT.z()));
+  }
+  StopPublisher();
+  LogInfo("stopped");
+}
+
+}  // namespace compassd

@@ -1,0 +1,111 @@
+// compassd — the process: threads, start-up, signals, reload, shutdown.
+//
+// Threads (only the first is realtime):
+//   loop         RealtimeLoop::Run(), optionally SCHED_FIFO / pinned.
+//   publisher    drains the loop's queues into the TelemetrySink (LCM),
+//                turns LoopEvents into log lines, sends STATUS= lines,
+//                logs the calibrator's CPU cost every [log] cpu_cost_interval_s.
+//   maintenance  saves the calibration (SavePolicy: meaningful change, not
+//                more often than save_interval_s) and re-opens a failing
+//                source with exponential backoff.
+//   control      (the main thread) signalfd for SIGTERM/SIGINT/SIGHUP,
+//                READY=1 after the first sample, WATCHDOG=1 only while the
+//                loop's cycle counter advances, reload, shutdown.
+//
+// Start-up: source built and opened, calibrator built, saved calibration
+// loaded (if it belongs to this sensor and validates) BEFORE the loop runs,
+// so the first published heading already uses the saved offset.
+//
+// Shutdown (SIGTERM/SIGINT, or end of a replay): the loop finishes its
+// cycle, the final snapshot is saved if it differs from the saved one, exit
+// status 0.
+//
+// Reload (SIGHUP): the file is loaded again; if invalid, its errors are
+// logged and the running configuration kept. If valid, the loop is paused
+// (at most one cycle), the source is rebuilt only if a [sensor] key changed,
+// the calibrator only if a [calibration] key changed (resuming from the old
+// estimate when the mode is unchanged), and the loop resumes.
+#ifndef COMPASSD_DAEMON_DAEMON_H_
+#define COMPASSD_DAEMON_DAEMON_H_
+
+#include <atomic>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+
+#include "compassd/calibrator.h"
+#include "config/config.h"
+#include "daemon/persistence.h"
+#include "daemon/realtime_loop.h"
+#include "daemon/sd_notify.h"
+#include "daemon/telemetry_sink.h"
+#include "sources/sensor_source.h"
+
+namespace compassd {
+
+class CommandListener;
+
+class Daemon {
+ public:
+  Daemon(std::string config_path, const DaemonConfig& config);
+  ~Daemon();
+  Daemon(const Daemon&) = delete;
+  Daemon& operator=(const Daemon&) = delete;
+
+  // Runs until a termination signal or the end of a finite source. Returns
+  // the process exit status.
+  int Run();
+
+ private:
+  bool Start(std::string* error);
+  void StartLoop();
+  void StopLoop();
+  void StartPublisher();
+  void StopPublisher();
+  void StartMaintenance();
+  void StopMaintenance();
+  void LoopThreadMain();
+  void PublisherMain();
+  void MaintenanceMain();
+  void ControlLoop(int signal_fd);
+  void Reload();
+  void SwitchMode(CalibratorMode mode);
+  void LoadState();
+  void SaveNow(const CalibrationSnapshot& snapshot, const char* why);
+  void Shutdown();
+  std::unique_ptr<TelemetrySink> MakeSink();
+  void StartCommands();
+  std::string DeviceName() const;
+
+  std::string config_path_;
+  DaemonConfig config_;
+  std::string state_path_;
+
+  std::unique_ptr<SensorSource> source_;
+  std::mutex source_mutex_;  // held by whoever re-opens / replaces the source
+  SensorIdentity identity_;  // copy for the non-realtime threads
+  std::unique_ptr<Calibrator> calibrator_;
+  std::unique_ptr<LoopOutputs> outputs_;
+  LoopControl control_;
+  std::unique_ptr<RealtimeLoop> loop_;
+  std::unique_ptr<TelemetrySink> sink_;
+  std::unique_ptr<CommandListener> commands_;
+  SdNotifier notifier_;
+
+  std::thread loop_thread_;
+  std::thread publisher_thread_;
+  std::thread maintenance_thread_;
+  std::atomic<bool> publisher_stop_{false};
+  std::atomic<bool> maintenance_stop_{false};
+  std::atomic<bool> force_save_{false};
+  std::atomic<int> mode_request_{-1};
+
+  std::mutex policy_mutex_;  // maintenance thread vs. control thread
+  SavePolicy policy_{0.5, 60.0};
+  bool restored_ = false;
+};
+
+}  // namespace compassd
+
+#endif  // COMPASSD_DAEMON_DAEMON_H_

@@ -1,0 +1,140 @@
+// compassd — the calibration state file: format, atomic save, validated load.
+//
+// Format (version 1): human-readable UTF-8 text, one "key = value" per line,
+// '#' comment lines, fixed key order, doubles printed with 17 significant
+// digits (exact round trip), the last line "crc32 = xxxxxxxx" holding the
+// CRC-32 (zlib polynomial, lowercase hex) of every byte before that line.
+//
+//   # compassd calibration state. Written by compassd; edits break the checksum.
+//   format_version = 1
+//   source = sim
+//   mag_device = sim
+//   mag_chip = sim
+//   accel_device = sim
+//   accel_chip = sim
+//   saved_unix_s = 1797000000.123
+//   saved_utc = 2026-12-13T17:00:00Z
+//   mode = rls
+//   state = calibrated
+//   offset_uT = 12.5 -3.25 40
+//   field_uT = 48.1
+//   soft_iron_correction = 1 0 0 0 1 0 0 0 1        (row major)
+//   covariance = <16 numbers, row major>
+//   residual_rms_uT = 0.8
+//   confidence = 0.97
+//   accepted_samples = 1234
+//   rejected_samples = 5
+//   crc32 = 1a2b3c4d
+//
+// A file is accepted only if it parses completely, its checksum matches, its
+// version is one this build understands, it was written for the same sensor
+// identity, and the calibrator's Restore() accepts the snapshot. Anything else
+// is a warning naming the file and the reason; the file is renamed aside to
+// "<file>.bad" (so it is neither applied nor lost) and the daemon starts
+// fresh. A torn write cannot happen by construction (temp file in the same
+// directory, write, fsync, rename over the old file, fsync the directory:
+// after a crash the path holds either the old or the new complete file) but
+// is detected anyway by the checksum.
+#ifndef COMPASSD_DAEMON_PERSISTENCE_H_
+#define COMPASSD_DAEMON_PERSISTENCE_H_
+
+#include <cstdint>
+#include <string>
+#include <string_view>
+
+#include "compassd/calibration.h"
+#include "compassd/calibrator.h"
+#include "sources/sensor_source.h"
+
+namespace compassd {
+
+inline constexpr int kStateFormatVersion = 1;
+inline constexpr const char* kStateFileName = "calibration.state";
+
+struct PersistedCalibration {
+  int format_version = kStateFormatVersion;
+  SensorIdentity sensor;
+  double saved_unix_s = 0.0;  // wall time of the save (CLOCK_REALTIME)
+  CalibrationSnapshot snapshot;
+};
+
+// Serialises (format above). Newlines in identity strings become spaces.
+std::string FormatStateFile(const PersistedCalibration& state);
+
+enum class StateFileProblem : uint8_t {
+  kNone = 0,
+  kCorrupt = 1,        // unparsable, truncated, checksum mismatch, bad values
+  kFutureVersion = 2,  // written by a newer compassd
+  kForeignSensor = 3,  // written for a different sensor identity
+  kRejected = 4,       // the calibrator refused the snapshot (Restore failed)
+  kUnreadable = 5,     // I/O error reading it
+};
+std::string_view ToString(StateFileProblem problem);
+
+// Parses text; on failure returns false with *problem (kCorrupt or
+// kFutureVersion) and *error (which line, what is wrong).
+bool ParseStateFile(std::string_view text, PersistedCalibration* state,
+                    StateFileProblem* problem, std::string* error);
+
+// Writes contents to path atomically and durably (temp file "<path>.tmp",
+// write, fsync, rename, fsync of the directory). Returns false with *error
+// (naming the file and errno text) on failure; the old file is then intact.
+bool WriteFileAtomically(const std::string& path, std::string_view contents,
+                         std::string* error);
+
+enum class LoadOutcome : uint8_t {
+  kNoFile = 0,       // nothing saved yet: fresh start (not a warning)
+  kRestored = 1,     // calibrator resumed from the file
+  kQuarantined = 2,  // bad file renamed aside to *.bad: fresh start (warning)
+};
+
+struct LoadResult {
+  LoadOutcome outcome = LoadOutcome::kNoFile;
+  StateFileProblem problem = StateFileProblem::kNone;
+  std::string message;           // human-readable, names the file and why
+  std::string quarantined_path;  // "<path>.bad" when quarantined
+  PersistedCalibration state;    // valid when kRestored
+};
+
+// Loads path, checks it against expected_sensor and restores it into
+// *calibrator. Never throws for bad files; the calibrator is unchanged
+// unless the outcome is kRestored.
+LoadResult LoadCalibrationState(const std::string& path, const SensorIdentity& expected_sensor,
+                                Calibrator* calibrator);
+
+// Saves the snapshot for sensor to path (atomic, see above).
+bool SaveCalibrationState(const std::string& path, const SensorIdentity& sensor,
+                          const CalibrationSnapshot& snapshot, std::string* error);
+
+// When to save: the offset moved by at least min_offset_change_uT or the
+// state changed, and at least save_interval_s passed since the last save
+// (flash wear). Pure logic; the caller owns the clock.
+class SavePolicy {
+ public:
+  SavePolicy(double min_offset_change_uT, double save_interval_s)
+      : min_offset_change_uT_(min_offset_change_uT), save_interval_s_(save_interval_s) {}
+
+  // Records what is on disk (after a successful save or a restore).
+  void MarkSaved(const CalibrationSnapshot& snapshot, double now_s);
+  // True when snapshot differs meaningfully from the saved one and the
+  // interval has passed.
+  bool ShouldSave(const CalibrationSnapshot& snapshot, double now_s) const;
+  // True when snapshot differs at all from the saved one (shutdown save).
+  bool Differs(const CalibrationSnapshot& snapshot) const;
+  bool has_saved() const { return has_saved_; }
+
+ private:
+  double min_offset_change_uT_;
+  double save_interval_s_;
+  bool has_saved_ = false;
+  double last_save_s_ = 0.0;
+  CalibrationSnapshot saved_;
+};
+
+// The state directory: $STATE_DIRECTORY (first entry if colon separated),
+// else configured (non-empty), else /var/lib/compassd.
+std::string ResolveStateDirectory(const std::string& configured);
+
+}  // namespace compassd
+
+#endif  // COMPASSD_DAEMON_PERSISTENCE_H_
