@@ -216,7 +216,10 @@ class RlsCalibrator final : public Calibrator {
   double OffsetSigmaMax(const Filter& filter, Eigen::Vector3d* sigma) const noexcept;
   bool Plausible(double field_squared) const noexcept;
   void FeedChallenger(double time_s, const Eigen::Vector3d& m) noexcept;
+  // Recomputes the published estimate from the primary (after an update).
   void Publish(double time_s) noexcept;
+  // Only the kDisturbed hold timing (samples that changed nothing).
+  void UpdateState(double time_s) noexcept;
 
   RlsCalibratorOptions options_;
   double r0_uT_;  // scale R0 = initial_field_uT
@@ -226,12 +229,14 @@ class RlsCalibrator final : public Calibrator {
   double challenger_start_s_ = 0.0;
   double primary_rejected_fraction_ = 0.0;  // EWMA over samples while relearning
   bool locked_ = false;       // has reached kCalibrated: disturbance gate active
+  bool calibrated_ = false;   // σ below the threshold (with hysteresis)
   bool published_ = false;    // a plausible estimate has been published
   bool have_time_ = false;
   double now_s_ = 0.0;
   Eigen::Vector3d lowpass_uT_ = Eigen::Vector3d::Zero();  // novelty gate input
   double last_disturbed_s_ = -1e300;
   double disturbed_level_ = 0.0;  // EWMA of the disturbed indicator
+  double base_confidence_ = 0.0;  // confidence before the disturbance factor
   uint64_t relearn_count_ = 0;
   CalibrationEstimate estimate_;
 };

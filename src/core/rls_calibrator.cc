@@ -105,11 +105,13 @@ void RlsCalibrator::Reset() noexcept {
   challenger_start_s_ = 0.0;
   primary_rejected_fraction_ = 0.0;
   locked_ = false;
+  calibrated_ = false;
   published_ = false;
   have_time_ = false;
   now_s_ = 0.0;
   last_disturbed_s_ = -std::numeric_limits<double>::infinity();
   disturbed_level_ = 0.0;
+  base_confidence_ = 0.0;
   relearn_count_ = 0;
   estimate_ = CalibrationEstimate{};
   estimate_.offset_uT = options_.initial_offset_uT;
@@ -126,7 +128,8 @@ void RlsCalibrator::Recentre(Filter* filter) const noexcept {
   filter->reference_uT += delta;
   filter->theta(3) += delta.squaredNorm() / r0_uT_;
   filter->theta.head<3>().setZero();
-  filter->P = jacobian * filter->P * jacobian.transpose();
+  const Eigen::Matrix4d p = jacobian * filter->P * jacobian.transpose();
+  filter->P = 0.5 * (p + p.transpose());
 }
 
 void RlsCalibrator::Update(Filter* filter, const Eigen::Vector3d& m,
@@ -144,8 +147,9 @@ void RlsCalibrator::Update(Filter* filter, const Eigen::Vector3d& m,
   const double w = weight * (1.0 - (1.0 - rho) / r);
   const double denominator = 1.0 + w * r;  // = ρ + r for q = 1; > 0 always
   filter->theta += (weight * e / denominator) * pz;
-  filter->P -= (w / denominator) * (pz * pz.transpose());
-  filter->P = 0.5 * (filter->P + filter->P.transpose()).eval();
+  // pz·pzᵀ is exactly symmetric in floating point, so P stays exactly
+  // symmetric (it is re-symmetrised only after re-centring).
+  filter->P.noalias() -= (w / denominator) * (pz * pz.transpose());
   filter->last_accepted_uT = lowpass_uT_;
   filter->has_last_accepted = true;
   ++filter->accepted;
@@ -219,6 +223,17 @@ void RlsCalibrator::FeedChallenger(double time_s, const Eigen::Vector3d& m) noex
   disturbed_level_ = 0.0;
 }
 
+void RlsCalibrator::UpdateState(double time_s) noexcept {
+  if (!published_) return;
+  estimate_.confidence = base_confidence_ * (1.0 - disturbed_level_);
+  if (estimate_.state == CalibrationState::kDisturbed &&
+      time_s - last_disturbed_s_ >= options_.disturbed_hold_s) {
+    estimate_.state = calibrated_ ? CalibrationState::kCalibrated : CalibrationState::kConverging;
+  } else if (locked_ && time_s - last_disturbed_s_ < options_.disturbed_hold_s) {
+    estimate_.state = CalibrationState::kDisturbed;
+  }
+}
+
 void RlsCalibrator::Publish(double time_s) noexcept {
   const double field_squared = primary_.FieldSquared(r0_uT_);
   const bool plausible = Plausible(field_squared) && primary_.accepted >= kMinSamplesToAdopt;
@@ -231,25 +246,27 @@ void RlsCalibrator::Publish(double time_s) noexcept {
     estimate_.offset_sigma_uT = sigma;
     estimate_.residual_rms_uT = ResidualRms(primary_);
     published_ = true;
-    const bool was_calibrated = estimate_.state == CalibrationState::kCalibrated ||
-                                estimate_.state == CalibrationState::kDisturbed;
     if (sigma_max <= options_.calibrated_sigma_uT ||
-        (was_calibrated && sigma_max <= 2.0 * options_.calibrated_sigma_uT)) {
+        (calibrated_ && sigma_max <= 2.0 * options_.calibrated_sigma_uT)) {
       base = CalibrationState::kCalibrated;
+      calibrated_ = true;
       locked_ = true;
     } else {
       base = CalibrationState::kConverging;
+      calibrated_ = false;
     }
     const double gate = std::max(options_.disturbance_gate_uT, 3.0 * estimate_.residual_rms_uT);
     const double s = sigma_max / options_.calibrated_sigma_uT;
     const double q = estimate_.residual_rms_uT / gate;
-    estimate_.confidence =
-        std::clamp((1.0 / (1.0 + s * s)) * (1.0 / (1.0 + q * q)) * (1.0 - disturbed_level_),
-                   0.0, 1.0);
+    base_confidence_ = std::clamp((1.0 / (1.0 + s * s)) * (1.0 / (1.0 + q * q)), 0.0, 1.0);
+    estimate_.confidence = base_confidence_ * (1.0 - disturbed_level_);
   } else if (published_) {
     base = CalibrationState::kConverging;
-    estimate_.confidence = std::min(estimate_.confidence, 0.25);
+    calibrated_ = false;
+    base_confidence_ = std::min(base_confidence_, 0.25);
+    estimate_.confidence = base_confidence_ * (1.0 - disturbed_level_);
   } else {
+    base_confidence_ = 0.0;
     estimate_.confidence = 0.0;
   }
   if (locked_ && published_ && time_s - last_disturbed_s_ < options_.disturbed_hold_s) {
@@ -323,9 +340,11 @@ SampleVerdict RlsCalibrator::AddSample(double time_s,
       Update(&primary_, mag_device_uT, weight);
       ++estimate_.accepted_samples;
       verdict.accepted = true;
+      Publish(now);
+      return verdict;
     }
   }
-  Publish(now);
+  UpdateState(now);
   return verdict;
 }
 
@@ -393,17 +412,17 @@ bool RlsCalibrator::Restore(const CalibrationSnapshot& snapshot, std::string* er
   primary_.residual_weight = 1.0;
   estimate_.accepted_samples = snapshot.accepted_samples;
   estimate_.rejected_samples = snapshot.rejected_samples;
-  if (snapshot.state == CalibrationState::kCalibrated ||
-      snapshot.state == CalibrationState::kDisturbed) {
-    estimate_.state = CalibrationState::kCalibrated;  // hysteresis starts from calibrated
-  }
+  calibrated_ = snapshot.state == CalibrationState::kCalibrated ||
+                snapshot.state == CalibrationState::kDisturbed;  // hysteresis starts there
   Publish(0.0);
   // Only a state that was calibrated and still is by its σ re-arms the gate.
   locked_ = estimate_.state == CalibrationState::kCalibrated &&
             (snapshot.state == CalibrationState::kCalibrated ||
              snapshot.state == CalibrationState::kDisturbed);
-  if (!locked_ && estimate_.state == CalibrationState::kCalibrated)
+  if (!locked_ && estimate_.state == CalibrationState::kCalibrated) {
     estimate_.state = CalibrationState::kConverging;
+    calibrated_ = false;
+  }
   return true;
 }
 
