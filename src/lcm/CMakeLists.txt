@@ -85,6 +85,11 @@ add_dependencies(compassd_lcmtypes compassd_lcmtypes_cpp)
 target_include_directories(compassd_lcmtypes SYSTEM INTERFACE
   $<BUILD_INTERFACE:${COMPASSD_LCM_GEN_DIR}/cpp>)
 target_link_libraries(compassd_lcmtypes INTERFACE ${_compassd_lcm_library})
+# LCM 1.3.1's lcm_coretypes.h encodes doubles through an int64_t* cast of
+# the double array (a strict-aliasing violation): at -O2 GCC then drops or
+# reorders the stores and messages go out with stale values (seen here: a
+# round trip returning 0.0). Every user of the generated code needs this.
+target_compile_options(compassd_lcmtypes INTERFACE -fno-strict-aliasing)
 
 # Java: compiled and packed into compassd-lcmtypes.jar against lcm.jar, for
 # lcm-spy (compass-spy) and Java clients, with compassd.spy.CheckTypes

@@ -116,7 +116,7 @@ bool ParseCommandMessage(const void* data_void, size_t size, DaemonCommand* comm
     return false;
   }
   // The bytes are now known to be well formed: the generated decoder is safe.
-  command_t msg;
+  command_t msg{};
   const int decoded = msg.decode(data, 0, static_cast<int>(size));
   if (decoded != static_cast<int>(size)) {
     *rejection = CommandRejection::kMalformed;

@@ -326,7 +326,7 @@ struct Receiver {
 
 template <typename Message>
 void Store(const lcm_recv_buf_t* rbuf, std::optional<Message>* slot, Receiver* receiver) {
-  Message msg;
+  Message msg{};
   if (!Decode(rbuf, &msg)) return;
   *slot = std::move(msg);
   ++receiver->received;
@@ -425,7 +425,7 @@ struct WatchState {
 
 void WatchHeading(const lcm_recv_buf_t* rbuf, const char*, void* user) {
   auto* w = static_cast<WatchState*>(user);
-  heading_t m;
+  heading_t m{};
   if (!Decode(rbuf, &m)) return;
   w->last_message = Clock::now();
   if (w->options->rate_hz > 0 &&
@@ -438,14 +438,14 @@ void WatchHeading(const lcm_recv_buf_t* rbuf, const char*, void* user) {
 }
 void WatchCalibration(const lcm_recv_buf_t* rbuf, const char*, void* user) {
   auto* w = static_cast<WatchState*>(user);
-  calibration_t m;
+  calibration_t m{};
   if (!Decode(rbuf, &m)) return;
   w->last_message = Clock::now();
   w->Print(w->options->json ? CalibrationJson(m) : CalibrationLine(m));
 }
 void WatchStatus(const lcm_recv_buf_t* rbuf, const char*, void* user) {
   auto* w = static_cast<WatchState*>(user);
-  status_t m;
+  status_t m{};
   if (!Decode(rbuf, &m)) return;
   w->last_message = Clock::now();
   w->Print(w->options->json ? StatusJson(m) : StatusLine(m));
@@ -472,7 +472,7 @@ int Watch(lcm_t* lcm, const Options& o) {
 int SendCommand(lcm_t* lcm, const Options& o) {
   Receiver r;
   lcm_subscribe(lcm, o.lcm.status_channel.c_str(), OnStatus, &r);
-  command_t cmd;
+  command_t cmd{};
   std::random_device random;
   std::mt19937_64 generator((static_cast<uint64_t>(random()) << 32) ^ random() ^
                             static_cast<uint64_t>(Clock::now().time_since_epoch().count()));

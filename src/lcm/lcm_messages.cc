@@ -32,7 +32,7 @@ double FiniteOrZero(double x) { return std::isfinite(x) ? x : 0.0; }
 }  // namespace
 
 heading_t ToHeadingMessage(const HeadingRecord& record) {
-  heading_t msg;
+  heading_t msg{};
   msg.utime = record.utime;
   const HeadingSolution& h = record.heading;
   const bool valid = record.sensor_ok && h.valid();
@@ -55,7 +55,7 @@ heading_t ToHeadingMessage(const HeadingRecord& record) {
 }
 
 calibration_t ToCalibrationMessage(const CalibrationRecord& record) {
-  calibration_t msg;
+  calibration_t msg{};
   const CalibrationEstimate& e = record.estimate;
   msg.utime = record.utime;
   CopyVector(e.offset_uT, msg.offset_uT);
@@ -80,7 +80,7 @@ calibration_t ToCalibrationMessage(const CalibrationRecord& record) {
 
 status_t ToStatusMessage(const StatusRecord& record, const PublisherStatistics& publisher,
                          const std::string& version) {
-  status_t msg;
+  status_t msg{};
   msg.utime = record.utime;
   msg.loop_rate_hz = record.loop_rate_hz;
   msg.loop_jitter_p99_us = record.loop_jitter_p99_us;
@@ -103,7 +103,7 @@ status_t ToStatusMessage(const StatusRecord& record, const PublisherStatistics& 
 }
 
 raw_t ToRawMessage(const ImuSample& sample) {
-  raw_t msg;
+  raw_t msg{};
   msg.utime = sample.utime;
   CopyVector(sample.mag_device_uT, msg.mag_device_uT);
   CopyVector(sample.accel_device_mps2, msg.accel_device_mps2);

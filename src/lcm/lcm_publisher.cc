@@ -2,6 +2,7 @@
 
 #include <time.h>
 
+#include <algorithm>
 #include <iostream>
 #include <stdexcept>
 #include <utility>
@@ -97,8 +98,10 @@ bool LcmPublisher::PublishRaw(const ImuSample& sample) {
 
 PublisherStatistics LcmPublisher::statistics() const {
   PublisherStatistics s;
-  s.publish_latency_p99_us = latency_.Percentile(0.99);
+  // The histogram's percentile is its bucket's upper edge: never report it
+  // above the largest value actually seen.
   s.publish_latency_max_us = static_cast<double>(latency_.max_us());
+  s.publish_latency_p99_us = std::min(latency_.Percentile(0.99), s.publish_latency_max_us);
   s.published_messages = published_;
   s.publish_errors = errors_;
   if (commands_ != nullptr) {
