@@ -10,6 +10,7 @@
 #include <cerrno>
 #include <cstring>
 #include <map>
+#include <set>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -189,8 +190,6 @@ class Reader {
   // Rules across keys: reported at the first involved key that the file sets.
   void RunCrossChecks() {
     for (const auto& check : CrossChecks()) {
-      std::string problem = check.check(*config_);
-      if (problem.empty()) continue;
       std::string key = check.keys.front();
       uint32_t line = 0;
       for (const std::string& candidate : check.keys) {
@@ -200,17 +199,24 @@ class Reader {
           break;
         }
       }
-      Add(line, key + ": " + problem);
+      if (reported_.count(key)) continue;  // one problem per key is enough
+      std::string problem = check.check(*config_, key);
+      if (!problem.empty()) {
+        Add(line, key + ": " + problem);
+        reported_.insert(key);
+      }
     }
   }
 
-  // The core's own checks (they may know rules the schema does not),
-  // reported at the table's first line in the file.
+  // The option structs' own Validate() (they may know rules the schema does
+  // not, e.g. a norm limit across components). Their messages start with the
+  // dotted key ("calibration.rls.x must be ..."): reported at that key's line
+  // when the file sets it, else at the table's first line.
   void RunOptionValidators() {
     std::string message;
-    if (!config_->calibration.Validate(&message)) Add(FirstLine("calibration."), "calibration: " + message);
+    if (!config_->calibration.Validate(&message)) AddValidatorMessage("calibration", message);
     message.clear();
-    if (!config_->heading.Validate(&message)) Add(FirstLine("heading."), "heading: " + message);
+    if (!config_->heading.Validate(&message)) AddValidatorMessage("heading", message);
   }
 
  private:
@@ -218,6 +224,20 @@ class Reader {
     std::string list;
     for (const std::string& child : Tree().Children(table)) list += (list.empty() ? "" : ", ") + child;
     return list;
+  }
+  void AddValidatorMessage(const std::string& table, const std::string& message) {
+    const size_t end = message.find_first_of(" :");
+    std::string key = message.substr(0, end);
+    std::string rest = end == std::string::npos ? "" : message.substr(end);
+    if (Tree().FindKey(key) == nullptr && !Tree().IsTable(key)) {
+      key = table;
+      rest = ": " + message;
+    } else {
+      rest.erase(0, rest.find_first_not_of(" :"));
+      rest = ": " + rest;
+    }
+    const auto it = lines_.find(key);
+    Add(it != lines_.end() ? it->second : FirstLine(table + "."), key + rest);
   }
   uint32_t FirstLine(std::string_view prefix) const {
     uint32_t first = 0;
@@ -231,6 +251,7 @@ class Reader {
   DaemonConfig* config_;
   std::vector<Problem>* problems_;
   std::map<std::string, uint32_t> lines_;  // keys present in the file → line
+  std::set<std::string> reported_;         // keys a cross-key rule already complained about
 };
 
 std::string Join(std::string_view source_name, std::vector<Problem> problems) {
@@ -274,7 +295,7 @@ bool ParseConfigString(std::string_view text, std::string_view source_name, Daem
   reader.ReadTable(root, "");
   // Rules across keys only make sense once every key read cleanly.
   if (problems.empty()) reader.RunCrossChecks();
-  // if (problems.empty()) reader.RunOptionValidators();  // enabled once compassd_core implements Validate
+  if (problems.empty()) reader.RunOptionValidators();
   if (!problems.empty()) {
     *error = Join(source_name, std::move(problems));
     return false;

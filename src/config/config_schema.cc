@@ -599,17 +599,25 @@ const std::vector<KeySpec>& Schema() {
       Number(KEY(calibration.rls.disturbance_gate_uT), OpenClosed(0, 1000)),
       Number(KEY(calibration.rls.relearn_after_s), Closed(0, 3600)),
       Number(KEY(calibration.rls.calibrated_sigma_uT), OpenClosed(0, 100)),
+      Number(KEY(calibration.rls.disturbed_hold_s), Closed(0, 3600)),
+      Number(KEY(calibration.rls.relearn_field_tolerance_uT), OpenClosed(0, 1000)),
+      Integer(KEY(calibration.rls.relearn_min_samples), 4, 1000000, " (a sphere has 4 parameters)"),
       // [calibration.buffered]
       Integer(KEY(calibration.buffered.buffer_size), 10, 100000),
       Number(KEY(calibration.buffered.min_sample_spacing_uT), Closed(0, 100)),
       Number(KEY(calibration.buffered.min_fill_fraction), OpenClosed(0, 1)),
       Number(KEY(calibration.buffered.field_min_uT), OpenClosed(0, 1000)),
       Number(KEY(calibration.buffered.field_max_uT), OpenClosed(0, 1000)),
+      Number(KEY(calibration.buffered.disturbance_gate_uT), OpenClosed(0, 1000)),
+      Number(KEY(calibration.buffered.disturbed_hold_s), Closed(0, 3600)),
+      Number(KEY(calibration.buffered.initial_field_uT), OpenClosed(0, 1000)),
       // [heading]
       Number(KEY(heading.declination_deg), Closed(-180, 180), " (east positive)"),
       Number(KEY(heading.vertical_limit_deg), Closed(0, 45)),
       Number(KEY(heading.free_fall_mps2), Closed(0, 9)),
       Number(KEY(heading.accel_tolerance_mps2), OpenClosed(0, 20)),
+      Number(KEY(heading.gravity_mps2), Closed(9.7, 9.9)),
+      Number(KEY(heading.min_horizontal_field_uT), Closed(0, 50)),
       // [frames]
       Bool(KEY(frames.use_kernel_mount_matrix)),
       Matrix3(KEY(frames.mag_mount_matrix), Closed(-1, 1), Orthonormal),
@@ -645,10 +653,25 @@ const std::vector<KeySpec>& Schema() {
 
 namespace {
 
-std::string CheckFieldRange(double min, double max, std::string_view min_key) {
-  if (max > min) return "";
-  return "must be greater than " + std::string(min_key) + " (" + FormatDouble(min) + "), got " +
-         FormatDouble(max);
+// Rule "low <= high" (strict: low < high) between two keys, phrased for
+// whichever of the two the message is about.
+template <typename T>
+std::string CheckOrder(std::string_view key, std::string_view low_key, T low,
+                       std::string_view high_key, T high, bool strict) {
+  if (strict ? low < high : low <= high) return "";
+  const auto show = [](T v) {
+    if constexpr (std::is_floating_point_v<T>) {
+      return FormatDouble(v);
+    } else {
+      return std::to_string(v);
+    }
+  };
+  if (key == high_key) {
+    return std::string(strict ? "must be greater than " : "must be at least ") +
+           std::string(low_key) + " (" + show(low) + "), got " + show(high);
+  }
+  return std::string(strict ? "must be less than " : "must not exceed ") + std::string(high_key) +
+         " (" + show(high) + "), got " + show(low);
 }
 
 std::string CheckDistinctChannels(const LcmConfig& lcm) {
@@ -670,57 +693,68 @@ std::string CheckDistinctChannels(const LcmConfig& lcm) {
   return "";
 }
 
+// initial_field_uT within [field_min_uT, field_max_uT] of one calibrator table.
+template <typename Options>
+std::string CheckInitialField(const Options& o, std::string_view table, std::string_view key) {
+  const std::string t(table);
+  if (key == t + ".field_min_uT") {
+    return CheckOrder(key, key, o.field_min_uT, t + ".initial_field_uT", o.initial_field_uT, false);
+  }
+  if (key == t + ".field_max_uT") {
+    return CheckOrder(key, t + ".initial_field_uT", o.initial_field_uT, key, o.field_max_uT, false);
+  }
+  if (o.initial_field_uT >= o.field_min_uT && o.initial_field_uT <= o.field_max_uT) return "";
+  return "must lie in the plausible range [" + t + ".field_min_uT, " + t + ".field_max_uT] = [" +
+         FormatDouble(o.field_min_uT) + ", " + FormatDouble(o.field_max_uT) + "], got " +
+         FormatDouble(o.initial_field_uT);
+}
+
 }  // namespace
 
 const std::vector<CrossCheck>& CrossChecks() {
   static const std::vector<CrossCheck> checks = {
       {{"sensor.replay.file", "sensor.source"},
-       [](const DaemonConfig& c) -> std::string {
+       [](const DaemonConfig& c, std::string_view) -> std::string {
          if (c.sensor.source == SensorSourceKind::kReplay && c.sensor.replay.file.empty()) {
            return "must name the CSV recording to replay when sensor.source = \"replay\"";
          }
          return "";
        }},
       {{"sensor.iio.watermark", "sensor.iio.buffer_length"},
-       [](const DaemonConfig& c) -> std::string {
-         if (c.sensor.iio.watermark <= c.sensor.iio.buffer_length) return "";
-         return "must not exceed sensor.iio.buffer_length (" +
-                std::to_string(c.sensor.iio.buffer_length) + "), got " +
-                std::to_string(c.sensor.iio.watermark);
+       [](const DaemonConfig& c, std::string_view key) {
+         return CheckOrder(key, "sensor.iio.watermark", c.sensor.iio.watermark,
+                           "sensor.iio.buffer_length", c.sensor.iio.buffer_length, false);
        }},
       {{"sensor.faults.retry_max_ms", "sensor.faults.retry_initial_ms"},
-       [](const DaemonConfig& c) -> std::string {
-         if (c.sensor.faults.retry_max_ms >= c.sensor.faults.retry_initial_ms) return "";
-         return "must be at least sensor.faults.retry_initial_ms (" +
-                std::to_string(c.sensor.faults.retry_initial_ms) + "), got " +
-                std::to_string(c.sensor.faults.retry_max_ms);
+       [](const DaemonConfig& c, std::string_view key) {
+         return CheckOrder(key, "sensor.faults.retry_initial_ms", c.sensor.faults.retry_initial_ms,
+                           "sensor.faults.retry_max_ms", c.sensor.faults.retry_max_ms, false);
        }},
       {{"calibration.rls.field_max_uT", "calibration.rls.field_min_uT"},
-       [](const DaemonConfig& c) {
-         return CheckFieldRange(c.calibration.rls.field_min_uT, c.calibration.rls.field_max_uT,
-                                "calibration.rls.field_min_uT");
+       [](const DaemonConfig& c, std::string_view key) {
+         return CheckOrder(key, "calibration.rls.field_min_uT", c.calibration.rls.field_min_uT,
+                           "calibration.rls.field_max_uT", c.calibration.rls.field_max_uT, true);
        }},
       {{"calibration.rls.initial_field_uT", "calibration.rls.field_min_uT",
         "calibration.rls.field_max_uT"},
-       [](const DaemonConfig& c) -> std::string {
-         const RlsCalibratorOptions& rls = c.calibration.rls;
-         if (rls.initial_field_uT >= rls.field_min_uT && rls.initial_field_uT <= rls.field_max_uT) {
-           return "";
-         }
-         return "must lie in the plausible range [calibration.rls.field_min_uT, "
-                "calibration.rls.field_max_uT] = [" +
-                FormatDouble(rls.field_min_uT) + ", " + FormatDouble(rls.field_max_uT) +
-                "], got " + FormatDouble(rls.initial_field_uT);
+       [](const DaemonConfig& c, std::string_view key) {
+         return CheckInitialField(c.calibration.rls, "calibration.rls", key);
        }},
       {{"calibration.buffered.field_max_uT", "calibration.buffered.field_min_uT"},
-       [](const DaemonConfig& c) {
-         return CheckFieldRange(c.calibration.buffered.field_min_uT,
-                                c.calibration.buffered.field_max_uT,
-                                "calibration.buffered.field_min_uT");
+       [](const DaemonConfig& c, std::string_view key) {
+         return CheckOrder(key, "calibration.buffered.field_min_uT",
+                           c.calibration.buffered.field_min_uT,
+                           "calibration.buffered.field_max_uT",
+                           c.calibration.buffered.field_max_uT, true);
+       }},
+      {{"calibration.buffered.initial_field_uT", "calibration.buffered.field_min_uT",
+        "calibration.buffered.field_max_uT"},
+       [](const DaemonConfig& c, std::string_view key) {
+         return CheckInitialField(c.calibration.buffered, "calibration.buffered", key);
        }},
       {{"lcm.heading_channel", "lcm.calibration_channel", "lcm.status_channel", "lcm.raw_channel",
         "lcm.command_channel"},
-       [](const DaemonConfig& c) { return CheckDistinctChannels(c.lcm); }},
+       [](const DaemonConfig& c, std::string_view) { return CheckDistinctChannels(c.lcm); }},
   };
   return checks;
 }

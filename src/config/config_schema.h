@@ -33,8 +33,9 @@ struct CrossCheck {
   // Keys involved; the error is reported as about the first of them that is
   // present in the file (at its line), else about the first one.
   std::vector<std::string> keys;
-  // "" when the rule holds, else what is wrong and what is allowed.
-  std::function<std::string(const DaemonConfig& config)> check;
+  // "" when the rule holds, else what is wrong with `key` (one of `keys`,
+  // the one the message will be about) and what is allowed.
+  std::function<std::string(const DaemonConfig& config, std::string_view key)> check;
 };
 
 const std::vector<KeySpec>& Schema();

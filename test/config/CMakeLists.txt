@@ -1,0 +1,11 @@
+find_package(tomlplusplus 3 REQUIRED)
+
+compassd_add_test(config_loader_test
+  SOURCES config_loader_test.cc
+  LIBS compassd_config tomlplusplus::tomlplusplus)
+compassd_add_test(config_ranges_test
+  SOURCES config_ranges_test.cc
+  LIBS compassd_config tomlplusplus::tomlplusplus)
+compassd_add_test(shipped_config_test
+  SOURCES shipped_config_test.cc
+  LIBS compassd_config compassd_core tomlplusplus::tomlplusplus)
