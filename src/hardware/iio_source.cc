@@ -208,6 +208,12 @@ bool IioSource::OpenLocked(std::string* error) {
     buffer_options.buffer_length = options_.buffer_length;
     buffer_options.watermark = options_.watermark;
     accel_in_scan_ = same_device;
+    if (FindIioScanElementsDir(mag_device.dir).empty()) {
+      *error = "IIO device " + mag_device.dir + " ('" + mag_device.name +
+               "') has no buffer (no scan_elements or buffer/enable); set [sensor.iio] mode = "
+               "\"polled\" or enable the driver's triggered buffer";
+      return false;
+    }
     for (const IioVectorChannel* channel : {&mag_, &accel_}) {
       if (channel == &accel_ && !accel_in_scan_) break;
       for (size_t i = 0; i < 3; ++i) {

@@ -107,7 +107,7 @@ bool ReadRequiredIioAttribute(const std::string& path, std::string* value, std::
 }
 
 bool WriteIioAttribute(const std::string& path, std::string_view value, std::string* error) {
-  IioFd fd(::open(path.c_str(), O_WRONLY | O_CLOEXEC));
+  IioFd fd(::open(path.c_str(), O_WRONLY | O_TRUNC | O_CLOEXEC));  // as `echo v > attr`
   int error_number = 0;
   if (!fd) {
     error_number = errno;
