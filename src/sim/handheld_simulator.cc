@@ -117,6 +117,7 @@ void HandheldSimulator::StartNextMove() noexcept {
       next.period_s = rng.Uniform(2.0, 4.0);
       next.duration_s = next.period_s;
       next.ramp_s = 0.3 * next.period_s;
+      next.position_ramp_s = 0.5 * next.period_s;
       next.amplitude_scale = rng.Uniform(0.3, 0.6);
       next.phase_rad = rng.Uniform(0.0, 2.0 * kPi);
     }

@@ -97,6 +97,7 @@ class Builder {
     segment.amplitude_scale = amplitude_scale;
     segment.phase_rad = phase_rad;
     segment.ramp_s = 0.15 * period_s;
+    segment.position_ramp_s = 0.5 * period_s;
     const double start = time_s_;
     Push(segment);
     const double saved = time_s_;

@@ -27,11 +27,15 @@ constexpr double kWobbleElevationDeg = 25.0;
 constexpr double kWobbleTwistDeg = 20.0;
 
 // C²-smooth envelope: rises 0 → 1 over ramp_s, falls over the last ramp_s.
-double Envelope(const Segment& segment, double local_s) noexcept {
+double Envelope(const Segment& segment, double local_s, double ramp_s) noexcept {
   if (local_s <= 0.0 || local_s >= segment.duration_s) return 0.0;
-  const double ramp = std::min(segment.ramp_s, 0.5 * segment.duration_s);
+  const double ramp = std::min(ramp_s, 0.5 * segment.duration_s);
   if (ramp <= 0.0) return 1.0;
   return SmoothStep(local_s / ramp) * SmoothStep((segment.duration_s - local_s) / ramp);
+}
+
+double PositionRamp(const Segment& segment) noexcept {
+  return segment.position_ramp_s > 0.0 ? segment.position_ramp_s : segment.ramp_s;
 }
 
 struct Pose {
@@ -56,7 +60,8 @@ Pose PoseAt(const Segment& segment, double time_s) noexcept {
               segment.p0_world_m + s * (segment.p1_world_m - segment.p0_world_m)};
     }
     case SegmentKind::kFigureEight: {
-      const double e = Envelope(segment, local) * amp;
+      const double e = Envelope(segment, local, segment.ramp_s) * amp;
+      const double e_position = Envelope(segment, local, PositionRamp(segment)) * amp;
       const double phase = omega * local;
       const SimAngles a{
           segment.a0.heading_deg + e * kEightHeadingDeg * std::sin(phase),
@@ -64,10 +69,11 @@ Pose PoseAt(const Segment& segment, double time_s) noexcept {
           segment.a0.twist_deg + e * kEightTwistDeg * std::sin(phase + segment.phase_rad)};
       const Eigen::Vector3d offset(kEightSideM * std::sin(phase), 0.0,
                                    kEightUpM * std::sin(2.0 * phase));
-      return {OrientationFromAngles(a), segment.p0_world_m + e * offset};
+      return {OrientationFromAngles(a), segment.p0_world_m + e_position * offset};
     }
     case SegmentKind::kSwing: {
-      const double e = Envelope(segment, local) * amp;
+      const double e = Envelope(segment, local, segment.ramp_s) * amp;
+      const double e_position = Envelope(segment, local, PositionRamp(segment)) * amp;
       const double phase = omega * local;
       const Eigen::Vector3d diagonal = Eigen::Vector3d(1.0, 1.0, 0.0).normalized();
       const Eigen::Quaterniond q =
@@ -79,11 +85,11 @@ Pose PoseAt(const Segment& segment, double time_s) noexcept {
               Eigen::Vector3d::UnitZ()));
       const Eigen::Vector3d arc =
           kSwingM * std::sin(phase) * Eigen::Vector3d(1.0, 0.0, 1.0).normalized();
-      return {q.normalized(), segment.p0_world_m + e * arc};
+      return {q.normalized(), segment.p0_world_m + e_position * arc};
     }
     case SegmentKind::kWobbleTurn: {
       const double clamped = std::clamp(local, 0.0, segment.duration_s);
-      const double e = Envelope(segment, clamped) * amp;
+      const double e = Envelope(segment, clamped, segment.ramp_s) * amp;
       const double cycles = segment.duration_s / segment.period_s;
       // Heading advances 360° per period; smoothstep-shaped at both ends so
       // the turn starts and stops without a jerk.

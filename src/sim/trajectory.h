@@ -55,7 +55,10 @@ struct Segment {
   Eigen::Vector3d p1_world_m = Eigen::Vector3d::Zero();
   double period_s = 2.0;         // hand motions: one figure / swing / wobble cycle
   double amplitude_scale = 1.0;  // hand motions: scales the angle and position amplitudes
-  double ramp_s = 0.3;           // hand motions: envelope rise/fall time
+  double ramp_s = 0.3;           // hand motions: envelope rise/fall time of the angles
+  // ... of the translation (longer: keeps the linear acceleration hand-like
+  // where the motion starts and stops); <= 0 = ramp_s.
+  double position_ramp_s = 0.0;
   double phase_rad = 0.0;        // hand motions: seeded variation
   double field_scale0 = 1.0;     // Earth field multiplier at the start (coil: 0)
   double field_scale1 = 1.0;     // ... at the end (kBlend interpolates, others hold field_scale0)
