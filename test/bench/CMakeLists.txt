@@ -6,3 +6,9 @@ find_package(benchmark REQUIRED)
 # --- calibrators (owner: calib) ---
 add_executable(calibrator_benchmark calibrator_benchmark.cc)
 target_link_libraries(calibrator_benchmark PRIVATE compassd_core benchmark::benchmark)
+
+# --- IIO read cost (owner: iio) ---
+if(TARGET compassd_hardware_iio)
+  add_executable(iio_read_benchmark iio_read_benchmark.cc)
+  target_link_libraries(iio_read_benchmark PRIVATE compassd_hardware_iio benchmark::benchmark)
+endif()

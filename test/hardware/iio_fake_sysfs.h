@@ -35,9 +35,14 @@ struct FakeScanChannel {
 
 class FakeIioTree {
  public:
+  // The tree lives in memory (/dev/shm, tmpfs) when available, like sysfs,
+  // else in $TMPDIR or /tmp.
   FakeIioTree() {
-    char pattern[] = "/tmp/compassd-iio-XXXXXX";
-    const char* dir = ::mkdtemp(pattern);
+    std::string base = "/tmp";
+    if (const char* tmpdir = std::getenv("TMPDIR"); tmpdir != nullptr && *tmpdir != 0) base = tmpdir;
+    if (::access("/dev/shm", W_OK) == 0) base = "/dev/shm";
+    std::string pattern = base + "/compassd-iio-XXXXXX";
+    const char* dir = ::mkdtemp(pattern.data());
     if (dir == nullptr) throw std::runtime_error("mkdtemp failed");
     root_ = dir;
     std::filesystem::create_directories(sysfs());
