@@ -1,0 +1,660 @@
+// compass-bench — reproduces the paper's comparison of the sequential (RLS)
+// and the conventional buffered hard-iron calibration, plus the situations
+// users meet, on simulated data (compassd_sim) and on the real BROAD
+// recordings (compassd_io).
+//
+//   paper     residual offset d = |v| (true minus estimated offset, eq. 10)
+//             after 1–5 motions, both modes × figure eight "A" and diagonal
+//             swing "B" (the paper's Figs. 6 and 7), measured at the end of
+//             the coil rest; several seeds with offsets up to 300 µT.
+//   cost      CPU time per sample of both modes, buffered for buffer sizes
+//             50–1000 (Fig. 8), thread CPU clock.
+//   extra     coil rest, passing magnet, 60 µT offset step, slow tilted
+//             360° turn (heading RMS), 10 min of flat turns (anti-windup).
+//   broad     the five BROAD recordings: offset error against time, time to
+//             within 2 µT after the first motion, final error, max error
+//             after convergence, heading RMS on still segments against the
+//             heading the true offset gives.
+//
+// Output: tables on stdout and PNG plots (OpenCV) in --out-dir.
+// Defaults of both calibrators are used unchanged (CalibratorOptions{}).
+#include <time.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <memory>
+#include <random>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "compassd/calibrator_options.h"
+#include "compassd/heading_solver.h"
+#include "io/replay_reader.h"
+#include "sim/scenario_simulator.h"
+
+#ifndef COMPASSD_BROAD_DIR
+#define COMPASSD_BROAD_DIR "../shared/data/broad"
+#endif
+
+namespace compassd {
+namespace {
+
+// ---------------------------------------------------------------- options
+struct BenchOptions {
+  std::string out_dir = ".";
+  std::string scenario = "all";  // all | paper | cost | extra | broad
+  std::string broad_dir = COMPASSD_BROAD_DIR;
+  bool quick = false;
+  int seeds = 10;
+};
+
+void Usage() {
+  std::printf(
+      "usage: compass-bench [--out-dir DIR] [--scenario all|paper|cost|extra|broad]\n"
+      "                     [--broad-dir DIR] [--seeds N] [--quick]\n"
+      "  --out-dir DIR    where the PNG plots go (default: .)\n"
+      "  --scenario S     which part to run (default: all)\n"
+      "  --broad-dir DIR  BROAD recordings (default: %s)\n"
+      "  --seeds N        simulated runs per point (default 10; --quick: 3)\n"
+      "  --quick          fewer seeds and shorter cost runs\n",
+      COMPASSD_BROAD_DIR);
+}
+
+double ThreadCpuNs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e9 + static_cast<double>(ts.tv_nsec);
+}
+
+std::unique_ptr<Calibrator> Make(CalibratorMode mode, int buffer_size = 0) {
+  CalibratorOptions options;
+  options.mode = mode;
+  if (buffer_size > 0) options.buffered.buffer_size = buffer_size;
+  return MakeCalibrator(options);
+}
+
+const char* ModeName(CalibratorMode mode) {
+  return mode == CalibratorMode::kRls ? "rls" : "buffered";
+}
+
+// ---------------------------------------------------------------- plotting
+struct Series {
+  std::string name;
+  cv::Scalar color;
+  std::vector<cv::Point2d> points;
+  bool markers = true;
+};
+
+struct Plot {
+  std::string title, x_label, y_label;
+  bool log_y = false;
+  std::vector<Series> series;
+  double y_min = NAN, y_max = NAN;
+
+  bool Save(const std::string& path) const {
+    const int width = 960, height = 620, left = 90, right = 30, top = 50, bottom = 70;
+    cv::Mat image(height, width, CV_8UC3, cv::Scalar(255, 255, 255));
+    double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
+    auto ty = [&](double y) { return log_y ? std::log10(std::max(y, 1e-3)) : y; };
+    for (const Series& s : series)
+      for (const cv::Point2d& p : s.points) {
+        if (!std::isfinite(p.y)) continue;
+        x0 = std::min(x0, p.x), x1 = std::max(x1, p.x);
+        y0 = std::min(y0, ty(p.y)), y1 = std::max(y1, ty(p.y));
+      }
+    if (x0 > x1) return false;
+    if (std::isfinite(y_min)) y0 = ty(y_min);
+    if (std::isfinite(y_max)) y1 = ty(y_max);
+    if (log_y) y0 = std::floor(y0), y1 = std::ceil(y1);
+    if (x1 - x0 < 1e-9) x1 = x0 + 1;
+    if (y1 - y0 < 1e-9) y1 = y0 + 1;
+    if (!log_y) y0 = std::min(y0, 0.0);
+    auto px = [&](double x) { return left + (x - x0) / (x1 - x0) * (width - left - right); };
+    auto py = [&](double y) {
+      return height - bottom - (ty(y) - y0) / (y1 - y0) * (height - top - bottom);
+    };
+    const cv::Scalar black(0, 0, 0), grey(220, 220, 220);
+    const int font = cv::FONT_HERSHEY_SIMPLEX;
+    // Grid and ticks.
+    for (int i = 0; i <= 5; ++i) {
+      const double xv = x0 + (x1 - x0) * i / 5.0;
+      const int xp = static_cast<int>(px(xv));
+      cv::line(image, {xp, top}, {xp, height - bottom}, grey, 1);
+      char text[32];
+      std::snprintf(text, sizeof text, "%g", std::round(xv * 100) / 100);
+      cv::putText(image, text, {xp - 15, height - bottom + 22}, font, 0.5, black, 1, cv::LINE_AA);
+    }
+    const int y_ticks = log_y ? static_cast<int>(y1 - y0) : 5;
+    for (int i = 0; i <= y_ticks; ++i) {
+      const double tv = y0 + (y1 - y0) * i / y_ticks;
+      const double yv = log_y ? std::pow(10.0, tv) : tv;
+      const int yp = static_cast<int>(height - bottom - (tv - y0) / (y1 - y0) * (height - top - bottom));
+      cv::line(image, {left, yp}, {width - right, yp}, grey, 1);
+      char text[32];
+      std::snprintf(text, sizeof text, "%g", log_y ? yv : std::round(yv * 100) / 100);
+      cv::putText(image, text, {5, yp + 5}, font, 0.5, black, 1, cv::LINE_AA);
+    }
+    cv::rectangle(image, {left, top}, {width - right, height - bottom}, black, 1);
+    cv::putText(image, title, {left, 30}, font, 0.65, black, 1, cv::LINE_AA);
+    cv::putText(image, x_label, {width / 2 - 80, height - 20}, font, 0.55, black, 1, cv::LINE_AA);
+    cv::putText(image, y_label, {5, top - 10}, font, 0.5, black, 1, cv::LINE_AA);
+    int legend_y = top + 20;
+    for (const Series& s : series) {
+      std::vector<cv::Point> poly;
+      for (const cv::Point2d& p : s.points) {
+        if (!std::isfinite(p.y)) continue;
+        const double yc = std::clamp(py(p.y), double(top), double(height - bottom));
+        poly.emplace_back(static_cast<int>(px(p.x)), static_cast<int>(yc));
+      }
+      if (poly.size() > 1) cv::polylines(image, poly, false, s.color, 2, cv::LINE_AA);
+      if (s.markers)
+        for (const cv::Point& p : poly) cv::circle(image, p, 4, s.color, cv::FILLED, cv::LINE_AA);
+      cv::line(image, {width - right - 230, legend_y - 5}, {width - right - 200, legend_y - 5},
+               s.color, 3);
+      cv::putText(image, s.name, {width - right - 190, legend_y}, font, 0.5, black, 1, cv::LINE_AA);
+      legend_y += 22;
+    }
+    return cv::imwrite(path, image);
+  }
+};
+
+const cv::Scalar kRlsColor(200, 80, 20), kBufferedColor(30, 30, 210), kTruthColor(40, 160, 40);
+
+void SavePlot(const Plot& plot, const BenchOptions& options, const std::string& file) {
+  const std::string path = options.out_dir + "/" + file;
+  if (plot.Save(path)) {
+    std::printf("  plot: %s\n", path.c_str());
+  } else {
+    std::fprintf(stderr, "compass-bench: could not write %s (does --out-dir exist?)\n",
+                 path.c_str());
+  }
+}
+
+// ---------------------------------------------------------------- simulation
+Eigen::Vector3d RandomOffset(std::mt19937_64* rng) {
+  std::normal_distribution<double> normal;
+  std::uniform_real_distribution<double> uniform(0.0, 300.0);
+  Eigen::Vector3d direction(normal(*rng), normal(*rng), normal(*rng));
+  return direction.normalized() * uniform(*rng);
+}
+
+SimScenarioOptions Scenario(SimScenario scenario, int repetitions, uint64_t seed,
+                            const Eigen::Vector3d& offset_uT) {
+  SimScenarioOptions o;
+  o.scenario = scenario;
+  o.repetitions = repetitions;
+  o.device.seed = seed;
+  o.device.hard_iron_offset_uT = offset_uT;
+  return o;
+}
+
+struct Trace {
+  std::vector<double> time_s, error_uT;
+  std::vector<CalibrationState> state;
+};
+
+// Runs one calibrator over samples; calls `each` after every sample.
+template <typename Each>
+void RunSamples(Calibrator* cal, const std::vector<SimSample>& samples, Each each) {
+  for (const SimSample& s : samples) {
+    const SampleVerdict v = cal->AddSample(s.time_s, s.imu.mag_device_uT);
+    each(s, v);
+  }
+}
+
+double ErrorOf(const Calibrator& cal, const Eigen::Vector3d& truth) {
+  return (cal.estimate().offset_uT - truth).norm();
+}
+
+struct Stats {
+  std::vector<double> values;
+  void Add(double v) { values.push_back(v); }
+  double Mean() const {
+    double s = 0;
+    for (double v : values) s += v;
+    return values.empty() ? NAN : s / values.size();
+  }
+  double Max() const {
+    double m = -INFINITY;
+    for (double v : values) m = std::max(m, v);
+    return values.empty() ? NAN : m;
+  }
+  double Median() const {
+    if (values.empty()) return NAN;
+    std::vector<double> v = values;
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+  }
+};
+
+// ---------------------------------------------------------------- paper
+void RunPaper(const BenchOptions& options) {
+  std::printf("\n== Paper comparison (Figs. 6, 7): residual offset d = |v| after the coil rest, "
+              "%d seeds, offsets 0-300 uT, sigma 0.4 uT ==\n", options.seeds);
+  std::printf("%-8s %-9s %5s %12s %12s %12s %14s\n", "motion", "mode", "n", "d_mean_uT",
+              "d_median_uT", "d_max_uT", "d_pre_coil_max");
+  for (SimScenario motion : {SimScenario::kPaperA, SimScenario::kPaperB}) {
+    Plot plot;
+    plot.title = motion == SimScenario::kPaperA ? "Fig. 6: figure eight (motion A)"
+                                                : "Fig. 7: diagonal swing (motion B)";
+    plot.x_label = "number of motions";
+    plot.y_label = "residual offset d [uT] (mean over seeds, log)";
+    plot.log_y = true;
+    for (CalibratorMode mode : {CalibratorMode::kRls, CalibratorMode::kBuffered}) {
+      Series series{ModeName(mode), mode == CalibratorMode::kRls ? kRlsColor : kBufferedColor, {}};
+      Series series_max{std::string(ModeName(mode)) + " (max)",
+                        mode == CalibratorMode::kRls ? kRlsColor * 0.6 : kBufferedColor * 0.6,
+                        {}};
+      for (int n = 1; n <= 5; ++n) {
+        Stats d, pre;
+        std::mt19937_64 rng(1000 + n);
+        for (int seed = 0; seed < options.seeds; ++seed) {
+          const Eigen::Vector3d offset = RandomOffset(&rng);
+          ScenarioSimulator sim(Scenario(motion, n, 100 + seed, offset));
+          const std::vector<SimSample> samples = sim.GenerateAll();
+          double coil_start = 1e300;
+          for (const SimPhase& phase : sim.phases())
+            if (phase.in_coil || phase.label.rfind("carry", 0) == 0)
+              coil_start = std::min(coil_start, phase.start_s);
+          auto cal = Make(mode);
+          double pre_coil = NAN;
+          RunSamples(cal.get(), samples, [&](const SimSample& s, const SampleVerdict&) {
+            if (std::isnan(pre_coil) && s.time_s >= coil_start) pre_coil = ErrorOf(*cal, offset);
+          });
+          d.Add(ErrorOf(*cal, offset));
+          pre.Add(pre_coil);
+        }
+        std::printf("%-8s %-9s %5d %12.3f %12.3f %12.3f %14.3f\n",
+                    motion == SimScenario::kPaperA ? "A(fig8)" : "B(swing)", ModeName(mode), n,
+                    d.Mean(), d.Median(), d.Max(), pre.Max());
+        series.points.emplace_back(n, d.Mean());
+        series_max.points.emplace_back(n, d.Max());
+      }
+      plot.series.push_back(series);
+      plot.series.push_back(series_max);
+    }
+    SavePlot(plot, options, motion == SimScenario::kPaperA ? "fig6_motion_a.png"
+                                                           : "fig7_motion_b.png");
+  }
+}
+
+// ---------------------------------------------------------------- cost
+void RunCost(const BenchOptions& options) {
+  std::printf("\n== CPU cost per sample (Fig. 8), thread CPU clock, paper_a x5 + handheld ==\n");
+  std::vector<SimSample> samples;
+  {
+    ScenarioSimulator a(Scenario(SimScenario::kPaperA, 5, 7, Eigen::Vector3d(152, -87, 231)));
+    samples = a.GenerateAll();
+    SimScenarioOptions h = Scenario(SimScenario::kHandheld, options.quick ? 1 : 3, 7,
+                                    Eigen::Vector3d(152, -87, 231));
+    ScenarioSimulator hs(h);
+    const double t0 = samples.back().time_s + 0.01;
+    for (SimSample s : hs.GenerateAll()) {
+      s.time_s += t0;
+      samples.push_back(s);
+    }
+  }
+  const int repeats = options.quick ? 1 : 3;
+  std::printf("%-9s %8s %14s %12s %14s %10s\n", "mode", "buffer", "cpu_ns/sample",
+              "fits", "ns/fit(mean)", "fits/sample");
+  Plot plot;
+  plot.title = "Fig. 8: CPU time per sample";
+  plot.x_label = "buffer size (buffered mode)";
+  plot.y_label = "CPU ns per sample (log)";
+  plot.log_y = true;
+  Series rls{"rls (no buffer)", kRlsColor, {}};
+  Series buffered{"buffered", kBufferedColor, {}};
+  double rls_ns = 0;
+  {
+    double best = 1e300;
+    for (int r = 0; r < repeats; ++r) {
+      auto cal = Make(CalibratorMode::kRls);
+      const double t0 = ThreadCpuNs();
+      for (const SimSample& s : samples) cal->AddSample(s.time_s, s.imu.mag_device_uT);
+      best = std::min(best, (ThreadCpuNs() - t0) / samples.size());
+    }
+    rls_ns = best;
+    std::printf("%-9s %8s %14.1f %12s %14s %10s\n", "rls", "-", rls_ns, "-", "-", "-");
+  }
+  for (int size : {50, 100, 200, 500, 1000}) {
+    double best = 1e300;
+    CalibratorCost cost;
+    for (int r = 0; r < repeats; ++r) {
+      auto cal = Make(CalibratorMode::kBuffered, size);
+      const double t0 = ThreadCpuNs();
+      for (const SimSample& s : samples) cal->AddSample(s.time_s, s.imu.mag_device_uT);
+      best = std::min(best, (ThreadCpuNs() - t0) / samples.size());
+      cost = cal->cost();
+    }
+    std::printf("%-9s %8d %14.1f %12llu %14.1f %10.4f\n", "buffered", size, best,
+                static_cast<unsigned long long>(cost.fits),
+                cost.fits ? cost.total_fit_cpu_ns / cost.fits : 0.0,
+                static_cast<double>(cost.fits) / samples.size());
+    buffered.points.emplace_back(size, best);
+    rls.points.emplace_back(size, rls_ns);
+  }
+  rls.markers = false;
+  plot.series = {rls, buffered};
+  SavePlot(plot, options, "fig8_cpu_cost.png");
+}
+
+// ---------------------------------------------------------------- extra
+double WrapDeg(double d) {
+  d = std::fmod(d + 180.0, 360.0);
+  if (d < 0) d += 360.0;
+  return d - 180.0;
+}
+
+std::vector<SimSample> Concatenate(std::vector<SimSample> a, const std::vector<SimSample>& b) {
+  const double t0 = a.empty() ? 0.0 : a.back().time_s + 0.01;
+  for (SimSample s : b) {
+    s.time_s += t0;
+    a.push_back(s);
+  }
+  return a;
+}
+
+void RunExtra(const BenchOptions& options) {
+  std::printf("\n== Extra scenarios (defaults unchanged, %d seeds, offsets 0-300 uT) ==\n",
+              options.seeds);
+  const HeadingOptions heading_options;
+  for (CalibratorMode mode : {CalibratorMode::kRls, CalibratorMode::kBuffered}) {
+    Stats coil_degrade, coil_final, magnet_shift, magnet_final, step_time, step_err_15,
+        step_final, heading_rms, heading_truth_rms, flat_drift, flat_err;
+    std::mt19937_64 rng(77);
+    for (int seed = 0; seed < options.seeds; ++seed) {
+      const Eigen::Vector3d offset = RandomOffset(&rng);
+      {  // One figure eight, then 60 s in the coil.
+        SimScenarioOptions o = Scenario(SimScenario::kPaperA, 1, 200 + seed, offset);
+        o.coil_rest_s = 60.0;
+        ScenarioSimulator sim(o);
+        double coil_start = 1e300;
+        for (const SimPhase& phase : sim.phases())
+          if (phase.label.rfind("carry", 0) == 0) coil_start = std::min(coil_start, phase.start_s);
+        auto cal = Make(mode);
+        double before = NAN;
+        RunSamples(cal.get(), sim.GenerateAll(), [&](const SimSample& s, const SampleVerdict&) {
+          if (std::isnan(before) && s.time_s >= coil_start) before = ErrorOf(*cal, offset);
+        });
+        coil_degrade.Add(ErrorOf(*cal, offset) - before);
+        coil_final.Add(ErrorOf(*cal, offset));
+      }
+      {  // Passing magnet (80 µT, 2 s) while the device moves.
+        ScenarioSimulator sim(Scenario(SimScenario::kPassingMagnet, 1, 300 + seed, offset));
+        auto cal = Make(mode);
+        bool started = false;
+        Eigen::Vector3d at_start = Eigen::Vector3d::Zero();
+        double shift = 0.0;
+        RunSamples(cal.get(), sim.GenerateAll(), [&](const SimSample& s, const SampleVerdict&) {
+          if (!started && s.truth.disturbed) {
+            started = true;
+            at_start = cal->estimate().offset_uT;
+          }
+          if (started) shift = std::max(shift, (cal->estimate().offset_uT - at_start).norm());
+        });
+        magnet_shift.Add(shift);
+        magnet_final.Add(ErrorOf(*cal, offset));
+      }
+      {  // 60 µT offset step after 3 figures, 6 more figures.
+        ScenarioSimulator sim(Scenario(SimScenario::kOffsetStep, 3, 400 + seed, offset));
+        auto cal = Make(mode);
+        double step_s = NAN, last_bad = NAN, err_at_15 = NAN;
+        const double period = sim.options().motion_period_s;
+        Eigen::Vector3d truth = offset;
+        RunSamples(cal.get(), sim.GenerateAll(), [&](const SimSample& s, const SampleVerdict&) {
+          truth = s.truth.offset_uT;
+          if (std::isnan(step_s) && s.truth.offset_changed) step_s = s.time_s;
+          if (!std::isnan(step_s)) {
+            const double e = ErrorOf(*cal, truth);
+            if (e > 2.0) last_bad = s.time_s;
+            if (std::isnan(err_at_15) && s.time_s >= step_s + 1.5 * period) err_at_15 = e;
+          }
+        });
+        step_time.Add(std::isnan(last_bad) ? 0.0 : (last_bad - step_s) / period);
+        step_err_15.Add(err_at_15);
+        step_final.Add(ErrorOf(*cal, truth));
+      }
+      {  // One figure eight, then a slow tilted 360° turn: heading RMS.
+        SimScenarioOptions a = Scenario(SimScenario::kPaperA, 1, 500 + seed, offset);
+        a.coil_rest_s = 0.0;
+        ScenarioSimulator sim_a(a);
+        ScenarioSimulator sim_t(Scenario(SimScenario::kTiltedTurn, 1, 500 + seed, offset));
+        const std::vector<SimSample> first = sim_a.GenerateAll();
+        const std::vector<SimSample> samples = Concatenate(first, sim_t.GenerateAll());
+        const double turn_start = first.back().time_s + 2.0 + 1.0;  // after the tilt-up
+        auto cal = Make(mode);
+        double sum = 0, sum_truth = 0;
+        int n = 0;
+        RunSamples(cal.get(), samples, [&](const SimSample& s, const SampleVerdict&) {
+          if (s.time_s < turn_start) return;
+          const HeadingSolution est = SolveHeading(cal->estimate().Correct(s.imu.mag_device_uT),
+                                                   s.imu.accel_device_mps2, heading_options);
+          const HeadingSolution tru = SolveHeading(s.imu.mag_device_uT - s.truth.offset_uT,
+                                                   s.imu.accel_device_mps2, heading_options);
+          if (!est.valid() || !tru.valid()) return;
+          const double e = WrapDeg(est.magnetic_heading_deg - s.truth.heading_deg);
+          const double et = WrapDeg(tru.magnetic_heading_deg - s.truth.heading_deg);
+          sum += e * e, sum_truth += et * et, ++n;
+        });
+        heading_rms.Add(n ? std::sqrt(sum / n) : NAN);
+        heading_truth_rms.Add(n ? std::sqrt(sum_truth / n) : NAN);
+      }
+      {  // One figure eight, then 20 slow flat turns (~7 min): anti-windup.
+        SimScenarioOptions a = Scenario(SimScenario::kPaperA, 1, 600 + seed, offset);
+        a.coil_rest_s = 0.0;
+        ScenarioSimulator sim_a(a);
+        ScenarioSimulator sim_f(Scenario(SimScenario::kFlatTurns, 20, 600 + seed, offset));
+        const std::vector<SimSample> first = sim_a.GenerateAll();
+        auto cal = Make(mode);
+        RunSamples(cal.get(), first, [](const SimSample&, const SampleVerdict&) {});
+        const Eigen::Vector3d before = cal->estimate().offset_uT;
+        double drift = 0;
+        RunSamples(cal.get(), sim_f.GenerateAll(), [&](const SimSample&, const SampleVerdict&) {
+          drift = std::max(drift, (cal->estimate().offset_uT - before).norm());
+        });
+        flat_drift.Add(drift);
+        flat_err.Add(ErrorOf(*cal, offset));
+      }
+    }
+    std::printf("[%s]\n", ModeName(mode));
+    std::printf("  coil rest 60 s after 1 figure eight: degradation mean %.3f max %.3f uT; "
+                "final error mean %.3f max %.3f uT\n",
+                coil_degrade.Mean(), coil_degrade.Max(), coil_final.Mean(), coil_final.Max());
+    std::printf("  magnet pass 80 uT / 2 s while moving: offset shift mean %.3f max %.3f uT; "
+                "final error max %.3f uT\n",
+                magnet_shift.Mean(), magnet_shift.Max(), magnet_final.Max());
+    std::printf("  offset step 60 uT: within 2 uT for good after mean %.2f max %.2f turns; "
+                "error 1.5 turns after the step mean %.3f max %.3f uT; final max %.3f uT\n",
+                step_time.Mean(), step_time.Max(), step_err_15.Mean(), step_err_15.Max(),
+                step_final.Max());
+    std::printf("  slow tilted 360 deg turn after 1 figure eight: heading RMS mean %.3f max %.3f "
+                "deg (true offset: mean %.3f max %.3f deg)\n",
+                heading_rms.Mean(), heading_rms.Max(), heading_truth_rms.Mean(),
+                heading_truth_rms.Max());
+    std::printf("  20 slow flat turns after 1 figure eight: max drift mean %.3f max %.3f uT; "
+                "final error max %.3f uT\n",
+                flat_drift.Mean(), flat_drift.Max(), flat_err.Max());
+  }
+}
+
+// ---------------------------------------------------------------- BROAD
+void RunBroad(const BenchOptions& options) {
+  std::printf("\n== BROAD recordings (%s) ==\n", options.broad_dir.c_str());
+  const char* files[] = {"03_undisturbed_slow_rotation_C.csv",
+                         "05_undisturbed_slow_rotation_with_breaks_B.csv",
+                         "21_undisturbed_fast_combined.csv",
+                         "29_disturbed_stationary_magnet_B.csv",
+                         "34_disturbed_attached_magnet_3cm.csv"};
+  std::printf("%-6s %-9s %12s %12s %12s %14s %12s %12s %9s\n", "trial", "mode", "t_2uT_s",
+              "final_uT", "max_after15", "max_after_conv", "head_rms", "truth_rms", "n_still");
+  const HeadingOptions heading_options;
+  for (const char* file : files) {
+    ReplayRecording rec;
+    std::string error;
+    const std::string path = options.broad_dir + "/" + file;
+    if (!ReadReplayFile(path, &rec, &error)) {
+      std::fprintf(stderr, "compass-bench: %s\n", error.c_str());
+      continue;
+    }
+    const std::string trial(file, 2);
+    double first_motion = NAN;
+    for (const ReplayRow& row : rec.rows)
+      if (row.truth.still == 0.0) {
+        first_motion = row.time_s;
+        break;
+      }
+    // Heading of the true offset on still rows (reference), with the
+    // constant optical-north difference removed (circular mean).
+    Plot plot;
+    plot.title = "BROAD trial " + trial + ": offset error";
+    plot.x_label = "time [s]";
+    plot.y_label = "|true - estimated offset| [uT] (log)";
+    plot.log_y = true;
+    plot.y_min = 0.1;
+    plot.y_max = 1000;
+    for (CalibratorMode mode : {CalibratorMode::kRls, CalibratorMode::kBuffered}) {
+      auto cal = Make(mode);
+      Series series{ModeName(mode), mode == CalibratorMode::kRls ? kRlsColor : kBufferedColor,
+                    {}};
+      series.markers = false;
+      double last_bad = NAN, max_after15 = 0, final_err = NAN;
+      std::vector<double> heading_diff, heading_truth_diff;
+      std::vector<double> error_trace, time_trace;
+      int k = 0;
+      for (const ReplayRow& row : rec.rows) {
+        cal->AddSample(row.time_s, row.sample.mag_device_uT);
+        const double e = (cal->estimate().offset_uT - row.truth.offset_uT).norm();
+        error_trace.push_back(e);
+        time_trace.push_back(row.time_s);
+        if (e > 2.0) last_bad = row.time_s;
+        if (row.time_s >= first_motion + 15.0) max_after15 = std::max(max_after15, e);
+        final_err = e;
+        if (k++ % 10 == 0) series.points.emplace_back(row.time_s, e);
+        if (row.truth.still == 1.0 && row.truth.has_heading() &&
+            std::abs(row.truth.y_up) < 0.8 && row.time_s >= first_motion + 15.0) {
+          const HeadingSolution est = SolveHeading(cal->estimate().Correct(row.sample.mag_device_uT),
+                                                   row.sample.accel_device_mps2, heading_options);
+          const HeadingSolution tru = SolveHeading(row.sample.mag_device_uT - row.truth.offset_uT,
+                                                   row.sample.accel_device_mps2, heading_options);
+          if (est.valid() && tru.valid()) {
+            heading_diff.push_back(WrapDeg(est.magnetic_heading_deg - row.truth.heading_deg));
+            heading_truth_diff.push_back(WrapDeg(tru.magnetic_heading_deg - row.truth.heading_deg));
+          }
+        }
+      }
+      // Max error after the estimate first came within 2 µT.
+      double max_after_conv = NAN;
+      for (size_t i = 0; i < error_trace.size(); ++i)
+        if (error_trace[i] <= 2.0 && time_trace[i] >= first_motion) {
+          max_after_conv = 0;
+          for (size_t j = i; j < error_trace.size(); ++j)
+            max_after_conv = std::max(max_after_conv, error_trace[j]);
+          break;
+        }
+      auto rms_about_mean = [](const std::vector<double>& d, const std::vector<double>& ref) -> double {
+        // The optical north differs from magnetic north by a constant: take
+        // the mean difference of the TRUE-offset heading as that constant for
+        // both, so both are judged against the same north.
+        if (d.empty()) return NAN;
+        double sx = 0, sy = 0;
+        for (double v : ref) sx += std::cos(v * M_PI / 180), sy += std::sin(v * M_PI / 180);
+        const double mean = std::atan2(sy, sx) * 180 / M_PI;
+        double s = 0;
+        for (double v : d) s += WrapDeg(v - mean) * WrapDeg(v - mean);
+        return std::sqrt(s / d.size());
+      };
+      const double t_conv = std::isnan(last_bad) ? 0.0 : last_bad - first_motion;
+      std::printf("%-6s %-9s %12.2f %12.3f %12.3f %14.3f %12.3f %12.3f %9zu\n", trial.c_str(),
+                  ModeName(mode), t_conv, final_err, max_after15, max_after_conv,
+                  rms_about_mean(heading_diff, heading_truth_diff),
+                  rms_about_mean(heading_truth_diff, heading_truth_diff), heading_diff.size());
+      plot.series.push_back(series);
+    }
+    SavePlot(plot, options, "broad_" + trial + ".png");
+  }
+  std::printf("  t_2uT_s: seconds from the first motion until the error stays within 2 uT\n"
+              "  max_after15: max error from first motion + 15 s on; head_rms/truth_rms: heading\n"
+              "  RMS on still rows (|y_up| < 0.8, from first motion + 15 s), estimated vs true offset\n");
+}
+
+bool ParseArgs(int argc, char** argv, BenchOptions* options) {
+  bool seeds_given = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string_view arg = argv[i];
+    auto value = [&](const char* name) -> const char* {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "compass-bench: %s needs a value\n", name);
+        return nullptr;
+      }
+      return argv[++i];
+    };
+    if (arg == "--help" || arg == "-h") {
+      Usage();
+      std::exit(0);
+    } else if (arg == "--out-dir") {
+      const char* v = value("--out-dir");
+      if (!v) return false;
+      options->out_dir = v;
+    } else if (arg == "--scenario") {
+      const char* v = value("--scenario");
+      if (!v) return false;
+      options->scenario = v;
+      if (options->scenario != "all" && options->scenario != "paper" &&
+          options->scenario != "cost" && options->scenario != "extra" &&
+          options->scenario != "broad") {
+        std::fprintf(stderr, "compass-bench: --scenario must be all, paper, cost, extra or "
+                             "broad, got '%s'\n", v);
+        return false;
+      }
+    } else if (arg == "--broad-dir") {
+      const char* v = value("--broad-dir");
+      if (!v) return false;
+      options->broad_dir = v;
+    } else if (arg == "--seeds") {
+      const char* v = value("--seeds");
+      if (!v) return false;
+      char* end = nullptr;
+      const long n = std::strtol(v, &end, 10);
+      if (end == v || *end != '\0' || n < 1 || n > 1000) {
+        std::fprintf(stderr, "compass-bench: --seeds must be an integer in [1, 1000], got '%s'\n",
+                     v);
+        return false;
+      }
+      options->seeds = static_cast<int>(n);
+      seeds_given = true;
+    } else if (arg == "--quick") {
+      options->quick = true;
+    } else {
+      std::fprintf(stderr, "compass-bench: unknown argument '%s' (see --help)\n", argv[i]);
+      return false;
+    }
+  }
+  if (options->quick && !seeds_given) options->seeds = 3;
+  return true;
+}
+
+}  // namespace
+}  // namespace compassd
+
+int main(int argc, char** argv) {
+  compassd::BenchOptions options;
+  if (!compassd::ParseArgs(argc, argv, &options)) return 2;
+  try {
+    const std::string& s = options.scenario;
+    if (s == "all" || s == "paper") compassd::RunPaper(options);
+    if (s == "all" || s == "cost") compassd::RunCost(options);
+    if (s == "all" || s == "extra") compassd::RunExtra(options);
+    if (s == "all" || s == "broad") compassd::RunBroad(options);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "compass-bench: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
