@@ -54,3 +54,5 @@ else()
   message(STATUS "compassd: libgpiod not found; data-ready GPIO lines disabled")
 endif()
 message(STATUS "compassd: data-ready GPIO backend: libgpiod ${COMPASSD_GPIOD_VERSION}")
+# The tests check that the backend matches the library found.
+set_property(TARGET compassd_hardware PROPERTY COMPASSD_GPIOD_VERSION "${COMPASSD_GPIOD_VERSION}")
