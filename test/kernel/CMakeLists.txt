@@ -45,3 +45,23 @@ endfunction()
 compassd_add_vm_test(boot_smoke)
 compassd_add_vm_test(iio_driver_probe)
 compassd_add_vm_test(gpio_sim_edge)
+
+# Scenarios that run compassd inside the VM and read what it publishes with
+# compassctl. They need a compassd that publishes over LCM (and, for the
+# hardware scenarios, one linked with the hardware sources); a tree in which
+# the daemon is not wired that far yet gets them reported, not registered.
+set(_vm_missing "")
+if(NOT TARGET compassd OR NOT TARGET compassctl)
+  set(_vm_missing "the compassd and compassctl targets")
+else()
+  get_target_property(_daemon_defs compassd_daemon COMPILE_DEFINITIONS)
+  if(NOT "${_daemon_defs}" MATCHES "COMPASSD_HAVE_LCM")
+    set(_vm_missing "a compassd built with LCM publishing (COMPASSD_HAVE_LCM)")
+  endif()
+endif()
+if(_vm_missing)
+  message(STATUS "kernel: compassd VM scenarios not registered: need ${_vm_missing}")
+else()
+  compassd_add_vm_test(compassd_sim_lcm BINARIES compassd compassctl)
+  compassd_add_vm_test(iio_polled_mag3110 BINARIES compassd compassctl)
+endif()

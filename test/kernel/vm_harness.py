@@ -162,9 +162,15 @@ class Initramfs:
             f.write(text)
         os.chmod(d, mode)
 
-    def add_binary(self, src, dst):
-        """An ELF with the shared libraries ldd resolves, at their paths."""
-        self.add_file(src, dst, 0o755)
+    def add_binary(self, src, dst, strip=False):
+        """An ELF with the shared libraries ldd resolves, at their paths;
+        strip drops debug info (a RelWithDebInfo compassd is ~35 MB)."""
+        if strip and shutil.which("strip"):
+            subprocess.run(["strip", "--strip-debug", "-o", self.dest(dst), src],
+                           check=True)
+            os.chmod(self.dest(dst), 0o755)
+        else:
+            self.add_file(src, dst, 0o755)
         out = subprocess.run(["ldd", src], capture_output=True, text=True)
         for line in out.stdout.splitlines():
             m = re.search(r"(/\S+)\s+\(0x", line)
@@ -416,7 +422,7 @@ def main():
             raise SystemExit(f"vm-harness: scenario needs '{need}': pass "
                              f"--binary {need}=PATH (built by the main build)")
     for bname, path in binaries.items():
-        fs.add_binary(path, f"/usr/bin/{bname}")
+        fs.add_binary(path, f"/usr/bin/{bname}", strip=True)
     for spec in args.file:
         dst, src = spec.split("=", 1)
         fs.add_file(src, dst)

@@ -96,3 +96,77 @@ gpiosim_setup() {
 gpiosim_pull() {
   echo "pull-$2" > "$GPIOSIM_SYSFS/sim_gpio$1/pull" || fail "gpio-sim pull $1 $2"
 }
+
+# ---- compassd ---------------------------------------------------------------
+# json_get KEY — the value of "KEY" in the JSON object on stdin (numbers,
+# booleans, strings without quotes; arrays as "a,b,c").
+json_get() {
+  sed -n "s/.*\"$1\":\(\[[^]]*\]\|\"[^\"]*\"\|[^,}]*\).*/\1/p" | tr -d '[]"'
+}
+# angle_diff A B — |A − B| wrapped to [0, 180].
+angle_diff() { awk -v a="$1" -v b="$2" 'BEGIN { d = a - b; while (d > 180) d -= 360; while (d < -180) d += 360; if (d < 0) d = -d; printf "%.2f\n", d }'; }
+# num_le A B — true when A <= B (floats).
+num_le() { awk -v a="$1" -v b="$2" 'BEGIN { exit !(a <= b) }'; }
+
+# compassd_start CONFIG — starts the daemon in the background (COMPASSD_PID),
+# its log in /tmp/compassd.log, and a compassctl watch --json recorder
+# (WATCH_PID) writing every message to /tmp/watch.jsonl.
+compassd_start() {
+  compassd --check-config "$1" || fail "compassd --check-config $1 rejected the scenario's config"
+  compassd --config "$1" --foreground > /tmp/compassd.log 2>&1 &
+  COMPASSD_PID=$!
+  compassctl watch --json --rate 0 --timeout 30 > /tmp/watch.jsonl 2>/tmp/watch.err &
+  WATCH_PID=$!
+  wait_until 20 grep -q '"type":"heading"' /tmp/watch.jsonl ||
+    { cat /tmp/compassd.log /tmp/watch.err; fail "no heading message from compassd within 20 s"; }
+  note "compassd running (pid $COMPASSD_PID), publishing headings"
+}
+# compassd_stop — SIGTERM (saves the calibration), expects exit status 0.
+compassd_stop() {
+  kill "$WATCH_PID" 2>/dev/null
+  kill -TERM "$COMPASSD_PID"
+  wait "$COMPASSD_PID"
+  _rc=$?
+  note "compassd log:"; sed 's/^/  compassd| /' /tmp/compassd.log | tail -n 40
+  [ "$_rc" -eq 0 ] || fail "compassd exited with status $_rc after SIGTERM"
+}
+compassd_alive() { kill -0 "$COMPASSD_PID" 2>/dev/null || { cat /tmp/compassd.log; fail "compassd died"; }; }
+# last_msg TYPE — the newest recorded message of that type.
+last_msg() { grep "\"type\":\"$1\"" /tmp/watch.jsonl | tail -n 1; }
+
+# motion_play FILE MAG_ADDR MAG_REG ACC_ADDR ACC_REG [PAUSE_S]
+# Plays gen_motion.py's output: each line's 6 magnetometer bytes go to
+# MAG_REG.. of MAG_ADDR, its 6 accelerometer bytes to ACC_REG.. of ACC_ADDR;
+# PAUSE_S (default 0.05) between steps. At the end of each "hold:NAME" phase
+# the function `on_hold NAME TRUTH_HEADING` (defined by the scenario) runs.
+motion_play() {
+  _prev= _prevh= _n=0
+  _t0=$(now_ms)
+  while read -r _phase _h m0 m1 m2 m3 m4 m5 a0 a1 a2 a3 a4 a5; do
+    case "$_phase" in "#"*) note "motion: $_phase $_h $m0 $m1 $m2 $m3 $m4 $m5 $a0 $a1 $a2 $a3 $a4 $a5"; continue ;; esac
+    if [ -n "$_prev" ] && [ "$_phase" != "$_prev" ] && [ "${_prev#hold:}" != "$_prev" ]; then
+      on_hold "${_prev#hold:}" "$_prevh"
+    fi
+    i2cset -f -y "$STUB_BUS" "$2" "$3" $m0 $m1 $m2 $m3 $m4 $m5 i || fail "i2cset mag step $_n"
+    i2cset -f -y "$STUB_BUS" "$4" "$5" $a0 $a1 $a2 $a3 $a4 $a5 i || fail "i2cset accel step $_n"
+    sleep "${6:-0.05}"
+    _prev=$_phase _prevh=$_h _n=$((_n + 1))
+  done < "$1"
+  [ "${_prev#hold:}" != "$_prev" ] && on_hold "${_prev#hold:}" "$_prevh"
+  note "motion: $_n steps in $(( $(now_ms) - _t0 )) ms"
+}
+
+# hrtimer_trigger NAME HZ — creates an IIO hrtimer trigger through configfs
+# (iio-trig-hrtimer, 6.12 kernel) ticking at HZ; sets TRIGGER to its sysfs dir.
+hrtimer_trigger() {
+  modprobe iio-trig-hrtimer || fail "modprobe iio-trig-hrtimer (a 6.12 kernel has it, 6.1 does not)"
+  mkdir "/sys/kernel/config/iio/triggers/hrtimer/$1" ||
+    fail "mkdir /sys/kernel/config/iio/triggers/hrtimer/$1 (configfs mounted?)"
+  TRIGGER=
+  for t in /sys/bus/iio/devices/trigger*; do
+    [ "$(cat "$t/name")" = "$1" ] && TRIGGER=$t
+  done
+  [ -n "$TRIGGER" ] || fail "hrtimer trigger $1 not listed in /sys/bus/iio/devices"
+  echo "$2" > "$TRIGGER/sampling_frequency" || fail "setting $TRIGGER/sampling_frequency"
+  note "hrtimer trigger $1 at $(cat "$TRIGGER/sampling_frequency") Hz ($TRIGGER)"
+}
