@@ -48,21 +48,35 @@ compassd_add_vm_test(gpio_sim_edge)
 compassd_add_vm_test(iio_buffered_probe)
 
 # Scenarios that run compassd inside the VM and read what it publishes with
-# compassctl. They need a compassd that publishes over LCM (and, for the
-# hardware scenarios, one linked with the hardware sources); a tree in which
-# the daemon is not wired that far yet gets them reported, not registered.
+# compassctl. They need a compassd that publishes over LCM and, for the
+# hardware scenarios, one linked with the hardware sources (compassd_hardware);
+# a tree in which the daemon is not wired that far yet gets them reported at
+# configure time, not registered.
 set(_vm_missing "")
-if(NOT TARGET compassd OR NOT TARGET compassctl)
-  set(_vm_missing "the compassd and compassctl targets")
+set(_vm_hw_missing "")
+if(NOT TARGET compassd OR NOT TARGET compassctl OR NOT TARGET compassd_daemon)
+  set(_vm_missing "the compassd, compassd_daemon and compassctl targets")
 else()
   get_target_property(_daemon_defs compassd_daemon COMPILE_DEFINITIONS)
+  get_target_property(_daemon_libs compassd_daemon LINK_LIBRARIES)
+  get_target_property(_exe_libs compassd LINK_LIBRARIES)
   if(NOT "${_daemon_defs}" MATCHES "COMPASSD_HAVE_LCM")
     set(_vm_missing "a compassd built with LCM publishing (COMPASSD_HAVE_LCM)")
+  endif()
+  if(NOT "${_daemon_libs};${_exe_libs}" MATCHES "compassd_hardware")
+    set(_vm_hw_missing "a compassd linked with compassd_hardware")
   endif()
 endif()
 if(_vm_missing)
   message(STATUS "kernel: compassd VM scenarios not registered: need ${_vm_missing}")
 else()
   compassd_add_vm_test(compassd_sim_lcm BINARIES compassd compassctl)
-  compassd_add_vm_test(iio_polled_mag3110 BINARIES compassd compassctl)
+  if(_vm_hw_missing)
+    message(STATUS "kernel: hardware VM scenarios not registered: need ${_vm_hw_missing}")
+  else()
+    foreach(scenario iio_polled_mag3110 iio_polled_hmc5883l iio_buffered_mag3110
+                     i2c_raw_qmc5883l gpio_data_ready iio_rebind)
+      compassd_add_vm_test(${scenario} BINARIES compassd compassctl)
+    endforeach()
+  endif()
 endif()

@@ -92,6 +92,30 @@ class Mag3110:
         return sum((be16(clamp(round(x * 10) + noise(), -30000, 30000)) for x in v_uT), [])
 
 
+class Qmc5883l:
+    """QMC5883L: data 0x00..0x05 = X, Y, Z little-endian, 3000 LSB/gauss at
+    ±8 G (compassd's default range), 12000 LSB/gauss at ±2 G."""
+
+    def __init__(self, gain_index=1):
+        self.lsb_per_uT = (12000.0, 3000.0)[gain_index] / 100.0
+
+    def regs(self, v_uT, noise):
+        out = []
+        for x in v_uT:
+            c = clamp(round(x * self.lsb_per_uT) + noise(), -32768, 32767) & 0xFFFF
+            out += [c & 0xFF, c >> 8]
+        return out
+
+
+class Mpu6050:
+    """MPU-6050: accelerometer data 0x3b..0x40 = X, Y, Z big-endian,
+    16384 LSB/g at ±2 g (the power-on range)."""
+
+    def regs(self, v_mps2, g, noise):
+        return sum((be16(clamp(round(x / g * 16384) + noise(), -32768, 32767))
+                    for x in v_mps2), [])
+
+
 class Mxc4005:
     """MXC4005XC: data 0x03..0x08 = X, Y, Z, 12-bit left-aligned big-endian,
     1024 LSB/g at ±2 g (the power-on range)."""
@@ -104,8 +128,8 @@ class Mxc4005:
         return out
 
 
-MAGS = {"hmc5883l": Hmc5883l, "mag3110": Mag3110}
-ACCELS = {"mxc4005": Mxc4005}
+MAGS = {"hmc5883l": Hmc5883l, "mag3110": Mag3110, "qmc5883l": Qmc5883l}
+ACCELS = {"mxc4005": Mxc4005, "mpu6050": Mpu6050}
 
 
 def parse_matrix(text):
@@ -160,8 +184,8 @@ def main():
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--mag", choices=MAGS, default="hmc5883l")
     ap.add_argument("--mag-gain-index", type=int, default=1,
-                    help="HMC5883L gain setting (register B bits 7:5); 1 = 1090 LSB/G, "
-                         "the Linux driver's default")
+                    help="HMC5883L gain setting (register B bits 7:5; 1 = 1090 LSB/G, "
+                         "the Linux driver's default); QMC5883L 0 = ±2 G, 1 = ±8 G")
     ap.add_argument("--accel", choices=ACCELS, default="mxc4005")
     ap.add_argument("--mag-mount", default="1,0,0,0,1,0,0,0,1",
                     help="compassd [frames] mag_mount_matrix, row-major")

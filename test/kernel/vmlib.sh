@@ -170,3 +170,51 @@ hrtimer_trigger() {
   echo "$2" > "$TRIGGER/sampling_frequency" || fail "setting $TRIGGER/sampling_frequency"
   note "hrtimer trigger $1 at $(cat "$TRIGGER/sampling_frequency") Hz ($TRIGGER)"
 }
+
+# check_hold NAME TRUTH_DEG [LIMIT_DEG] — the newest published heading must
+# be valid ("good") and within LIMIT (default 3°) of the truth. The default
+# on_hold of motion_play.
+HOLD_LIMIT_DEG=3.0
+check_hold() {
+  compassd_alive
+  sleep 0.3
+  _m=$(last_msg heading)
+  _got=$(echo "$_m" | json_get magnetic_heading_deg)
+  _q=$(echo "$_m" | json_get quality)
+  _st=$(echo "$_m" | json_get calibration_state)
+  _err=$(angle_diff "$_got" "$2")
+  note "hold $1: truth ${2}°, compassd ${_got}° (error ${_err}°, quality $_q, calibration $_st)"
+  [ "$_q" = "good" ] || fail "hold $1: heading quality '$_q', expected good: $_m"
+  num_le "$_err" "${3:-$HOLD_LIMIT_DEG}" ||
+    fail "hold $1: heading ${_got}° is ${_err}° from the truth ${2}° (limit ${3:-$HOLD_LIMIT_DEG}°)"
+}
+on_hold() { check_hold "$@"; }
+
+# check_calibration X Y Z LIMIT_UT — the newest calibration message must be
+# "calibrated" with every offset axis within LIMIT µT of (X, Y, Z).
+check_calibration() {
+  _c=$(last_msg calibration)
+  note "calibration: $_c"
+  _state=$(echo "$_c" | json_get state)
+  _off=$(echo "$_c" | json_get offset_uT | tr ',' ' ')
+  [ "$_state" = "calibrated" ] || fail "calibration state '$_state', expected calibrated"
+  echo "$_off $1 $2 $3 $4" | awk '{
+      for (i = 1; i <= 3; ++i) { d = $i - $(i + 3); if (d < 0) d = -d;
+        if (d > $7) { printf "offset axis %d = %s uT, truth %s uT (limit %s uT)\n", i, $i, $(i + 3), $7; exit 1 } } }' ||
+    fail "calibration offset ($_off) µT is not within $4 µT of ($1, $2, $3)"
+  note "offset ($_off) µT within $4 µT of the truth ($1, $2, $3)"
+}
+
+# check_saved — after compassd_stop: a calibration state file exists.
+check_saved() {
+  ls /var/lib/compassd | grep -q . || fail "no calibration saved in /var/lib/compassd after SIGTERM"
+  note "saved: $(ls -l /var/lib/compassd | tail -n +2)"
+}
+
+# preload_first_step FILE MAG_ADDR MAG_REG ACC_ADDR ACC_REG — writes the
+# motion's first step so the drivers probe and compassd starts on real data.
+preload_first_step() {
+  set -- "$@" $(grep -v '^#' "$1" | head -n 1)
+  i2cset -f -y "$STUB_BUS" "$2" "$3" $8 $9 ${10} ${11} ${12} ${13} i || fail "preload mag"
+  i2cset -f -y "$STUB_BUS" "$4" "$5" ${14} ${15} ${16} ${17} ${18} ${19} i || fail "preload accel"
+}

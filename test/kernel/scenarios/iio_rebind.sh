@@ -1,0 +1,78 @@
+# The magnetometer's kernel driver is unbound (delete_device) while compassd
+# runs, then bound again: compassd must not crash, must publish the heading
+# as invalid while the device is gone, recover by itself once it is back,
+# and keep the calibration it had learnt (same offset, still calibrated).
+# kernel: linux-6.1
+# modules: i2c-stub i2c-dev mag3110 mxc4005
+# needs: compassd compassctl
+# prepare: gen_motion.py --mag mag3110 --accel mxc4005 --steps 240 --turns 2 --hold before:40:0:0 --hold-steps 40
+# timeout: 240
+stub_load 0x0e,0x15
+reg_set 0x0e 0x07 0xc4
+reg_set 0x0e 0x00 0x07
+preload_first_step /scenario/prepared.txt 0x0e 0x01 0x15 0x03
+modprobe mag3110 || fail "modprobe mag3110"
+modprobe mxc4005 || fail "modprobe mxc4005"
+dev_bind mag3110 0x0e
+iio_wait mag3110
+dev_bind mxc4005 0x15
+iio_wait mxc4005
+
+cat > /etc/compassd/compassd.toml <<'TOML'
+[sensor]
+source = "iio"
+[sensor.iio]
+magnetometer = "mag3110"
+accelerometer = "mxc4005"
+[sensor.faults]
+retry_initial_ms = 100
+retry_max_ms = 500
+[loop]
+rate_hz = 50.0
+[lcm]
+url = "udpm://239.255.76.67:7667?ttl=0"
+calibration_rate_hz = 5.0
+status_rate_hz = 2.0
+[persistence]
+state_directory = "/var/lib/compassd"
+TOML
+compassd_start /etc/compassd/compassd.toml
+motion_play /scenario/prepared.txt 0x0e 0x01 0x15 0x03 0.05
+check_calibration 25 -40 15 2.0
+before=$(last_msg calibration | json_get offset_uT)
+
+# Keep the device "held" (fresh noise-free but varying readings are not
+# needed while it is gone). Unbind the magnetometer's driver.
+dev_unbind 0x0e
+note "mag3110 unbound"
+sleep 1.5
+compassd_alive
+h=$(last_msg heading)
+note "while unbound: $h"
+[ "$(echo "$h" | json_get quality)" = "invalid" ] ||
+  fail "heading still '$(echo "$h" | json_get quality)' 1.5 s after the magnetometer vanished"
+[ "$(echo "$h" | json_get sensor_ok)" = "false" ] || fail "sensor_ok still true while unbound"
+
+# Bind it again (it may come back as another iio:deviceN) and move a little
+# so readings are not identical.
+dev_bind mag3110 0x0e
+iio_wait mag3110
+note "mag3110 bound again as $IIO"
+ok=0
+for step in $(seq 1 40); do
+  tail -n 1 /scenario/prepared.txt > /tmp/step
+  i2cset -f -y "$STUB_BUS" 0x0e 0x01 $(cut -d' ' -f3-8 /tmp/step) i
+  sleep 0.1
+  if [ "$(last_msg heading | json_get quality)" = "good" ]; then ok=1; break; fi
+done
+compassd_alive
+[ "$ok" = 1 ] || fail "heading not valid again within 4 s of re-binding: $(last_msg heading)"
+note "heading valid again after re-bind: $(last_msg heading | json_get magnetic_heading_deg)°"
+check_hold after 40
+sleep 0.5
+after=$(last_msg calibration | json_get offset_uT)
+note "offset before unbind ($before), after re-bind ($after)"
+echo "$before $after" | tr ',' ' ' | awk '{ for (i = 1; i <= 3; ++i) { d = $i - $(i + 3); if (d < 0) d = -d; if (d > 0.5) exit 1 } }' ||
+  fail "calibration changed across the unbind: ($before) -> ($after)"
+check_calibration 25 -40 15 2.0
+compassd_stop
