@@ -77,13 +77,16 @@
 //    > 0); it is re-symmetrised after every update.
 // 2. Disturbances. Once the estimate is locked (it has reached the
 //    calibrated state), a sample whose residual r = |m − c| − R exceeds the
-//    gate max(disturbance_gate_uT, 3·residual_rms) is inconsistent with the
-//    sphere: a magnet passing, a motor starting, a steel cabinet, a field-
+//    gate disturbance_gate_uT is inconsistent with the sphere: a magnet passing, a motor starting, a steel cabinet, a field-
 //    cancelling coil (|m − c| ≈ 0). It does not touch the estimate; the
 //    verdict says disturbed and the state is kDisturbed until
 //    disturbed_hold_s after the last such sample. Inside the gate, samples
 //    are Huber-weighted (weight min(1, (gate/2)/|r|)), so the tails of a
-//    disturbance move the estimate only a little.
+//    disturbance move the estimate only a little. The gate is fixed on
+//    purpose: a gate that widens with the observed residual RMS lets a
+//    persistent change inflate the RMS and swallow itself (seen on BROAD
+//    trial 34). Set it to 3–4× the device's sphere-fit residual RMS (soft
+//    iron); the default 4 µT suits the BROAD devices' 0.8–1.5 µT.
 // 3. Real changes (re-learning). A real change of the offset (a part got
 //    magnetised) looks exactly like a disturbance that does not end. On the
 //    first gated sample a CHALLENGER estimator is started from the current

@@ -255,7 +255,7 @@ void RlsCalibrator::Publish(double time_s) noexcept {
       base = CalibrationState::kConverging;
       calibrated_ = false;
     }
-    const double gate = std::max(options_.disturbance_gate_uT, 3.0 * estimate_.residual_rms_uT);
+    const double gate = options_.disturbance_gate_uT;
     const double s = sigma_max / options_.calibrated_sigma_uT;
     const double q = estimate_.residual_rms_uT / gate;
     base_confidence_ = std::clamp((1.0 / (1.0 + s * s)) * (1.0 / (1.0 + q * q)), 0.0, 1.0);
@@ -293,8 +293,7 @@ SampleVerdict RlsCalibrator::AddSample(double time_s,
 
   const double residual = Residual(primary_, mag_device_uT);
   verdict.residual_uT = residual;
-  const double rms = ResidualRms(primary_);
-  const double gate = std::max(options_.disturbance_gate_uT, 3.0 * rms);
+  const double gate = options_.disturbance_gate_uT;
   const bool disturbed = locked_ && std::abs(residual) > gate;
   disturbed_level_ = (1.0 - kDisturbedLambda) * disturbed_level_ +
                      (disturbed ? kDisturbedLambda : 0.0);
