@@ -12,3 +12,9 @@ if(TARGET compassd_hardware_iio)
   add_executable(iio_read_benchmark iio_read_benchmark.cc)
   target_link_libraries(iio_read_benchmark PRIVATE compassd_hardware_iio benchmark::benchmark)
 endif()
+
+# --- raw I²C read cost (owner: i2c) ---
+if(TARGET compassd_hardware_fake)
+  add_executable(i2c_read_benchmark i2c_read_benchmark.cc)
+  target_link_libraries(i2c_read_benchmark PRIVATE compassd_hardware_fake benchmark::benchmark)
+endif()
