@@ -46,6 +46,7 @@ compassd_add_vm_test(boot_smoke)
 compassd_add_vm_test(iio_driver_probe)
 compassd_add_vm_test(gpio_sim_edge)
 compassd_add_vm_test(iio_buffered_probe)
+compassd_add_vm_test(iio_motion_readback)
 
 # Scenarios that run compassd inside the VM and read what it publishes with
 # compassctl. They need a compassd that publishes over LCM and, for the

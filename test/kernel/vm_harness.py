@@ -43,7 +43,8 @@ import time
 SKIP = 77
 HERE = os.path.dirname(os.path.abspath(__file__))
 RESULT_RE = re.compile(r"COMPASSD-VM-RESULT: (PASS|FAIL) (\S+)(.*)")
-# Busybox applets never linked when a real tool of that name is packed.
+# Real tools packed instead of busybox's applets of the same name (busybox's
+# i2cset would shadow i2c-tools'); name -> host path, packed beside it.
 REAL_TOOLS = {
     "i2cset": "/usr/sbin/i2cset", "i2cget": "/usr/sbin/i2cget",
     "i2cdetect": "/usr/sbin/i2cdetect", "i2cdump": "/usr/sbin/i2cdump",
@@ -51,6 +52,8 @@ REAL_TOOLS = {
     "gpiomon": "/usr/bin/gpiomon", "gpioset": "/usr/bin/gpioset",
     "gpioget": "/usr/bin/gpioget", "gpioinfo": "/usr/bin/gpioinfo",
     "gpiodetect": "/usr/bin/gpiodetect", "gpiofind": "/usr/bin/gpiofind",
+    # busybox-static's awk has no math (sqrt, atan2): Debian's mawk instead
+    "awk": "/usr/bin/mawk",
 }
 
 
@@ -278,7 +281,7 @@ def uncompressed_kernel(kernel, work_root):
         return kernel.vmlinuz
 
 
-def build_gpio_sim(kernel, work_root):
+def build_gpio_sim(kernel, work_root, kernel_cache):
     """gpio-sim.ko built out of tree from linux-source-6.1 against the
     matching linux-headers (Debian ships no gpio-sim); cached per release."""
     out_dir = os.path.join(work_root, "gpio-sim", kernel.release)
@@ -300,13 +303,18 @@ def build_gpio_sim(kernel, work_root):
                   "kernel/irq/irq_sim.c": "irq_sim.c",
                   "drivers/gpio/gpiolib.h": "gpiolib.h"}
         t0 = time.time()
-        with tarfile.open(source) as tar:
-            for member in tar:
-                tail = member.name.split("/", 1)[-1]
-                if tail in wanted:
-                    data = tar.extractfile(member).read()
-                    with open(os.path.join(src_dir, wanted[tail]), "wb") as f:
-                        f.write(data)
+        unpacked = os.path.join(kernel_cache, f"linux-source-{major}")
+        if os.path.exists(os.path.join(unpacked, ".complete")):
+            for tail, name in wanted.items():
+                shutil.copyfile(os.path.join(unpacked, tail), os.path.join(src_dir, name))
+        else:
+            with tarfile.open(source) as tar:
+                for member in tar:
+                    tail = member.name.split("/", 1)[-1]
+                    if tail in wanted:
+                        data = tar.extractfile(member).read()
+                        with open(os.path.join(src_dir, wanted[tail]), "wb") as f:
+                            f.write(data)
         missing = [k for k, v in wanted.items()
                    if not os.path.exists(os.path.join(src_dir, v))]
         if missing:
@@ -414,7 +422,7 @@ def main():
     fs.add_busybox()
     for tool, path in REAL_TOOLS.items():
         if os.path.exists(path):
-            fs.add_binary(path, path)
+            fs.add_binary(path, os.path.join(os.path.dirname(path), tool))
     for need in d["needs"]:
         if need == "gpio-sim":
             continue
@@ -428,7 +436,8 @@ def main():
         fs.add_file(src, dst)
     fs.add_modules(kernel, d["modules"])
     if "gpio-sim" in d["needs"]:
-        fs.add_extra_module(kernel, build_gpio_sim(kernel, os.path.abspath(args.work_dir)))
+        fs.add_extra_module(kernel, build_gpio_sim(kernel, os.path.abspath(args.work_dir),
+                                                args.kernel_cache))
     if d["prepare"]:
         argv = shlex.split(d["prepare"])
         if argv[0].endswith(".py"):

@@ -2,6 +2,16 @@
 # /init before the scenario). Every assertion names what it expected and
 # what it saw; `fail` ends the scenario with a non-zero status.
 
+# Debian's busybox-static runs its own applets in-process before any PATH
+# look-up (standalone shell), so the real tools the harness packs are
+# reached through functions: i2c-tools, and mawk (busybox awk has no math).
+awk() { /usr/bin/awk "$@"; }
+i2cset() { /usr/sbin/i2cset "$@"; }
+i2cget() { /usr/sbin/i2cget "$@"; }
+i2cdetect() { /usr/sbin/i2cdetect "$@"; }
+i2cdump() { /usr/sbin/i2cdump "$@"; }
+i2ctransfer() { /usr/sbin/i2ctransfer "$@"; }
+
 note() { echo "scenario: $*"; }
 fail() { echo "scenario: FAIL: $*"; exit 1; }
 
