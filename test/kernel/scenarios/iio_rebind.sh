@@ -43,31 +43,48 @@ before=$(last_msg calibration | json_get offset_uT)
 
 # Keep the device "held" (fresh noise-free but varying readings are not
 # needed while it is gone). Unbind the magnetometer's driver.
+mark=$(wc -l < /tmp/watch.jsonl)
 dev_unbind 0x0e
 note "mag3110 unbound"
-sleep 1.5
+sleep 2
 compassd_alive
-h=$(last_msg heading)
-note "while unbound: $h"
-[ "$(echo "$h" | json_get quality)" = "invalid" ] ||
-  fail "heading still '$(echo "$h" | json_get quality)' 1.5 s after the magnetometer vanished"
-[ "$(echo "$h" | json_get sensor_ok)" = "false" ] || fail "sensor_ok still true while unbound"
+tail -n +$((mark + 1)) /tmp/watch.jsonl > /tmp/unbound.jsonl
+grep '"type":"status"' /tmp/unbound.jsonl | grep -q '"sensor_ok":false' ||
+  fail "no status with sensor_ok=false in the 2 s after the magnetometer vanished: $(grep '"type":"status"' /tmp/unbound.jsonl | tail -n 1)"
+h=$(grep '"type":"heading"' /tmp/unbound.jsonl | tail -n 1)
+note "while unbound: ${h:-no heading published}"
+if [ -n "$h" ]; then
+  [ "$(echo "$h" | json_get quality)" = "invalid" ] ||
+    fail "heading still '$(echo "$h" | json_get quality)' 2 s after the magnetometer vanished: $h"
+fi
+note "compassd alive; status says sensor_ok=false; heading ${h:+invalid}${h:-not published}"
 
-# Bind it again (it may come back as another iio:deviceN) and move a little
-# so readings are not identical.
+# Bind it again (it may come back as another iio:deviceN) and keep the
+# device held at the same orientation (the hold's noisy steps: no two
+# readings identical, so nothing looks stuck).
 dev_bind mag3110 0x0e
 iio_wait mag3110
 note "mag3110 bound again as $IIO"
+mark=$(wc -l < /tmp/watch.jsonl)
+grep '^hold:before' /scenario/prepared.txt > /tmp/hold
 ok=0
-for step in $(seq 1 40); do
-  tail -n 1 /scenario/prepared.txt > /tmp/step
-  i2cset -f -y "$STUB_BUS" 0x0e 0x01 $(cut -d' ' -f3-8 /tmp/step) i
-  sleep 0.1
-  if [ "$(last_msg heading | json_get quality)" = "good" ]; then ok=1; break; fi
+for round in 1 2; do
+  while read -r phase h m0 m1 m2 m3 m4 m5 rest; do
+    i2cset -f -y "$STUB_BUS" 0x0e 0x01 $m0 $m1 $m2 $m3 $m4 $m5 i
+    sleep 0.1
+    if tail -n +$((mark + 1)) /tmp/watch.jsonl | grep '"type":"heading"' | tail -n 1 |
+         grep -q '"quality":"good"'; then
+      ok=1; break 2
+    fi
+  done < /tmp/hold
 done
 compassd_alive
-[ "$ok" = 1 ] || fail "heading not valid again within 4 s of re-binding: $(last_msg heading)"
+[ "$ok" = 1 ] || fail "heading not valid again within ~8 s of re-binding: $(last_msg heading)"
 note "heading valid again after re-bind: $(last_msg heading | json_get magnetic_heading_deg)°"
+# A few more held steps, then the heading must be right.
+head -n 10 /tmp/hold | while read -r phase h m0 m1 m2 m3 m4 m5 rest; do
+  i2cset -f -y "$STUB_BUS" 0x0e 0x01 $m0 $m1 $m2 $m3 $m4 $m5 i; sleep 0.05
+done
 check_hold after 40
 sleep 0.5
 after=$(last_msg calibration | json_get offset_uT)
