@@ -15,6 +15,10 @@ namespace {
 // Smallest command_t: hash, utime, nonce, two empty strings (length 1: NUL).
 constexpr size_t kMinMessageBytes = 8 + 8 + 8 + (4 + 1) + (4 + 1);
 
+std::atomic<uint64_t> g_accepted{0};
+std::atomic<uint64_t> g_rejected{0};
+std::atomic<int64_t> g_last_nonce{0};
+
 uint64_t ReadBigEndian(const uint8_t* p, int bytes) {
   uint64_t v = 0;
   for (int i = 0; i < bytes; ++i) v = (v << 8) | p[i];
@@ -62,6 +66,14 @@ bool CheckString(const uint8_t* data, size_t size, size_t* pos, const char* what
 }
 
 }  // namespace
+
+CommandStatistics ProcessCommandStatistics() noexcept {
+  CommandStatistics s;
+  s.accepted = g_accepted.load();
+  s.rejected = g_rejected.load();
+  s.last_nonce = g_last_nonce.load();
+  return s;
+}
 
 std::string_view ToString(CommandRejection rejection) {
   switch (rejection) {
@@ -225,6 +237,8 @@ void CommandListener::HandleMessage(const void* data, size_t size) {
   }
   last_nonce_ = command.nonce;
   ++accepted_;
+  g_last_nonce = command.nonce;
+  ++g_accepted;
   std::string line = "LCM command accepted: " + std::string(ToString(command.kind));
   if (command.kind == DaemonCommandKind::kMode) line += " " + std::string(ToString(command.mode));
   Log(line + " (nonce " + std::to_string(command.nonce) + ")");
@@ -240,6 +254,7 @@ bool CommandListener::TakeMode(CalibratorMode* mode) noexcept {
 
 void CommandListener::Reject(CommandRejection why, const std::string& error, size_t size) {
   const uint64_t n = ++rejected_;
+  ++g_rejected;
   ++rejected_by_reason_[static_cast<size_t>(why)];
   if (n <= 10 || n % 1000 == 0) {
     Log("LCM command ignored on \"" + channel_ + "\" (" + std::string(ToString(why)) + ", " +

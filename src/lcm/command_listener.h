@@ -83,6 +83,15 @@ std::string_view ToString(DaemonCommandKind kind);
 bool ParseCommandMessage(const void* data, size_t size, DaemonCommand* command,
                          CommandRejection* rejection, std::string* error);
 
+// Counters of every CommandListener in this process together (what
+// status_t reports when no listener is attached to the publisher).
+struct CommandStatistics {
+  uint64_t accepted = 0;
+  uint64_t rejected = 0;
+  int64_t last_nonce = 0;  // of the most recently accepted command; 0 = none
+};
+CommandStatistics ProcessCommandStatistics() noexcept;
+
 class CommandListener {
  public:
   using Handler = std::function<void(const DaemonCommand&)>;

@@ -108,6 +108,11 @@ PublisherStatistics LcmPublisher::statistics() const {
     s.commands_accepted = commands_->accepted();
     s.commands_rejected = commands_->rejected();
     s.last_command_nonce = commands_->last_nonce();
+  } else {
+    const CommandStatistics process = ProcessCommandStatistics();
+    s.commands_accepted = process.accepted;
+    s.commands_rejected = process.rejected;
+    s.last_command_nonce = process.last_nonce;
   }
   return s;
 }

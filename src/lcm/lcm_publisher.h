@@ -61,8 +61,11 @@ class LcmPublisher {
   // No-op (false) unless config.raw_enabled.
   bool PublishRaw(const ImuSample& sample);
 
-  // Command counters to echo in status_t (optional; may be null; must
-  // outlive the publisher).
+  // Command counters to echo in status_t (accepted, rejected, last nonce:
+  // how `compassctl reset` knows its command arrived). Without an attached
+  // listener, the counters of all CommandListeners of this process are used
+  // (ProcessCommandStatistics), so the daemon need not wire them. listener
+  // may be null; it must outlive the publisher.
   void AttachCommandListener(const CommandListener* listener) { commands_ = listener; }
 
   const LatencyHistogram& publish_latency() const { return latency_; }

@@ -4,3 +4,28 @@ compassd_add_test(lcm_messages_test SOURCES lcm_messages_test.cc LIBS compassd_l
 compassd_add_test(lcm_rate_limiter_test SOURCES rate_limiter_test.cc LIBS compassd_lcm)
 compassd_add_test(lcm_command_listener_test SOURCES command_listener_test.cc LIBS compassd_lcm)
 compassd_add_test(lcm_publisher_test SOURCES lcm_publisher_test.cc LIBS compassd_lcm)
+
+# ---- LCM over real UDP multicast, in a network namespace (label integration:
+# needs root and iproute2, like the daemon tests; no daemon involved) --------
+# lcm_udpm_peer: a stand-in daemon (LcmPublisher + CommandListener behind the
+# daemon's SpscQueue hand-off), also the publish-latency benchmark.
+add_executable(lcm_udpm_peer lcm_udpm_peer.cc)
+target_link_libraries(lcm_udpm_peer PRIVATE compassd_lcm)
+
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND)
+  execute_process(COMMAND ${Python3_EXECUTABLE} -c "import lcm"
+                  RESULT_VARIABLE _python_lcm_missing OUTPUT_QUIET ERROR_QUIET)
+  if(_python_lcm_missing)
+    message(WARNING "compassd LCM tests: ${Python3_EXECUTABLE} cannot import 'lcm' "
+                    "(pip install lcm); the LCM transport tests will fail")
+  endif()
+  set(COMPASSD_LCM_TEST_PYTHONPATH
+      "${COMPASSD_LCM_PYTHON_DIR}:${CMAKE_CURRENT_SOURCE_DIR}/python" CACHE INTERNAL "")
+  add_test(NAME lcm_udpm_transport
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/python/lcm_udpm_transport_test.py
+                   $<TARGET_FILE:lcm_udpm_peer> $<TARGET_FILE:compassctl>)
+  set_tests_properties(lcm_udpm_transport PROPERTIES
+    LABELS integration TIMEOUT 120
+    ENVIRONMENT "PYTHONPATH=${COMPASSD_LCM_TEST_PYTHONPATH}")
+endif()
