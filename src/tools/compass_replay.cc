@@ -1,0 +1,334 @@
+// compass-replay — run a calibrator and the heading solver over a recorded
+// CSV file, exactly as the daemon would, and write one output row per input
+// row.
+//
+//   compass-replay [--mode rls|buffered] [--config FILE] [--skip-bad] [--quiet]
+//                  INPUT.csv -o OUTPUT.csv          ("-" = stdin / stdout)
+//
+// Input: the replay format (src/io/replay_format.h). Output columns:
+//   time_s                          as in the input row
+//   offset_{x,y,z}_uT, field_uT     the calibrator's estimate after consuming the row
+//   mag_cal_{x,y,z}_uT              the row's magnetometer corrected by that estimate
+//   heading_deg                     true heading (magnetic + [heading]
+//                                   declination_deg), [0, 360); empty when invalid
+//   pitch_deg, roll_deg             eq. 3 of the paper (compassd/heading_solver.h)
+//   state                           uncalibrated / converging / calibrated / disturbed
+//   confidence                      [0, 1]
+//   disturbed                       1 if the calibrator found the row inconsistent
+//   heading_valid                   1 if heading_deg is present
+//   accepted                        1 if the row updated the estimate
+// Options come from the same TOML file and defaults as the daemon
+// ([calibration], [heading]); --mode overrides calibration.mode.
+//
+// Exit status: 0 success; 2 the command line, config file or input is wrong
+// (usage, unreadable input, a malformed row without --skip-bad); 1 the output
+// could not be written. The output file is written beside its final name
+// and renamed into place only on success: a failed run never leaves a
+// truncated file that looks complete.
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <iostream>
+#include <limits>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "compassd/calibration.h"
+#include "compassd/calibrator.h"
+#include "compassd/calibrator_options.h"
+#include "compassd/heading_solver.h"
+#include "io/csv_writer.h"
+#include "io/replay_reader.h"
+#ifdef COMPASSD_REPLAY_HAS_CONFIG
+#include "config/config_loader.h"
+#endif
+
+namespace compassd {
+namespace {
+
+constexpr const char kUsage[] =
+    "usage: compass-replay [--mode rls|buffered] [--config FILE] [--skip-bad] [--quiet]\n"
+    "                      INPUT.csv -o OUTPUT.csv        (\"-\" = stdin / stdout)\n";
+
+constexpr const char kHelp[] =
+    "\n"
+    "Runs the hard-iron calibrator and the tilt-compensated heading solver over a\n"
+    "recorded CSV file (columns time_s, mag_{x,y,z}_uT, accel_{x,y,z}_mps2; other\n"
+    "columns ignored) and writes one row per input row: the offset estimate after\n"
+    "that row, the corrected field, heading, pitch, roll, calibration state.\n"
+    "\n"
+    "  --mode rls|buffered  calibrator (default: calibration.mode of the config, rls)\n"
+    "  --config FILE        the daemon's TOML config ([calibration], [heading] are used)\n"
+    "  -o, --output FILE    output CSV (required; - = stdout)\n"
+    "  --skip-bad           skip malformed rows (reported on stderr) instead of failing\n"
+    "  --quiet              no summary on stderr\n"
+    "  -h, --help           this text\n"
+    "\n"
+    "Exit status: 0 ok, 1 output not writable, 2 bad command line, config or input.\n";
+
+constexpr int kExitOk = 0;
+constexpr int kExitWriteFailed = 1;
+constexpr int kExitBadInput = 2;
+constexpr int kMaxReportedBadRows = 20;
+
+int UsageError(const std::string& message) {
+  std::cerr << "compass-replay: " << message << "\n" << kUsage;
+  return kExitBadInput;
+}
+
+const std::vector<std::string> kOutputColumns = {
+    "time_s",        "offset_x_uT",  "offset_y_uT",   "offset_z_uT", "field_uT",
+    "mag_cal_x_uT",  "mag_cal_y_uT", "mag_cal_z_uT",  "heading_deg", "pitch_deg",
+    "roll_deg",      "state",        "confidence",    "disturbed",   "heading_valid",
+    "accepted"};
+
+struct Arguments {
+  std::string input;
+  std::string output;
+  std::string config_path;
+  bool mode_given = false;
+  CalibratorMode mode = CalibratorMode::kRls;
+  bool skip_bad = false;
+  bool quiet = false;
+};
+
+// Returns -1 to continue, else an exit status.
+int ParseArguments(int argc, char** argv, Arguments* args) {
+  bool have_input = false, have_output = false;
+  for (int i = 1; i < argc; ++i) {
+    std::string_view arg = argv[i];
+    std::string value;
+    auto take_value = [&](std::string_view name) -> bool {
+      // --name=value or --name value
+      if (arg.size() > name.size() && arg.substr(0, name.size()) == name &&
+          arg[name.size()] == '=') {
+        value = std::string(arg.substr(name.size() + 1));
+        return true;
+      }
+      if (arg != name) return false;
+      if (i + 1 >= argc) {
+        value.clear();
+        throw std::string(std::string(name) + " needs a value");
+      }
+      value = argv[++i];
+      return true;
+    };
+    try {
+      if (arg == "-h" || arg == "--help") {
+        std::cout << kUsage << kHelp;
+        return kExitOk;
+      } else if (take_value("--mode")) {
+        if (!ParseCalibratorMode(value, &args->mode)) {
+          return UsageError("--mode: '" + value + "' is not a calibrator (rls or buffered)");
+        }
+        args->mode_given = true;
+      } else if (take_value("--config")) {
+        args->config_path = value;
+      } else if (take_value("--output") || take_value("-o")) {
+        if (have_output) return UsageError("the output is given twice");
+        args->output = value;
+        have_output = true;
+      } else if (arg == "--skip-bad") {
+        args->skip_bad = true;
+      } else if (arg == "--quiet") {
+        args->quiet = true;
+      } else if (arg.size() > 1 && arg[0] == '-') {
+        return UsageError("unknown option '" + std::string(arg) + "'");
+      } else {
+        if (have_input) return UsageError("more than one input file ('" + args->input +
+                                          "' and '" + std::string(arg) + "')");
+        args->input = std::string(arg);
+        have_input = true;
+      }
+    } catch (const std::string& message) {
+      return UsageError(message);
+    }
+  }
+  if (!have_input) return UsageError("no input file (use - for stdin)");
+  if (!have_output) return UsageError("no output file: -o OUTPUT.csv (use -o - for stdout)");
+  if (args->output.empty()) return UsageError("-o: empty file name");
+  return -1;
+}
+
+int Run(const Arguments& args) {
+  CalibratorOptions calibrator_options;
+  HeadingOptions heading_options;
+  if (!args.config_path.empty()) {
+#ifdef COMPASSD_REPLAY_HAS_CONFIG
+    DaemonConfig config;
+    std::string error;
+    if (!LoadConfigFile(args.config_path, &config, &error)) {
+      std::cerr << "compass-replay: config rejected:\n" << error << "\n";
+      return kExitBadInput;
+    }
+    calibrator_options = config.calibration;
+    heading_options = config.heading;
+#else
+    std::cerr << "compass-replay: built without the config module; --config is unavailable\n";
+    return kExitBadInput;
+#endif
+  }
+  if (args.mode_given) calibrator_options.mode = args.mode;
+  std::string error;
+  if (!calibrator_options.Validate(&error) || !heading_options.Validate(&error)) {
+    std::cerr << "compass-replay: invalid options: " << error << "\n";
+    return kExitBadInput;
+  }
+  std::unique_ptr<Calibrator> calibrator = MakeCalibrator(calibrator_options);
+  if (!calibrator) {
+    std::cerr << "compass-replay: no calibrator for mode " << ToString(calibrator_options.mode)
+              << "\n";
+    return kExitBadInput;
+  }
+
+  // Input.
+  std::ifstream input_file;
+  std::istream* input = &std::cin;
+  std::string input_name = "<stdin>";
+  if (args.input != "-") {
+    input_file.open(args.input, std::ios::binary);
+    if (!input_file) {
+      std::cerr << "compass-replay: " << args.input << ": cannot open: " << std::strerror(errno)
+                << "\n";
+      return kExitBadInput;
+    }
+    input = &input_file;
+    input_name = args.input;
+  }
+  ReplayReader reader(*input, input_name);
+  if (!reader.Open(&error)) {
+    std::cerr << "compass-replay: " << error << "\n";
+    return kExitBadInput;
+  }
+
+  // Output (a temporary beside the final name, renamed on success).
+  const bool to_stdout = args.output == "-";
+  const std::string temporary = args.output + ".tmp";
+  std::ofstream output_file;
+  std::ostream* output = &std::cout;
+  if (!to_stdout) {
+    output_file.open(temporary, std::ios::binary | std::ios::trunc);
+    if (!output_file) {
+      std::cerr << "compass-replay: " << temporary << ": cannot create: " << std::strerror(errno)
+                << "\n";
+      return kExitWriteFailed;
+    }
+    output = &output_file;
+  }
+  auto discard_output = [&] {
+    if (!to_stdout) {
+      output_file.close();
+      std::remove(temporary.c_str());
+    }
+  };
+  CsvWriter writer(*output, to_stdout ? "<stdout>" : args.output, kOutputColumns);
+  if (!writer.WriteHeader(&error)) {
+    std::cerr << "compass-replay: " << error << "\n";
+    discard_output();
+    return kExitWriteFailed;
+  }
+
+  int64_t rows = 0, bad_rows = 0, valid_headings = 0;
+  ReplayRow row;
+  while (true) {
+    const ReplayReader::Status status = reader.Next(&row, &error);
+    if (status == ReplayReader::Status::kEnd) break;
+    if (status == ReplayReader::Status::kError ||
+        (status == ReplayReader::Status::kBadRow && !args.skip_bad)) {
+      std::cerr << "compass-replay: " << error << "\n";
+      if (status == ReplayReader::Status::kBadRow) {
+        std::cerr << "compass-replay: (use --skip-bad to skip malformed rows)\n";
+      }
+      discard_output();
+      return kExitBadInput;
+    }
+    if (status == ReplayReader::Status::kBadRow) {
+      ++bad_rows;
+      if (bad_rows <= kMaxReportedBadRows) {
+        std::cerr << "compass-replay: skipped: " << error << "\n";
+      } else if (bad_rows == kMaxReportedBadRows + 1) {
+        std::cerr << "compass-replay: (further malformed rows are counted, not shown)\n";
+      }
+      continue;
+    }
+    ++rows;
+    const SampleVerdict verdict = calibrator->AddSample(row.time_s, row.sample.mag_device_uT);
+    const CalibrationEstimate& estimate = calibrator->estimate();
+    const Eigen::Vector3d mag_cal_uT = estimate.Correct(row.sample.mag_device_uT);
+    const HeadingSolution heading =
+        SolveHeading(mag_cal_uT, row.sample.accel_device_mps2, heading_options);
+    valid_headings += heading.valid();
+
+    writer.AddNumber(row.time_s, 6);
+    for (int i = 0; i < 3; ++i) writer.AddNumber(estimate.offset_uT[i], 4);
+    writer.AddNumber(estimate.field_uT, 4);
+    for (int i = 0; i < 3; ++i) writer.AddNumber(mag_cal_uT[i], 4);
+    writer.AddNumber(heading.valid() ? heading.true_heading_deg
+                                     : std::numeric_limits<double>::quiet_NaN(),
+                     3);
+    writer.AddNumber(heading.pitch_deg, 3);
+    writer.AddNumber(heading.roll_deg, 3);
+    writer.AddText(ToString(estimate.state));
+    writer.AddNumber(estimate.confidence, 4);
+    writer.AddInteger(verdict.disturbed ? 1 : 0);
+    writer.AddInteger(heading.valid() ? 1 : 0);
+    writer.AddInteger(verdict.accepted ? 1 : 0);
+    if (!writer.EndRow(&error)) {
+      std::cerr << "compass-replay: " << error << "\n";
+      discard_output();
+      return kExitWriteFailed;
+    }
+  }
+  if (!writer.Flush(&error)) {
+    std::cerr << "compass-replay: " << error << "\n";
+    discard_output();
+    return kExitWriteFailed;
+  }
+  if (!to_stdout) {
+    output_file.close();
+    if (!output_file || std::rename(temporary.c_str(), args.output.c_str()) != 0) {
+      std::cerr << "compass-replay: " << args.output << ": cannot write: " << std::strerror(errno)
+                << "\n";
+      std::remove(temporary.c_str());
+      return kExitWriteFailed;
+    }
+  }
+  if (!args.quiet) {
+    const CalibrationEstimate& estimate = calibrator->estimate();
+    const CalibratorCost cost = calibrator->cost();
+    std::ostringstream summary;
+    summary.setf(std::ios::fixed);
+    summary.precision(3);
+    summary << "compass-replay: " << input_name << ": " << rows << " rows";
+    if (bad_rows > 0 || args.skip_bad) summary << ", " << bad_rows << " malformed rows skipped";
+    summary << "; mode " << ToString(calibrator->mode()) << ", final offset ("
+            << estimate.offset_uT.x() << ", " << estimate.offset_uT.y() << ", "
+            << estimate.offset_uT.z() << ") uT, field " << estimate.field_uT << " uT, state "
+            << ToString(estimate.state) << ", " << valid_headings << " valid headings";
+    if (cost.fits > 0) {
+      summary << ", " << cost.fits << " fits, " << cost.total_fit_cpu_ns / 1e6 << " ms fit CPU";
+    }
+    std::cerr << summary.str() << "\n";
+  }
+  return kExitOk;
+}
+
+}  // namespace
+}  // namespace compassd
+
+int main(int argc, char** argv) {
+  std::ios::sync_with_stdio(false);
+  compassd::Arguments args;
+  const int parsed = compassd::ParseArguments(argc, argv, &args);
+  if (parsed >= 0) return parsed;
+  try {
+    return compassd::Run(args);
+  } catch (const std::exception& e) {
+    std::cerr << "compass-replay: " << e.what() << "\n";
+    return compassd::kExitWriteFailed;
+  }
+}

@@ -1,0 +1,319 @@
+// Tests of compass-sim and compass-replay: the built binaries are run as a
+// user would run them (through /bin/sh), their files parsed back.
+#include <sys/wait.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "io/replay_reader.h"
+
+namespace compassd {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Result {
+  int exit_status = -1;
+  std::string out;
+  std::string err;
+};
+
+std::string ReadAll(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  return buffer.str();
+}
+
+class ToolsTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    std::string pattern = (fs::temp_directory_path() / "compassd-tools-XXXXXX").string();
+    ASSERT_NE(mkdtemp(pattern.data()), nullptr);
+    dir_ = pattern;
+  }
+  void TearDown() override {
+    std::error_code ignored;
+    fs::remove_all(dir_, ignored);
+  }
+
+  // Runs `command` in the test directory; stdout/stderr captured.
+  Result Run(const std::string& command) {
+    const std::string full = "cd '" + dir_.string() + "' && " + command + " >'" +
+                             (dir_ / "stdout").string() + "' 2>'" + (dir_ / "stderr").string() +
+                             "'";
+    const int status = std::system(full.c_str());
+    Result result;
+    result.exit_status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    result.out = ReadAll(dir_ / "stdout");
+    result.err = ReadAll(dir_ / "stderr");
+    return result;
+  }
+  fs::path Path(const std::string& name) const { return dir_ / name; }
+  void Write(const std::string& name, const std::string& text) {
+    std::ofstream(dir_ / name, std::ios::binary) << text;
+  }
+
+  static std::string Sim() { return COMPASS_SIM; }
+  static std::string Replay() { return COMPASS_REPLAY; }
+
+  fs::path dir_;
+};
+
+// The replay output as rows of named numbers.
+struct Output {
+  std::vector<std::string> columns;
+  std::vector<std::vector<std::string>> rows;
+  int Column(const std::string& name) const {
+    for (size_t i = 0; i < columns.size(); ++i) {
+      if (columns[i] == name) return static_cast<int>(i);
+    }
+    ADD_FAILURE() << "no column " << name;
+    return 0;
+  }
+  double Number(size_t row, const std::string& name) const {
+    const std::string& cell = rows[row][static_cast<size_t>(Column(name))];
+    return cell.empty() ? std::nan("") : std::stod(cell);
+  }
+};
+
+Output ParseOutput(const std::string& text) {
+  Output output;
+  std::istringstream in(text);
+  std::string line;
+  auto split = [](const std::string& s) {
+    std::vector<std::string> cells;
+    std::string cell;
+    std::istringstream fields(s);
+    while (std::getline(fields, cell, ',')) cells.push_back(cell);
+    if (!s.empty() && s.back() == ',') cells.emplace_back();
+    return cells;
+  };
+  if (std::getline(in, line)) output.columns = split(line);
+  while (std::getline(in, line)) output.rows.push_back(split(line));
+  return output;
+}
+
+double AngleDiffDeg(double a, double b) {
+  double d = std::fmod(a - b, 360.0);
+  if (d > 180.0) d -= 360.0;
+  if (d < -180.0) d += 360.0;
+  return d;
+}
+
+TEST_F(ToolsTest, ReplayOfASimulatedPaperExperimentConverges) {
+  ASSERT_EQ(Run(Sim() + " --scenario paper_a --repetitions 5 --seed 3 --offset-uT 120,-75,210"
+                        " --no-linear-accel -o in.csv").exit_status, 0);
+  ReplayRecording input;
+  std::string error;
+  ASSERT_TRUE(ReadReplayFile(Path("in.csv").string(), &input, &error)) << error;
+  const Result result = Run(Replay() + " --mode rls in.csv -o out.csv");
+  ASSERT_EQ(result.exit_status, 0) << result.err;
+  EXPECT_NE(result.err.find("1700 rows"), std::string::npos) << result.err;
+  const Output output = ParseOutput(ReadAll(Path("out.csv")));
+  ASSERT_EQ(output.rows.size(), input.rows.size());
+  const std::vector<std::string> required = {
+      "time_s",       "offset_x_uT",  "offset_y_uT", "offset_z_uT", "field_uT",
+      "mag_cal_x_uT", "mag_cal_y_uT", "mag_cal_z_uT", "heading_deg", "pitch_deg",
+      "roll_deg",     "state",        "confidence",  "disturbed",   "heading_valid"};
+  for (const std::string& column : required) output.Column(column);
+  // During the coil rest (the paper's check) the estimate is the offset.
+  const size_t last = output.rows.size() - 1;
+  EXPECT_NEAR(output.Number(last, "offset_x_uT"), 120.0, 0.5);
+  EXPECT_NEAR(output.Number(last, "offset_y_uT"), -75.0, 0.5);
+  EXPECT_NEAR(output.Number(last, "offset_z_uT"), 210.0, 0.5);
+  EXPECT_NEAR(output.Number(last, "field_uT"), 48.0, 0.5);
+  // After the first figure, undisturbed headings match the truth (the
+  // accelerometer sees gravity only: --no-linear-accel).
+  int compared = 0;
+  double sum_squared_error = 0.0;
+  for (size_t i = 0; i < output.rows.size(); ++i) {
+    const ReplayRow& row = input.rows[i];
+    EXPECT_DOUBLE_EQ(output.Number(i, "time_s"), row.time_s);
+    // mag_cal = raw − offset estimate.
+    EXPECT_NEAR(output.Number(i, "mag_cal_x_uT"),
+                row.sample.mag_device_uT.x() - output.Number(i, "offset_x_uT"), 2e-4);
+    if (row.time_s < 3.0 || row.truth.disturbed == 1.0) continue;
+    if (output.Number(i, "heading_valid") != 1.0) continue;
+    EXPECT_EQ(output.rows[i][static_cast<size_t>(output.Column("state"))], "calibrated");
+    // Heading is ill-conditioned as +Y nears the vertical.
+    if (std::abs(row.truth.y_up) > 0.9) continue;
+    const double error_deg = AngleDiffDeg(output.Number(i, "heading_deg"), row.truth.heading_deg);
+    EXPECT_LT(std::abs(error_deg), 10.0) << "t = " << row.time_s;
+    sum_squared_error += error_deg * error_deg;
+    ++compared;
+  }
+  EXPECT_GT(compared, 800);
+  // 0.4 µT noise on a ~20 µT horizontal field: about 1° (more when tilted).
+  EXPECT_LT(std::sqrt(sum_squared_error / compared), 2.0);
+  std::cout << "heading RMS error " << std::sqrt(sum_squared_error / compared) << " deg over "
+            << compared << " samples\n";
+}
+
+TEST_F(ToolsTest, ReplayMalformedRowExits2WithLineAndColumn) {
+  Write("bad.csv",
+        "time_s,mag_x_uT,mag_y_uT,mag_z_uT,accel_x_mps2,accel_y_mps2,accel_z_mps2\n"
+        "0.00,10,20,30,0,0,9.81\n"
+        "0.01,10,20,30,0,0,9.81\n"
+        "0.02,10,20,30,oops,0,9.81\n"
+        "0.03,10,20,30,0,0,9.81\n");
+  const Result result = Run(Replay() + " bad.csv -o out.csv");
+  EXPECT_EQ(result.exit_status, 2);
+  EXPECT_NE(result.err.find("bad.csv:4:15: accel_x_mps2: 'oops' is not a number"),
+            std::string::npos)
+      << result.err;
+  EXPECT_NE(result.err.find("--skip-bad"), std::string::npos);
+  EXPECT_FALSE(fs::exists(Path("out.csv")));
+  EXPECT_FALSE(fs::exists(Path("out.csv.tmp")));
+
+  const Result missing = Run(Replay() + " nothere.csv -o out.csv");
+  EXPECT_EQ(missing.exit_status, 2);
+  EXPECT_NE(missing.err.find("nothere.csv: cannot open"), std::string::npos) << missing.err;
+
+  Write("nocolumn.csv", "time_s,mag_x_uT,mag_y_uT,accel_x_mps2,accel_y_mps2,accel_z_mps2\n");
+  const Result header = Run(Replay() + " nocolumn.csv -o out.csv");
+  EXPECT_EQ(header.exit_status, 2);
+  EXPECT_NE(header.err.find("nocolumn.csv:1:1: missing required column 'mag_z_uT'"),
+            std::string::npos)
+      << header.err;
+}
+
+TEST_F(ToolsTest, ReplaySkipBadCountsAndReports) {
+  Write("bad.csv",
+        "time_s,mag_x_uT,mag_y_uT,mag_z_uT,accel_x_mps2,accel_y_mps2,accel_z_mps2\n"
+        "0.00,10,20,30,0,0,9.81\n"
+        "0.01,10,20,nan,0,0,9.81\n"
+        "0.02,10,20,30,0,0\n"
+        "0.015,10,20,30,0,0,9.81\n"
+        "0.03,10,20,30,0,0,9.81\n");
+  const Result result = Run(Replay() + " --skip-bad bad.csv -o out.csv");
+  ASSERT_EQ(result.exit_status, 0) << result.err;
+  EXPECT_NE(result.err.find("skipped: bad.csv:3:12: mag_z_uT: 'nan' is not a finite number"), std::string::npos) << result.err;
+  EXPECT_NE(result.err.find("skipped: bad.csv:4:"), std::string::npos) << result.err;
+  EXPECT_NE(result.err.find("3 rows, 2 malformed rows skipped"), std::string::npos)
+      << result.err;
+  const Output output = ParseOutput(ReadAll(Path("out.csv")));
+  ASSERT_EQ(output.rows.size(), 3u);
+  EXPECT_DOUBLE_EQ(output.Number(1, "time_s"), 0.015);
+}
+
+TEST_F(ToolsTest, ReplayStdinToStdout) {
+  ASSERT_EQ(Run(Sim() + " --scenario flat_turns --repetitions 1 -o in.csv").exit_status, 0);
+  ASSERT_EQ(Run(Replay() + " --quiet in.csv -o file.csv").exit_status, 0);
+  const Result piped = Run("cat in.csv | " + Replay() + " --quiet - -o -");
+  ASSERT_EQ(piped.exit_status, 0) << piped.err;
+  EXPECT_TRUE(piped.err.empty()) << piped.err;
+  EXPECT_EQ(piped.out, ReadAll(Path("file.csv")));
+  EXPECT_GT(piped.out.size(), 1000u);
+  // compass-sim to stdout, straight into replay.
+  const Result chain = Run(Sim() + " --scenario rest --rest-s 2 -o - | " + Replay() +
+                           " - -o -");
+  ASSERT_EQ(chain.exit_status, 0) << chain.err;
+  EXPECT_NE(chain.err.find("<stdin>: 200 rows"), std::string::npos) << chain.err;
+}
+
+TEST_F(ToolsTest, ReplayUsageErrors) {
+  for (const std::string& args :
+       {std::string(""), std::string("in.csv"), std::string("-o out.csv"),
+        std::string("--mode kalman in.csv -o out.csv"), std::string("--frobnicate in.csv -o x"),
+        std::string("a.csv b.csv -o x"), std::string("in.csv -o")}) {
+    const Result result = Run(Replay() + " " + args);
+    EXPECT_EQ(result.exit_status, 2) << args;
+    EXPECT_NE(result.err.find("usage: compass-replay"), std::string::npos) << args << result.err;
+  }
+  const Result help = Run(Replay() + " --help");
+  EXPECT_EQ(help.exit_status, 0);
+  EXPECT_NE(help.out.find("--skip-bad"), std::string::npos);
+}
+
+TEST_F(ToolsTest, ReplayUsesTheConfigFile) {
+  ASSERT_EQ(Run(Sim() + " --scenario flat_turns --repetitions 1 -o in.csv").exit_status, 0);
+  Write("east.toml", "[heading]\ndeclination_deg = 10.0\n\n[calibration]\nmode = \"rls\"\n");
+  ASSERT_EQ(Run(Replay() + " --quiet in.csv -o plain.csv").exit_status, 0);
+  const Result result = Run(Replay() + " --config east.toml in.csv -o east.csv");
+  ASSERT_EQ(result.exit_status, 0) << result.err;
+  const Output plain = ParseOutput(ReadAll(Path("plain.csv")));
+  const Output east = ParseOutput(ReadAll(Path("east.csv")));
+  ASSERT_EQ(plain.rows.size(), east.rows.size());
+  const size_t last = plain.rows.size() - 1;
+  EXPECT_NEAR(AngleDiffDeg(east.Number(last, "heading_deg"), plain.Number(last, "heading_deg")),
+              10.0, 1e-6);
+  Write("bad.toml", "[heading]\ndeclination_deg = 500.0\n");
+  const Result bad = Run(Replay() + " --config bad.toml in.csv -o x.csv");
+  EXPECT_EQ(bad.exit_status, 2);
+  EXPECT_NE(bad.err.find("bad.toml:2"), std::string::npos) << bad.err;
+  EXPECT_NE(bad.err.find("declination_deg"), std::string::npos) << bad.err;
+  // --mode overrides the file.
+  Write("buffered.toml", "[calibration]\nmode = \"buffered\"\n");
+  const Result mode = Run(Replay() + " --config buffered.toml --mode rls in.csv -o m.csv");
+  EXPECT_NE(mode.err.find("mode rls"), std::string::npos) << mode.err;
+  const Result file_mode = Run(Replay() + " --config buffered.toml in.csv -o m.csv");
+  EXPECT_NE(file_mode.err.find("mode buffered"), std::string::npos) << file_mode.err;
+}
+
+TEST_F(ToolsTest, SimListAllAndDeterminism) {
+  const Result list = Run(Sim() + " --list");
+  ASSERT_EQ(list.exit_status, 0);
+  for (const char* name : {"paper_a", "paper_b", "flat_turns", "tilted_turn", "rest",
+                           "offset_step", "passing_magnet", "handheld"}) {
+    EXPECT_NE(list.out.find(name), std::string::npos) << name;
+  }
+  ASSERT_EQ(Run("mkdir all && " + Sim() + " --all all --seed 5").exit_status, 0);
+  int files = 0;
+  for (const auto& entry : fs::directory_iterator(Path("all"))) {
+    ReplayRecording recording;
+    std::string error;
+    ASSERT_TRUE(ReadReplayFile(entry.path().string(), &recording, &error)) << error;
+    EXPECT_FALSE(recording.rows.empty());
+    EXPECT_TRUE(recording.rows[0].truth.has_offset());
+    EXPECT_TRUE(recording.rows[0].truth.has_heading());
+    ++files;
+  }
+  EXPECT_EQ(files, 8);
+  ASSERT_EQ(Run(Sim() + " --scenario passing_magnet --seed 9 --noise-uT 0.2 --soft-iron "
+                        "1.05,0.98,1.0 -o a.csv").exit_status, 0);
+  ASSERT_EQ(Run(Sim() + " --scenario passing_magnet --seed 9 --noise-uT 0.2 --soft-iron "
+                        "1.05,0.98,1.0 -o b.csv").exit_status, 0);
+  ASSERT_EQ(Run(Sim() + " --scenario passing_magnet --seed 10 --noise-uT 0.2 -o c.csv").exit_status, 0);
+  EXPECT_EQ(ReadAll(Path("a.csv")), ReadAll(Path("b.csv")));
+  EXPECT_NE(ReadAll(Path("a.csv")), ReadAll(Path("c.csv")));
+}
+
+TEST_F(ToolsTest, SimOptionsAreApplied) {
+  ASSERT_EQ(Run(Sim() + " --scenario rest --rest-s 3 --rate-hz 50 --offset-uT 1,2,3 "
+                        "--noise-uT 0 --accel-noise-mps2 0 --field-uT 30 -o r.csv").exit_status, 0);
+  ReplayRecording recording;
+  std::string error;
+  ASSERT_TRUE(ReadReplayFile(Path("r.csv").string(), &recording, &error)) << error;
+  ASSERT_EQ(recording.rows.size(), 150u);
+  EXPECT_NEAR(recording.rows[1].time_s, 0.02, 1e-9);
+  const ReplayRow& row = recording.rows[0];
+  EXPECT_EQ(row.truth.offset_uT, Eigen::Vector3d(1, 2, 3));
+  EXPECT_NEAR((row.sample.mag_device_uT - row.truth.offset_uT).norm(), 30.0, 1e-3);
+  EXPECT_EQ(row.truth.still, 1.0);
+}
+
+TEST_F(ToolsTest, SimUsageErrors) {
+  for (const std::string& args :
+       {std::string(""), std::string("--scenario nope -o x.csv"),
+        std::string("--scenario paper_a"), std::string("--scenario paper_a --repetitions 9 -o x"),
+        std::string("--scenario rest --rate-hz abc -o x"),
+        std::string("--scenario rest --offset-uT 1,2 -o x"), std::string("--bogus 1")}) {
+    const Result result = Run(Sim() + " " + args);
+    EXPECT_EQ(result.exit_status, 2) << args;
+    EXPECT_NE(result.err.find("usage: compass-sim"), std::string::npos) << args << result.err;
+  }
+  const Result repetitions = Run(Sim() + " --scenario paper_a --repetitions 9 -o x");
+  EXPECT_NE(repetitions.err.find("1 to 5"), std::string::npos) << repetitions.err;
+}
+
+}  // namespace
+}  // namespace compassd
