@@ -8,6 +8,9 @@ find_package(Python3 REQUIRED COMPONENTS Interpreter)
 set(COMPASSD_KERNEL_CACHE "/work/kernel-cache" CACHE PATH
     "Where .ci/kernel-deps unpacked Debian's kernels (linux-6.1, linux-6.12)")
 
+# Plays a whole motion into the i2c-stub chips from one process (vm_i2c_player.cc).
+add_executable(vm_i2c_player vm_i2c_player.cc)
+
 # compassd_add_vm_test(SCENARIO [BINARIES target...] [FILES dest=src...])
 # Registers test kernel.SCENARIO for scenarios/SCENARIO.sh; every BINARIES
 # target is packed as /usr/bin/<target>. The CTest timeout is the scenario's
@@ -92,7 +95,7 @@ else()
   else()
     foreach(scenario iio_polled_mag3110 iio_polled_hmc5883l iio_buffered_mag3110
                      i2c_raw_qmc5883l gpio_data_ready iio_rebind)
-      compassd_add_vm_test(${scenario} BINARIES compassd compassctl)
+      compassd_add_vm_test(${scenario} BINARIES compassd compassctl vm_i2c_player)
     endforeach()
   endif()
 endif()

@@ -144,26 +144,27 @@ compassd_alive() { kill -0 "$COMPASSD_PID" 2>/dev/null || { cat /tmp/compassd.lo
 # last_msg TYPE — the newest recorded message of that type.
 last_msg() { grep "\"type\":\"$1\"" /tmp/watch.jsonl | tail -n 1; }
 
-# motion_play FILE MAG_ADDR MAG_REG ACC_ADDR ACC_REG [PAUSE_S]
-# Plays gen_motion.py's output: each line's 6 magnetometer bytes go to
-# MAG_REG.. of MAG_ADDR, its 6 accelerometer bytes to ACC_REG.. of ACC_ADDR;
-# PAUSE_S (default 0.05) between steps. At the end of each "hold:NAME" phase
-# the function `on_hold NAME TRUTH_HEADING` (defined by the scenario) runs.
+# motion_play FILE MAG_ADDR MAG_REG ACC_ADDR ACC_REG [PAUSE_MS] [PULSE_PATH]
+# Plays gen_motion.py's output with vm_i2c_player (one process per phase):
+# each step's 6 magnetometer bytes go to MAG_REG.. of MAG_ADDR, its 6
+# accelerometer bytes to ACC_REG.. of ACC_ADDR, PAUSE_MS (default 50)
+# between steps; with PULSE_PATH (a gpio-sim line's pull attribute) one
+# rising edge per step; MOTION_STEPS counts the steps played. After each "hold:NAME" phase the function
+# `on_hold NAME TRUTH_HEADING` runs (check_hold unless the scenario
+# redefines it).
+MOTION_STEPS=0
 motion_play() {
-  _prev= _prevh= _n=0
-  _t0=$(now_ms)
-  while read -r _phase _h m0 m1 m2 m3 m4 m5 a0 a1 a2 a3 a4 a5; do
-    case "$_phase" in "#"*) note "motion: $_phase $_h $m0 $m1 $m2 $m3 $m4 $m5 $a0 $a1 $a2 $a3 $a4 $a5"; continue ;; esac
-    if [ -n "$_prev" ] && [ "$_phase" != "$_prev" ] && [ "${_prev#hold:}" != "$_prev" ]; then
-      on_hold "${_prev#hold:}" "$_prevh"
-    fi
-    i2cset -f -y "$STUB_BUS" "$2" "$3" $m0 $m1 $m2 $m3 $m4 $m5 i || fail "i2cset mag step $_n"
-    i2cset -f -y "$STUB_BUS" "$4" "$5" $a0 $a1 $a2 $a3 $a4 $a5 i || fail "i2cset accel step $_n"
-    sleep "${6:-0.05}"
-    _prev=$_phase _prevh=$_h _n=$((_n + 1))
-  done < "$1"
-  [ "${_prev#hold:}" != "$_prev" ] && on_hold "${_prev#hold:}" "$_prevh"
-  note "motion: $_n steps in $(( $(now_ms) - _t0 )) ms"
+  note "motion: $(head -n 1 "$1")"
+  for _ph in $(grep -v '^#' "$1" | cut -d' ' -f1 | uniq); do
+    vm_i2c_player --bus "$STUB_BUS" --mag "$2:$3" --accel "$4:$5" --pause-ms "${6:-50}" \
+        --phase "$_ph" ${7:+--pulse "$7"} "$1" > /tmp/play.out ||
+      fail "vm_i2c_player failed in phase $_ph: $(cat /tmp/play.out)"
+    note "motion $_ph: $(cat /tmp/play.out)"
+    MOTION_STEPS=$((MOTION_STEPS + $(sed -n 's/^played \([0-9]*\) steps.*/\1/p' /tmp/play.out)))
+    case "$_ph" in
+      hold:*) on_hold "${_ph#hold:}" "$(sed -n 's/.*last truth //p' /tmp/play.out)" ;;
+    esac
+  done
 }
 
 # hrtimer_trigger NAME HZ — creates an IIO hrtimer trigger through configfs

@@ -47,7 +47,7 @@ compassd_start /etc/compassd/compassd.toml
 [ -d /sys/kernel/config/iio/triggers/hrtimer/compassd ] || fail "compassd did not create the hrtimer trigger"
 expect_eq "mag3110 current_trigger" compassd "$(cat $MAG/trigger/current_trigger)"
 expect_eq "mag3110 buffer enabled" 1 "$(cat $MAG/buffer/enable)"
-motion_play /scenario/prepared.txt 0x0e 0x01 0x15 0x03 0.05
+motion_play /scenario/prepared.txt 0x0e 0x01 0x15 0x03 50
 rate=$(last_msg status | json_get loop_rate_hz)
 note "loop rate $rate Hz (trigger 40 Hz)"
 check_calibration 25 -40 15 2.0

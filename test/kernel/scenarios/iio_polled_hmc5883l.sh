@@ -45,7 +45,7 @@ state_directory = "/var/lib/compassd"
 save_interval_s = 1.0
 TOML
 compassd_start /etc/compassd/compassd.toml
-motion_play /scenario/prepared.txt 0x1e 0x03 0x15 0x03 0.05
+motion_play /scenario/prepared.txt 0x1e 0x03 0x15 0x03 50
 check_calibration 25 -40 15 2.0
 compassd_stop
 check_saved

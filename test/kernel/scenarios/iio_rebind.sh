@@ -37,7 +37,7 @@ status_rate_hz = 2.0
 state_directory = "/var/lib/compassd"
 TOML
 compassd_start /etc/compassd/compassd.toml
-motion_play /scenario/prepared.txt 0x0e 0x01 0x15 0x03 0.05
+motion_play /scenario/prepared.txt 0x0e 0x01 0x15 0x03 50
 check_calibration 25 -40 15 2.0
 before=$(last_msg calibration | json_get offset_uT)
 
@@ -66,25 +66,22 @@ dev_bind mag3110 0x0e
 iio_wait mag3110
 note "mag3110 bound again as $IIO"
 mark=$(wc -l < /tmp/watch.jsonl)
-grep '^hold:before' /scenario/prepared.txt > /tmp/hold
+play_hold() {
+  vm_i2c_player --bus "$STUB_BUS" --mag 0x0e:0x01 --accel 0x15:0x03 --pause-ms 50 \
+      --phase hold:before /scenario/prepared.txt > /tmp/play.out || fail "vm_i2c_player: $(cat /tmp/play.out)"
+}
 ok=0
-for round in 1 2; do
-  while read -r phase h m0 m1 m2 m3 m4 m5 rest; do
-    i2cset -f -y "$STUB_BUS" 0x0e 0x01 $m0 $m1 $m2 $m3 $m4 $m5 i
-    sleep 0.1
-    if tail -n +$((mark + 1)) /tmp/watch.jsonl | grep '"type":"heading"' | tail -n 1 |
-         grep -q '"quality":"good"'; then
-      ok=1; break 2
-    fi
-  done < /tmp/hold
+for round in 1 2 3; do
+  play_hold
+  if tail -n +$((mark + 1)) /tmp/watch.jsonl | grep '"type":"heading"' | tail -n 1 |
+       grep -q '"quality":"good"'; then
+    ok=1; break
+  fi
 done
 compassd_alive
-[ "$ok" = 1 ] || fail "heading not valid again within ~8 s of re-binding: $(last_msg heading)"
+[ "$ok" = 1 ] || fail "heading not valid again within 3 held passes after re-binding: $(last_msg heading)"
 note "heading valid again after re-bind: $(last_msg heading | json_get magnetic_heading_deg)°"
-# A few more held steps, then the heading must be right.
-head -n 10 /tmp/hold | while read -r phase h m0 m1 m2 m3 m4 m5 rest; do
-  i2cset -f -y "$STUB_BUS" 0x0e 0x01 $m0 $m1 $m2 $m3 $m4 $m5 i; sleep 0.05
-done
+play_hold
 check_hold after 40
 sleep 0.5
 after=$(last_msg calibration | json_get offset_uT)
