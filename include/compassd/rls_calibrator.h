@@ -124,6 +124,25 @@
 //    R² ≤ 0 is never published or adopted; the published estimate then stays
 //    at the last plausible one (or the initial values).
 //
+// NOISE BIAS (errors in variables)
+// ---------------------------------
+// The algebraic fit has noise in its regressor z = (2u/R0, 1) as well as in
+// y, and the two are correlated: for white noise n of σ per axis,
+// E[z·(y − zᵀθ_true)] = (4σ²/R0²)·(m − c, 0), i.e. proportional to the
+// field vector in the device frame. Over a full sphere it averages out; a
+// device that turns only flat on a table keeps B_z constant and the bias
+// pushes c along the direction the flat data cannot see — with ρ = 1 the
+// offset drifts without bound (0.5 µT in 7 min at σ = 0.4 µT in the
+// simulator). With noise_bias_compensation the estimating equation of
+// every sample becomes z·e − k·(m − c, 0), k = 4σ̂²/R0², which is the
+// bias-compensated least squares (BCLS) solution; σ̂ is estimated online
+// from second differences of the raw samples (E|Δ²m|² = 18σ², clipped at
+// σ = 2 µT, ~1000 samples of memory). The batch equivalence above holds
+// with the compensation off (it is the plain LS problem). The correction is
+// applied only once the estimate is locked: before that m − c is not the
+// field vector, and with the large early P the term would destabilise the
+// convergence; the challenger runs without it (it lives for seconds).
+//
 // REALTIME CONTRACT
 // -----------------
 // AddSample() is noexcept, allocates nothing (fixed-size Eigen only), does
@@ -161,6 +180,7 @@ struct RlsCalibratorOptions {
   double disturbed_hold_s = 0.5;          // state stays kDisturbed this long after a gated sample (≥ 0)
   double relearn_field_tolerance_uT = 5.0;  // challenger R must be this close to the established R (> 0)
   int relearn_min_samples = 60;           // challenger samples needed before adoption (≥ 4)
+  bool noise_bias_compensation = true;    // remove the errors-in-variables bias (see header)
 
   // Returns false and explains in *error if a value is out of range.
   bool Validate(std::string* error) const;
@@ -190,6 +210,8 @@ class RlsCalibrator final : public Calibrator {
   // Introspection (tests, bench, telemetry).
   // P of the established estimator, centred on its current reference.
   const Eigen::Matrix4d& covariance() const noexcept { return primary_.P; }
+  // Estimated magnetometer noise σ per axis, µT (0 before 3 samples).
+  double noise_sigma_uT() const noexcept;
   bool relearning() const noexcept { return challenger_active_; }
   uint64_t relearn_count() const noexcept { return relearn_count_; }
 
@@ -211,8 +233,11 @@ class RlsCalibrator final : public Calibrator {
 
   void InitFilter(Filter* filter, const Eigen::Vector3d& offset_uT, double field_uT) const noexcept;
   void Recentre(Filter* filter) const noexcept;
-  // One RLS step with Huber weight q ∈ (0, 1].
-  void Update(Filter* filter, const Eigen::Vector3d& m, double weight) const noexcept;
+  // One RLS step with Huber weight q ∈ (0, 1]; `compensate` applies the
+  // noise-bias correction (only to a locked estimate: far from the truth,
+  // m − c is not the field vector and the correction would destabilise).
+  void Update(Filter* filter, const Eigen::Vector3d& m, double weight,
+              bool compensate) const noexcept;
   // Residual |m − c| − R of a filter; NaN-free (R² ≤ 0 gives R = 0).
   double Residual(const Filter& filter, const Eigen::Vector3d& m) const noexcept;
   double ResidualRms(const Filter& filter) const noexcept;
@@ -237,6 +262,10 @@ class RlsCalibrator final : public Calibrator {
   bool have_time_ = false;
   double now_s_ = 0.0;
   Eigen::Vector3d lowpass_uT_ = Eigen::Vector3d::Zero();  // novelty gate input
+  Eigen::Vector3d previous_uT_[2] = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
+  int history_ = 0;             // valid entries of previous_uT_
+  double noise_ms_uT2_ = 0.0;   // EWMA of σ² estimates (per axis)
+  double noise_weight_ = 0.0;   // its normaliser
   double last_disturbed_s_ = -1e300;
   double disturbed_level_ = 0.0;  // EWMA of the disturbed indicator
   double base_confidence_ = 0.0;  // confidence before the disturbance factor

@@ -20,6 +20,10 @@ constexpr double kResidualLambda = 1.0 / 32.0;
 constexpr double kDisturbedLambda = 1.0 / 32.0;
 // Low-pass factor of the novelty gate's sample: noise σ × 0.38, lag 3 samples.
 constexpr double kNoveltyLowpass = 0.25;
+// EWMA factor of the noise estimate (~1000 samples) and the cap of one
+// squared second difference (σ up to 2 µT; spikes and edges are clipped).
+constexpr double kNoiseLambda = 1.0 / 1024.0;
+constexpr double kNoiseD2CapUt2 = 18.0 * 2.0 * 2.0;
 // Floor of the residual RMS used for σ (no sensor is noise-free).
 constexpr double kResidualFloorUt = 0.1;
 
@@ -113,6 +117,9 @@ void RlsCalibrator::Reset() noexcept {
   disturbed_level_ = 0.0;
   base_confidence_ = 0.0;
   relearn_count_ = 0;
+  history_ = 0;
+  noise_ms_uT2_ = 0.0;
+  noise_weight_ = 0.0;
   estimate_ = CalibrationEstimate{};
   estimate_.offset_uT = options_.initial_offset_uT;
   estimate_.field_uT = options_.initial_field_uT;
@@ -132,8 +139,8 @@ void RlsCalibrator::Recentre(Filter* filter) const noexcept {
   filter->P = 0.5 * (p + p.transpose());
 }
 
-void RlsCalibrator::Update(Filter* filter, const Eigen::Vector3d& m,
-                           double weight) const noexcept {
+void RlsCalibrator::Update(Filter* filter, const Eigen::Vector3d& m, double weight,
+                           bool compensate) const noexcept {
   const Eigen::Vector3d u = m - filter->reference_uT;
   Eigen::Vector4d z;
   z << 2.0 * u / r0_uT_, 1.0;
@@ -146,10 +153,18 @@ void RlsCalibrator::Update(Filter* filter, const Eigen::Vector3d& m,
   // Directional forgetting: info += w·z zᵀ, w = q·(1 − (1−ρ)/r).
   const double w = weight * (1.0 - (1.0 - rho) / r);
   const double denominator = 1.0 + w * r;  // = ρ + r for q = 1; > 0 always
+  // Errors-in-variables correction (header, "noise bias"): the estimating
+  // equation gains −k·(m − c, 0), k = 4σ²/R0².
+  Eigen::Vector4d bias;
+  bias << u - filter->theta.head<3>(), 0.0;
   filter->theta += (weight * e / denominator) * pz;
   // pz·pzᵀ is exactly symmetric in floating point, so P stays exactly
   // symmetric (it is re-symmetrised only after re-centring).
   filter->P.noalias() -= (w / denominator) * (pz * pz.transpose());
+  if (compensate && options_.noise_bias_compensation && noise_weight_ > 0.0) {
+    const double k = 4.0 * (noise_ms_uT2_ / noise_weight_) / (r0_uT_ * r0_uT_);
+    filter->theta.noalias() -= (weight * k) * (filter->P * bias);
+  }
   filter->last_accepted_uT = lowpass_uT_;
   filter->has_last_accepted = true;
   ++filter->accepted;
@@ -160,6 +175,10 @@ double RlsCalibrator::Residual(const Filter& filter, const Eigen::Vector3d& m) c
   const double field_squared = filter.FieldSquared(r0_uT_);
   const double field = field_squared > 0.0 ? std::sqrt(field_squared) : 0.0;
   return (m - filter.Offset()).norm() - field;
+}
+
+double RlsCalibrator::noise_sigma_uT() const noexcept {
+  return noise_weight_ > 0.0 ? std::sqrt(noise_ms_uT2_ / noise_weight_) : 0.0;
 }
 
 double RlsCalibrator::ResidualRms(const Filter& filter) const noexcept {
@@ -199,7 +218,7 @@ void RlsCalibrator::FeedChallenger(double time_s, const Eigen::Vector3d& m) noex
   }
   AddResidual(Residual(ch, m), 2.0 * options_.disturbance_gate_uT, &ch.residual_ms_uT2,
               &ch.residual_weight);
-  Update(&ch, m, 1.0);
+  Update(&ch, m, 1.0, /*compensate=*/false);
 
   // Adoption test (header, item 3).
   if (time_s - challenger_start_s_ < options_.relearn_after_s) return;
@@ -290,6 +309,17 @@ SampleVerdict RlsCalibrator::AddSample(double time_s,
   if (!have_time_) lowpass_uT_ = mag_device_uT;
   lowpass_uT_ += kNoveltyLowpass * (mag_device_uT - lowpass_uT_);
   have_time_ = true;
+  // Sensor noise from second differences: E|m_k − 2m_{k−1} + m_{k−2}|² = 18σ²
+  // (motion adds only |acceleration|·dt², negligible at sensor rates).
+  if (history_ >= 2) {
+    const double d2 = std::min(
+        (mag_device_uT - 2.0 * previous_uT_[0] + previous_uT_[1]).squaredNorm(), kNoiseD2CapUt2);
+    noise_ms_uT2_ = (1.0 - kNoiseLambda) * noise_ms_uT2_ + kNoiseLambda * d2 / 18.0;
+    noise_weight_ = (1.0 - kNoiseLambda) * noise_weight_ + kNoiseLambda;
+  }
+  previous_uT_[1] = previous_uT_[0];
+  previous_uT_[0] = mag_device_uT;
+  history_ = std::min(history_ + 1, 2);
 
   const double residual = Residual(primary_, mag_device_uT);
   verdict.residual_uT = residual;
@@ -336,7 +366,7 @@ SampleVerdict RlsCalibrator::AddSample(double time_s,
       if (locked_ && std::abs(residual) > 0.5 * gate) weight = 0.5 * gate / std::abs(residual);
       AddResidual(residual, 2.0 * options_.disturbance_gate_uT, &primary_.residual_ms_uT2,
                   &primary_.residual_weight);
-      Update(&primary_, mag_device_uT, weight);
+      Update(&primary_, mag_device_uT, weight, /*compensate=*/locked_);
       ++estimate_.accepted_samples;
       verdict.accepted = true;
       Publish(now);

@@ -73,6 +73,7 @@ TEST(RlsCalibratorTest, EqualsBatchLeastSquaresWithPrior) {
   RlsCalibratorOptions options;
   options.forgetting_factor = 1.0;
   options.min_sample_spacing_uT = 0.0;
+  options.noise_bias_compensation = false;  // the plain LS problem
   options.initial_covariance = 100.0;  // a prior strong enough to matter
   options.initial_offset_uT = Eigen::Vector3d(10.0, -20.0, 5.0);
   RlsCalibrator cal(options);
