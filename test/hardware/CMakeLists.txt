@@ -19,6 +19,9 @@ get_target_property(_gpiod_version compassd_hardware COMPASSD_GPIOD_VERSION)
 string(REGEX MATCH "^[0-9]+" _gpiod_major "${_gpiod_version}")
 target_compile_definitions(data_ready_test PRIVATE
   COMPASSD_TEST_GPIOD_MAJOR="${_gpiod_major}")
+# Prints the i2cset commands that preload i2c-stub for a chip (QEMU tests).
+add_executable(i2c_stub_preload i2c_stub_preload.cc)
+target_link_libraries(i2c_stub_preload PRIVATE compassd_hardware)
 
 # --- IIO (owner: iio): fake sysfs trees (iio_fake_sysfs.h), FIFOs for the
 # character device. iio_allocation_test replaces operator new, so it is its
