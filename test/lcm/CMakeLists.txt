@@ -29,3 +29,30 @@ if(Python3_Interpreter_FOUND)
     LABELS integration TIMEOUT 120
     ENVIRONMENT "PYTHONPATH=${COMPASSD_LCM_TEST_PYTHONPATH}")
 endif()
+
+# ---- compass-spy: lcm-spy decodes our types (fingerprints; real lcm-spy
+# window under Xvfb, label integration) --------------------------------------
+if(TARGET compassd_lcmtypes_jar AND Python3_Interpreter_FOUND)
+  find_program(COMPASSD_XVFB_RUN xvfb-run)
+  if(NOT COMPASSD_XVFB_RUN)
+    message(STATUS "compassd LCM tests: no xvfb-run (apt-get install xvfb xauth): "
+                   "lcm_compass_spy will fail")
+    set(COMPASSD_XVFB_RUN "")
+  endif()
+  set(_probe_classes ${CMAKE_CURRENT_BINARY_DIR}/spy-probe-classes)
+  add_custom_command(
+    OUTPUT ${_probe_classes}/compassd/spy/SpyProbe.class
+    COMMAND ${Java_JAVAC_EXECUTABLE} -nowarn -cp ${COMPASSD_LCM_JAR}:${COMPASSD_LCMTYPES_JAR}
+            -d ${_probe_classes} ${CMAKE_CURRENT_SOURCE_DIR}/java/SpyProbe.java
+    DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/java/SpyProbe.java compassd_lcmtypes_jar
+    COMMENT "javac SpyProbe (lcm-spy test probe)"
+    VERBATIM)
+  add_custom_target(lcm_spy_probe ALL DEPENDS ${_probe_classes}/compassd/spy/SpyProbe.class)
+  add_test(NAME lcm_compass_spy
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/python/compass_spy_test.py
+                   ${CMAKE_BINARY_DIR}/src/lcm/compass-spy $<TARGET_FILE:lcm_udpm_peer>
+                   ${_probe_classes} ${COMPASSD_XVFB_RUN})
+  set_tests_properties(lcm_compass_spy PROPERTIES
+    LABELS integration TIMEOUT 120
+    ENVIRONMENT "PYTHONPATH=${COMPASSD_LCM_TEST_PYTHONPATH}")
+endif()

@@ -21,6 +21,7 @@
 // At the end one JSON line on stdout: published counts, commands and the
 // latency histogram (p50, p90, p99, p99.9, max, µs). Usage:
 //   lcm_udpm_peer --url URL [--count N] [--rate HZ] [--linger S]
+//   lcm_udpm_peer --fingerprints 1     (prints the C++ type fingerprints)
 #include <time.h>
 
 #include <atomic>
@@ -31,6 +32,7 @@
 #include <string>
 #include <thread>
 
+#include "compassd/command_t.hpp"
 #include "daemon/spsc_queue.h"
 #include "daemon/telemetry.h"
 #include "lcm/command_listener.h"
@@ -68,6 +70,16 @@ int Run(int argc, char** argv) {
     else if (key == "--count") count = std::atoi(argv[i + 1]);
     else if (key == "--rate") rate_hz = std::atof(argv[i + 1]);
     else if (key == "--linger") linger_s = std::atof(argv[i + 1]);
+    else if (key == "--fingerprints") {  // the C++ side of the fingerprint check
+      std::printf("heading_t 0x%016llx\ncalibration_t 0x%016llx\nstatus_t 0x%016llx\n"
+                  "raw_t 0x%016llx\ncommand_t 0x%016llx\n",
+                  static_cast<unsigned long long>(heading_t::getHash()),
+                  static_cast<unsigned long long>(calibration_t::getHash()),
+                  static_cast<unsigned long long>(status_t::getHash()),
+                  static_cast<unsigned long long>(raw_t::getHash()),
+                  static_cast<unsigned long long>(command_t::getHash()));
+      return 0;
+    }
     else {
       std::fprintf(stderr, "lcm_udpm_peer: unknown option %s\n", key.c_str());
       return 64;
