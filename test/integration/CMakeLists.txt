@@ -1,0 +1,16 @@
+# Integration tests: the real daemon (label "integration"; root: network
+# namespaces). Each owner adds their lines in their own section.
+
+# ---- lcm: compassd over real LCM UDP multicast in a network namespace,
+# a Python client (PyPI lcm + lcm-gen types) checks it against a recording's
+# truth; compassctl status/watch/reset/save/mode against it (owner: lcm) ----
+if(TARGET compassd AND TARGET compassctl AND COMPASSD_LCM_TEST_PYTHONPATH)
+  find_package(Python3 COMPONENTS Interpreter)
+  add_test(NAME lcm_daemon_replay
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/lcm_daemon_replay_test.py
+                   $<TARGET_FILE:compassd> $<TARGET_FILE:compassctl>
+                   ${CMAKE_SOURCE_DIR}/../shared/data/broad/03_undisturbed_slow_rotation_C.csv)
+  set_tests_properties(lcm_daemon_replay PROPERTIES
+    LABELS integration TIMEOUT 300
+    ENVIRONMENT "PYTHONPATH=${COMPASSD_LCM_TEST_PYTHONPATH}")
+endif()

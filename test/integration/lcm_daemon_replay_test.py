@@ -1,0 +1,249 @@
+"""compassd over real LCM UDP multicast, checked against a recording's truth.
+
+In a fresh network namespace (loopback + multicast route) the real daemon
+replays a BROAD recording (known hard-iron offset, motion-capture heading)
+and a Python client (PyPI lcm + the lcm-gen types) checks what it publishes:
+
+Phase A — pace "fast", the whole recording, then the daemon exits 0:
+  * the last calibration_t offset is within OFFSET_TOLERANCE_UT of the true
+    offset, state calibrated;
+  * on the final still segment (after calibration converged), heading_t's
+    magnetic heading matches the truth once the constant optical-north
+    difference (the circular mean of the difference) is removed:
+    95 % within HEADING_P95_DEG, none beyond HEADING_MAX_DEG.
+Phase B — pace "recorded", looping, for the command line and the commands:
+  * compassctl status (exit 0, healthy), status --json, watch --json;
+  * garbage on the command channel is ignored and counted (status_t), the
+    daemon keeps running;
+  * compassctl reset is acknowledged and restarts the calibration
+    (accepted_samples falls); compassctl save is acknowledged and writes the
+    state file;
+  * the sample-to-publish latency (status_t.publish_latency_p99_us) is
+    printed (measured, not asserted: performance is reported, not tested).
+  * SIGTERM: exit 0.
+
+usage: lcm_daemon_replay_test.py COMPASSD COMPASSCTL RECORDING.csv
+"""
+
+import csv
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+import compassd_lcm_testing as t
+
+OFFSET_TOLERANCE_UT = 2.0
+HEADING_P95_DEG = 3.0
+HEADING_MAX_DEG = 6.0
+URL = t.DEFAULT_URL
+
+
+def write_config(directory, recording, pace, loop, rates):
+    path = os.path.join(directory, "compassd.toml")
+    with open(path, "w") as f:
+        f.write("""[sensor]
+source = "replay"
+[sensor.replay]
+file = "%s"
+pace = "%s"
+loop = %s
+[lcm]
+url = "%s"
+heading_rate_hz = %g
+calibration_rate_hz = %g
+status_rate_hz = %g
+[persistence]
+state_directory = "%s"
+""" % (recording, pace, "true" if loop else "false", URL, rates[0], rates[1], rates[2],
+       os.path.join(directory, "state")))
+    os.makedirs(os.path.join(directory, "state"), exist_ok=True)
+    return path
+
+
+def read_truth(recording):
+    truth = {}
+    with open(recording) as f:
+        for row in csv.DictReader(f):
+            utime = round(float(row["time_s"]) * 1e6)
+            truth[utime] = row
+    return truth
+
+
+def wrap180(x):
+    return (x + 180.0) % 360.0 - 180.0
+
+
+def phase_a(lcm, types, compassd, recording, workdir):
+    truth = read_truth(recording)
+    any_row = next(iter(truth.values()))
+    true_offset = [float(any_row["truth_offset_%s_uT" % a]) for a in "xyz"]
+    config = write_config(workdir, recording, "fast", False, (20.0, 100.0, 100.0))
+    lc = lcm.LCM(URL)
+    collector = t.Collector(lc, types)
+    daemon = subprocess.Popen([compassd, "--config", config, "--foreground"])
+    try:
+        collector.spin(180, lambda: daemon.poll() is not None)
+        collector.spin(1.0)  # the last datagrams
+    finally:
+        if daemon.poll() is None:
+            daemon.kill()
+    t.check(daemon.wait() == 0, "phase A: compassd replays the recording and exits 0")
+    t.check(collector.undecodable == 0, "phase A: every message decodes")
+    t.check(len(collector.headings) > 1000 and collector.calibrations,
+            "phase A: %d headings, %d calibrations, %d statuses received"
+            % (len(collector.headings), len(collector.calibrations), len(collector.statuses)))
+
+    final = collector.calibrations[-1]
+    error = math.dist(list(final.offset_uT), true_offset)
+    t.check(error <= OFFSET_TOLERANCE_UT,
+            "phase A: offset (%.2f, %.2f, %.2f) uT is %.2f uT from the truth "
+            "(%.2f, %.2f, %.2f) (tolerance %.1f)" % (*final.offset_uT, error, *true_offset,
+                                                     OFFSET_TOLERANCE_UT))
+    t.check(final.state == types.calibration_t.STATE_CALIBRATED,
+            "phase A: final calibration state calibrated (got %d)" % final.state)
+
+    # Heading on still rows of the last still segment, once calibrated.
+    last_time = max(truth)
+    still_start = last_time
+    for utime in sorted(truth, reverse=True):
+        if truth[utime]["truth_still"] != "1":
+            break
+        still_start = utime
+    diffs = []
+    for h in collector.headings:
+        row = truth.get(h.utime)
+        if row is None or h.utime < still_start + 1000000:  # skip 1 s of settling
+            continue
+        if not row["truth_heading_deg"] or abs(float(row["truth_y_up"] or 1)) > 0.8:
+            continue
+        if h.quality == types.heading_t.QUALITY_INVALID or \
+                h.calibration_state != types.calibration_t.STATE_CALIBRATED:
+            continue
+        diffs.append(wrap180(h.magnetic_heading_deg - float(row["truth_heading_deg"])))
+    t.check(len(diffs) >= 100, "phase A: %d valid calibrated headings on the final still segment "
+            "(%.1f s to %.1f s)" % (len(diffs), still_start / 1e6, last_time / 1e6))
+    mean = math.degrees(math.atan2(sum(math.sin(math.radians(d)) for d in diffs),
+                                   sum(math.cos(math.radians(d)) for d in diffs)))
+    residuals = sorted(abs(wrap180(d - mean)) for d in diffs)
+    p95 = residuals[int(0.95 * (len(residuals) - 1))]
+    t.check(p95 <= HEADING_P95_DEG and residuals[-1] <= HEADING_MAX_DEG,
+            "phase A: heading vs truth after removing the optical-north difference %.2f deg: "
+            "p95 %.2f deg (<= %.1f), max %.2f deg (<= %.1f)"
+            % (mean, p95, HEADING_P95_DEG, residuals[-1], HEADING_MAX_DEG))
+
+
+def compassctl(binary, *args):
+    out = subprocess.run([binary, *args, "--url", URL, "--timeout", "5"],
+                         capture_output=True, text=True, timeout=30)
+    return out.returncode, out.stdout, out.stderr
+
+
+def trimmed_recording(recording, workdir, start_s):
+    """The recording from start_s on (a derived temporary file): phase B starts
+    in the rotation, so the calibration has accepted samples to reset."""
+    path = os.path.join(workdir, "rotation.csv")
+    with open(recording) as src, open(path, "w") as dst:
+        header = src.readline()
+        dst.write(header)
+        for line in src:
+            if float(line.split(",", 1)[0]) >= start_s:
+                dst.write(line)
+    return path
+
+
+def phase_b(lcm, types, compassd, ctl, recording, workdir):
+    recording = trimmed_recording(recording, workdir, 50.0)
+    config = write_config(workdir, recording, "recorded", True, (0.0, 2.0, 2.0))
+    state_dir = os.path.join(workdir, "state")
+    lc = lcm.LCM(URL)
+    collector = t.Collector(lc, types)
+    daemon = subprocess.Popen([compassd, "--config", config, "--foreground"])
+    try:
+        t.check(collector.spin(15, lambda: len(collector.statuses) >= 2),
+                "phase B: status_t arrives from the running daemon")
+        rc, out, err = compassctl(ctl, "status")
+        t.check(rc == 0 and "healthy" in out,
+                "phase B: compassctl status exit 0, healthy:\n%s%s" % (out, err))
+        rc, out, err = compassctl(ctl, "status", "--json")
+        objs = [json.loads(line) for line in out.splitlines()]
+        t.check(rc == 0 and any(o["type"] == "health" and o["healthy"] for o in objs),
+                "phase B: compassctl status --json")
+        rc, out, err = compassctl(ctl, "watch", "--json", "--count", "20", "--rate", "0")
+        objs = [json.loads(line) for line in out.splitlines()]
+        t.check(rc == 0 and len(objs) == 20 and any(o["type"] == "heading" for o in objs),
+                "phase B: compassctl watch --json --count 20")
+        rc, out, err = compassctl(ctl, "watch", "--count", "3")
+        t.check(rc == 0 and out.count("\n") == 3, "phase B: compassctl watch (text):\n" + out)
+
+        garbage = t.garbage_commands(types)
+        for data in garbage:
+            lc.publish("COMPASS_COMMAND", data)
+        start = len(collector.statuses)
+        t.check(collector.spin(5, lambda: any(s.commands_rejected >= len(garbage)
+                                               for s in collector.statuses[start:])),
+                "phase B: %d garbage commands ignored and counted in status_t" % len(garbage))
+        t.check(daemon.poll() is None, "phase B: the daemon survived the garbage")
+
+        # Let the calibration accumulate, then reset.
+        collector.spin(4)
+        before = collector.calibrations[-1].accepted_samples
+        t.check(before > 0, "phase B: the calibration is learning (%d samples accepted)" % before)
+        rc, out, err = compassctl(ctl, "reset")
+        t.check(rc == 0 and "acknowledged" in out, "phase B: compassctl reset acknowledged: "
+                + out + err)
+        mark = len(collector.calibrations)
+        t.check(collector.spin(5, lambda: any(c.accepted_samples < before
+                                               for c in collector.calibrations[mark:])),
+                "phase B: after reset the calibration restarts (accepted_samples < %d)" % before)
+
+        files_before = {f: os.stat(os.path.join(state_dir, f)).st_mtime_ns
+                        for f in os.listdir(state_dir)}
+        rc, out, err = compassctl(ctl, "save")
+        t.check(rc == 0 and "acknowledged" in out, "phase B: compassctl save acknowledged: "
+                + out + err)
+
+        def saved():
+            for f in os.listdir(state_dir):
+                m = os.stat(os.path.join(state_dir, f)).st_mtime_ns
+                if files_before.get(f) != m and not f.startswith("."):
+                    return True
+            return False
+        t.check(collector.spin(5, saved), "phase B: save wrote the state file in %s (%s)"
+                % (state_dir, os.listdir(state_dir)))
+        rc, out, err = compassctl(ctl, "mode", "buffered")
+        t.check(rc == 0, "phase B: compassctl mode buffered acknowledged: " + out + err)
+
+        collector.spin(10)
+        s = collector.statuses[-1]
+        print("MEASURED publish latency (sample queued -> lcm_publish returned), daemon at "
+              "%.1f Hz: p99 %.0f us, max %.0f us over %d samples"
+              % (s.loop_rate_hz, s.publish_latency_p99_us, s.publish_latency_max_us, s.samples),
+              flush=True)
+        daemon.send_signal(signal.SIGTERM)
+        t.check(daemon.wait(timeout=15) == 0, "phase B: SIGTERM -> exit 0")
+    finally:
+        if daemon.poll() is None:
+            daemon.kill()
+            daemon.wait()
+
+
+def main():
+    t.run_in_netns(sys.argv)
+    compassd, ctl, recording = sys.argv[1:4]
+    if not os.path.exists(recording):
+        t.fail("recording %s not found (COMPASSD_SHARED_DIR)" % recording)
+    lcm = t.import_lcm()
+    import compassd as types
+    with tempfile.TemporaryDirectory(prefix="compassd-lcm-") as workdir:
+        phase_a(lcm, types, compassd, recording, workdir)
+    with tempfile.TemporaryDirectory(prefix="compassd-lcm-") as workdir:
+        phase_b(lcm, types, compassd, ctl, recording, workdir)
+
+
+if __name__ == "__main__":
+    main()
