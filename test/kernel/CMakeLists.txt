@@ -37,6 +37,7 @@ function(compassd_add_vm_test scenario)
                    --scenario ${script}
                    --kernel-cache ${COMPASSD_KERNEL_CACHE}
                    --work-dir ${CMAKE_CURRENT_BINARY_DIR}/vm
+                   --shared-dir ${CMAKE_SOURCE_DIR}/../shared
                    ${args})
   set_tests_properties(kernel.${scenario} PROPERTIES
     LABELS kernel TIMEOUT ${ctest_timeout} SKIP_RETURN_CODE 77
@@ -93,7 +94,7 @@ else()
   if(_vm_hw_missing)
     message(STATUS "kernel: hardware VM scenarios not registered: need ${_vm_hw_missing}")
   else()
-    foreach(scenario iio_polled_mag3110 iio_polled_hmc5883l iio_buffered_mag3110
+    foreach(scenario iio_polled_mag3110 iio_polled_hmc5883l iio_broad_mag3110 iio_buffered_mag3110
                      i2c_raw_qmc5883l gpio_data_ready iio_rebind)
       compassd_add_vm_test(${scenario} BINARIES compassd compassctl vm_i2c_player)
     endforeach()

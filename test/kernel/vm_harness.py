@@ -8,8 +8,9 @@ What one run does (`vm_harness.py --scenario S.sh ...`):
        # modules: i2c-stub i2c-dev hmc5843_i2c   modules to stage (+ deps)
        # needs: compassd compassctl gpio-sim      binaries / built modules
        # timeout: 90                  hard limit for the VM, seconds
-       # prepare: gen_motion.py --chip hmc5883l ...  host-side generator run
-       #                              before the boot; its stdout becomes
+       # prepare: gen_motion.py --mag hmc5883l ...  host-side generator run
+       #                              before the boot ({shared} = the shared
+       #                              data dir); its stdout becomes
        #                              /scenario/prepared.txt in the VM
   2. Builds an uncompressed initramfs (newc cpio) in the work dir:
      busybox-static (its applets as symlinks, except where a real tool —
@@ -407,6 +408,9 @@ def main():
     ap.add_argument("--file", action="append", default=[],
                     help="DEST=SRC: a file copied into the initramfs at DEST")
     ap.add_argument("--kernel", help="override the scenario's kernel link")
+    ap.add_argument("--shared-dir",
+                    default=os.path.normpath(os.path.join(HERE, "..", "..", "..", "shared")),
+                    help="the read-only shared data dir ({shared} in a prepare line)")
     args = ap.parse_args()
 
     scenario = os.path.abspath(args.scenario)
@@ -439,7 +443,7 @@ def main():
         fs.add_extra_module(kernel, build_gpio_sim(kernel, os.path.abspath(args.work_dir),
                                                 args.kernel_cache))
     if d["prepare"]:
-        argv = shlex.split(d["prepare"])
+        argv = [a.replace("{shared}", args.shared_dir) for a in shlex.split(d["prepare"])]
         if argv[0].endswith(".py"):
             argv = [sys.executable, os.path.join(HERE, argv[0])] + argv[1:]
         r = subprocess.run(argv, capture_output=True, text=True, cwd=HERE,
