@@ -75,17 +75,20 @@ struct ReadMessages {
   const char* burst_failed;
   const char* overflow;
   const char* saturated;
+  const char* trigger_failed;
 };
 constexpr ReadMessages kMagMessages{
     "i2c magnetometer: status register read failed",
     "i2c magnetometer: data burst read failed",
     "i2c magnetometer: measurement overflow flagged by the chip (field beyond range)",
-    "i2c magnetometer: saturated, an axis at full scale (raise magnetometer_range_uT)"};
+    "i2c magnetometer: saturated, an axis at full scale (raise magnetometer_range_uT)",
+    "i2c magnetometer: writing the measurement trigger failed"};
 constexpr ReadMessages kAccelMessages{
     "i2c accelerometer: status register read failed",
     "i2c accelerometer: data burst read failed",
     "i2c accelerometer: measurement overflow flagged by the chip",
-    "i2c accelerometer: saturated, an axis at full scale (raise accelerometer_range_g)"};
+    "i2c accelerometer: saturated, an axis at full scale (raise accelerometer_range_g)",
+    "i2c accelerometer: writing the measurement trigger failed"};
 const ReadMessages& MessagesFor(SensorKind kind) {
   return kind == SensorKind::kMagnetometer ? kMagMessages : kAccelMessages;
 }
@@ -236,6 +239,11 @@ ReadResult ChipDriver::Read(SmbusDevice& device, Eigen::Vector3d* value_SI) noex
   const std::span<uint8_t> data(burst.data(), spec_.data_length);
   const int e = device.ReadI2cBlockData(spec_.data_register | spec_.block_read_flag, data);
   if (e != 0) return ReadResult{ReadStatus::kError, e, messages.burst_failed};
+  if (spec_.trigger_after_read) {
+    // Without the next trigger the status bit would stay set on stale data.
+    const int t = device.WriteByteData(spec_.trigger_register, spec_.trigger_value);
+    if (t != 0) return ReadResult{ReadStatus::kError, t, messages.trigger_failed};
+  }
   return Decode(data, value_SI);
 }
 

@@ -16,6 +16,11 @@
 //              then one I²C block read of data_length bytes from
 //              data_register | block_read_flag (ST parts need bit 7 set to
 //              auto-increment the register address).
+//   trigger    single-measurement chips (trigger_after_read): after each
+//              burst, trigger_value is written to trigger_register to start
+//              the next conversion; the chip's rate then follows the reads
+//              (the loop's rate), and the status bit means "new since the
+//              last trigger", never a stale repeat.
 //   decode     each axis is a 16-bit word at axis_offset[i] (byte_order),
 //              sign-extended, arithmetically shifted right by right_shift
 //              (left-justified 12-bit data: 4), then
@@ -125,6 +130,11 @@ struct ChipSpec {
   uint8_t right_shift;            // left-justified data: bits to drop
   bool has_overflow_count;        // the chip marks overflow with a sentinel count
   int16_t overflow_count;         // e.g. −4096 on the HMC5883L
+
+  // ---- per-read trigger (single-measurement mode) -----------------------------
+  bool trigger_after_read;
+  uint8_t trigger_register;
+  uint8_t trigger_value;
 
   // ---- test image -----------------------------------------------------------
   std::span<const RegisterWrite> stub_image;

@@ -86,7 +86,10 @@ class I2cSource final : public SensorSource {
     return ReadResult{ReadStatus::kOk, 0, nullptr};
   }
 
-  double nominal_rate_hz() const noexcept override { return mag_.driver->rate().hz; }
+  // A triggered (single-measurement) magnetometer follows the loop's rate.
+  double nominal_rate_hz() const noexcept override {
+    return mag_.driver->spec().trigger_after_read ? 0.0 : mag_.driver->rate().hz;
+  }
   const SensorIdentity& identity() const noexcept override { return identity_; }
 
  private:

@@ -24,6 +24,9 @@
 // transaction → kError with errno and a static `what` naming the chip kind
 // and step; overflow / saturation → kRejected with the reason.
 //
+// nominal_rate_hz() is the magnetometer's output data rate, or 0 (the loop's
+// rate rules) for a magnetometer triggered once per read (HMC5883L).
+//
 // Axes are the chips' own; the daemon applies the [frames] mount matrices.
 #ifndef COMPASSD_HARDWARE_I2C_SOURCE_H_
 #define COMPASSD_HARDWARE_I2C_SOURCE_H_

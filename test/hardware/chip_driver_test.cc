@@ -203,10 +203,10 @@ TEST_P(ChipConfigurationTest, WritesTheDatasheetValues) {
 INSTANTIATE_TEST_SUITE_P(
     Datasheets, ChipConfigurationTest,
     ::testing::Values(
-        // HMC5883L ±1.9 Ga (GN=2), 30 Hz (DO=5), 8-average, continuous
-        ConfigCase{"hmc5883l", 190, 30, {{0x00, 0x74}, {0x01, 0x40}, {0x02, 0x00}}},
-        // defaults: ±1.3 Ga, 15 Hz = the datasheet's example CRA 0x70
-        ConfigCase{"hmc5883l", 0, 0, {{0x00, 0x70}, {0x01, 0x20}, {0x02, 0x00}}},
+        // HMC5883L ±1.9 Ga (GN=2), single measurement started (MODE=1)
+        ConfigCase{"hmc5883l", 190, 30, {{0x00, 0x10}, {0x01, 0x40}, {0x02, 0x01}}},
+        // defaults: ±1.3 Ga (CRB reset value 0x20)
+        ConfigCase{"hmc5883l", 0, 0, {{0x00, 0x10}, {0x01, 0x20}, {0x02, 0x01}}},
         // QMC5883L ±2 G (RNG=0), 100 Hz (ODR=2), OSR 512, continuous
         ConfigCase{"qmc5883l", 200, 100, {{0x0b, 0x01}, {0x09, 0x09}}},
         ConfigCase{"qmc5883l", 800, 200, {{0x09, 0x1d}}},
@@ -234,17 +234,22 @@ TEST(ChipSettingsTest, UnsupportedRangeListsTheAllowedValues) {
 }
 
 TEST(ChipSettingsTest, RateIsRoundedUpToTheNextSupportedRate) {
-  EXPECT_EQ(Driver("hmc5883l", 0, 20)->rate().hz, 30.0);
-  EXPECT_EQ(Driver("hmc5883l", 0, 75)->rate().hz, 75.0);
+  EXPECT_EQ(Driver("lis3mdl", 0, 20)->rate().hz, 20.0);
+  EXPECT_EQ(Driver("lis3mdl", 0, 21)->rate().hz, 40.0);
+  EXPECT_EQ(Driver("hmc5883l", 0, 100)->rate().hz, 160.0);
   EXPECT_EQ(Driver("lis3dh", 0, 100)->rate().hz, 100.0);
   EXPECT_EQ(Driver("adxl345", 0, 0)->rate().hz, 100.0);
 }
 
 TEST(ChipSettingsTest, TooFastOrNegativeRateListsTheRates) {
   std::string error;
-  EXPECT_EQ(ChipDriver::Create(Spec("hmc5883l"), 0, 100, &error), nullptr);
-  EXPECT_THAT(error, HasSubstr("100 Hz is faster than the HMC5883L can sample"));
-  EXPECT_THAT(error, HasSubstr("0.75, 1.5, 3, 7.5, 15, 30, 75 Hz"));
+  EXPECT_EQ(ChipDriver::Create(Spec("lis3mdl"), 0, 100, &error), nullptr);
+  EXPECT_EQ(error,
+            "lis3mdl (magnetometer): data rate 100 Hz is faster than the LIS3MDL can sample; it "
+            "offers 0.625, 1.25, 2.5, 5, 10, 20, 40, 80 Hz (data_rate_hz is rounded up to the "
+            "next of these; 0 = default 80 Hz)");
+  EXPECT_EQ(ChipDriver::Create(Spec("hmc5883l"), 0, 200, &error), nullptr);
+  EXPECT_THAT(error, HasSubstr("it offers 160 Hz"));
   EXPECT_EQ(ChipDriver::Create(Spec("qmc5883l"), 0, -1, &error), nullptr);
   EXPECT_THAT(error, HasSubstr("10, 50, 100, 200 Hz"));
   EXPECT_EQ(ChipDriver::Create(Spec("qmc5883l"), std::nan(""), 0, &error), nullptr);
@@ -403,6 +408,32 @@ TEST(ChipStatusTest, BurstFailureNamesTheBurst) {
   EXPECT_STREQ(r.what, "i2c magnetometer: data burst read failed");
 }
 
+TEST(ChipStatusTest, Hmc5883lIsTriggeredAfterEveryBurst) {
+  // RDY does not clear on reading, so each read starts the next single
+  // measurement (MODE = 0x01); a failing trigger is an I/O error.
+  FakeSmbusBus bus;
+  FakeSmbusBus::Chip& chip = bus.AddChip(0x1e, Spec("hmc5883l"));
+  auto device = bus.Open(0x1e);
+  auto driver = Driver("hmc5883l");
+  std::string error;
+  ASSERT_TRUE(driver->Initialize(*device, &error)) << error;
+  chip.writes.clear();
+  Eigen::Vector3d v;
+  ASSERT_EQ(driver->Read(*device, &v).status, ReadStatus::kOk);
+  ASSERT_EQ(chip.writes.size(), 1u);
+  EXPECT_EQ(chip.writes[0].reg, 0x02);
+  EXPECT_EQ(chip.writes[0].value, 0x01);
+  chip.registers[0x09] = 0x00;  // conversion running: no trigger, no read
+  EXPECT_EQ(driver->Read(*device, &v).status, ReadStatus::kNotReady);
+  EXPECT_EQ(chip.writes.size(), 1u);
+  chip.registers[0x09] = 0x01;
+  chip.write_fail_errno = EIO;
+  const ReadResult r = driver->Read(*device, &v);
+  EXPECT_EQ(r.status, ReadStatus::kError);
+  EXPECT_EQ(r.errno_value, EIO);
+  EXPECT_STREQ(r.what, "i2c magnetometer: writing the measurement trigger failed");
+}
+
 TEST(ChipStatusTest, ConfigurationWriteFailureNamesRegister) {
   FakeSmbusBus bus;
   FakeSmbusBus::Chip& chip = bus.AddChip(0x1e, Spec("hmc5883l"));
@@ -410,7 +441,7 @@ TEST(ChipStatusTest, ConfigurationWriteFailureNamesRegister) {
   auto device = bus.Open(0x1e);
   std::string error;
   EXPECT_FALSE(Driver("hmc5883l")->Initialize(*device, &error));
-  EXPECT_THAT(error, HasSubstr("/dev/i2c-1 0x1e: configuring the HMC5883L (writing 0x70 to "
+  EXPECT_THAT(error, HasSubstr("/dev/i2c-1 0x1e: configuring the HMC5883L (writing 0x10 to "
                                "register 0x00) failed"));
   EXPECT_THAT(error, HasSubstr("did not acknowledge"));
 }
@@ -462,6 +493,9 @@ const ChipSpec kTestMagSpec = {
     .right_shift = 0,
     .has_overflow_count = false,
     .overflow_count = 0,
+    .trigger_after_read = false,
+    .trigger_register = 0,
+    .trigger_value = 0,
     .stub_image = kTestImage,
     .expected_sample_SI = {0.5 * 0x0201, 0.0, 0.0},
 };

@@ -79,7 +79,7 @@ TEST(I2cSourceTest, IdentityNamesBusAddressesAndChips) {
   EXPECT_EQ(id.mag_chip, "hmc5883l");
   EXPECT_EQ(id.accel_device, "/dev/i2c-1@0x53");
   EXPECT_EQ(id.accel_chip, "adxl345");
-  EXPECT_EQ(rig.source->nominal_rate_hz(), 15.0);
+  EXPECT_EQ(rig.source->nominal_rate_hz(), 0.0);  // HMC5883L: triggered, loop rate rules
   EXPECT_EQ(rig.source->event_fd(), -1);
 }
 

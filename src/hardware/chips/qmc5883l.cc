@@ -72,6 +72,9 @@ extern const ChipSpec kQmc5883lSpec = {
     .right_shift = 0,
     .has_overflow_count = false,
     .overflow_count = 0,
+    .trigger_after_read = false,
+    .trigger_register = 0,
+    .trigger_value = 0,
     .stub_image = kStubImage,
     .expected_sample_SI = {600.0 * 100.0 / 3000.0, -300.0 * 100.0 / 3000.0, 1200.0 * 100.0 / 3000.0},
 };
