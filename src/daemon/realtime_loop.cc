@@ -154,7 +154,9 @@ void RealtimeLoop::WaitEvent() noexcept {
   // Timeout or poll error: fall through to a polled read.
 }
 
-bool RealtimeLoop::Screen(const ImuSample& s, int64_t now_us, const char** why) noexcept {
+bool RealtimeLoop::Screen(const ImuSample& s, const char** why) noexcept {
+  // Stuck time is measured on the sample clock (right for fast replay too).
+  const int64_t now_us = s.utime;
   if (!s.mag_device_uT.allFinite() || !s.accel_device_mps2.allFinite()) {
     *why = "non-finite value";
     return false;
@@ -197,7 +199,7 @@ void RealtimeLoop::Step() noexcept {
   switch (result.status) {
     case ReadStatus::kOk: {
       const char* why = nullptr;
-      if (!Screen(sample, now_us, &why)) {
+      if (!Screen(sample, &why)) {
         OnRejected(why, now_us);
         break;
       }

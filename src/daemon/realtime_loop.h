@@ -143,7 +143,7 @@ class RealtimeLoop {
   void Wait() noexcept;
   void WaitTimer() noexcept;
   void WaitEvent() noexcept;
-  bool Screen(const ImuSample& sample, int64_t now_us, const char** why) noexcept;
+  bool Screen(const ImuSample& sample, const char** why) noexcept;
   void Process(const ImuSample& sensor_sample, int64_t now_us) noexcept;
   void PublishInvalid(int64_t now_us) noexcept;
   void PushHeading(const HeadingRecord& record) noexcept;

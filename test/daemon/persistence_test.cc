@@ -1,0 +1,332 @@
+#include "daemon/persistence.h"
+
+#include <gtest/gtest.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cinttypes>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <memory>
+#include <sstream>
+#include <string>
+
+#include "compassd/calibrator_options.h"
+#include "daemon/crc32.h"
+#include "sim/handheld_simulator.h"
+
+namespace compassd {
+namespace {
+
+std::string ReadFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+void WriteFile(const std::string& path, const std::string& text) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  out << text;
+}
+bool Exists(const std::string& path) {
+  struct stat st {};
+  return ::stat(path.c_str(), &st) == 0;
+}
+// Replaces the checksum line so that an edited body is "valid" as far as the
+// checksum goes (to reach the checks behind it).
+std::string Rechecksum(const std::string& text) {
+  const auto pos = text.rfind("crc32 = ");
+  const std::string body = text.substr(0, pos);
+  char line[32];
+  std::snprintf(line, sizeof line, "crc32 = %08" PRIx32 "\n", Crc32(body));
+  return body + line;
+}
+std::string Replace(std::string text, const std::string& from, const std::string& to) {
+  const auto pos = text.find(from);
+  EXPECT_NE(pos, std::string::npos) << from;
+  if (pos != std::string::npos) text.replace(pos, from.size(), to);
+  return text;
+}
+
+SensorIdentity SimIdentity() {
+  return SensorIdentity{"sim", "sim", "sim", "sim", "sim"};
+}
+
+// A real calibration: the RLS calibrator run over the simulated phone.
+CalibrationSnapshot CalibratedSnapshot() {
+  CalibratorOptions options;
+  auto calibrator = MakeCalibrator(options);
+  SimDeviceOptions device;
+  HandheldOptions handheld;
+  handheld.magnets_per_minute = 0;
+  HandheldSimulator sim(device, handheld);
+  for (int i = 0; i < 6000; ++i) {
+    SimSample s;
+    sim.Next(&s);
+    calibrator->AddSample(s.time_s, s.imu.mag_device_uT);
+  }
+  return calibrator->Snapshot();
+}
+
+class PersistenceTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    char pattern[] = "/tmp/compassd-persistence-XXXXXX";
+    ASSERT_NE(mkdtemp(pattern), nullptr);
+    dir_ = pattern;
+    path_ = dir_ + "/" + kStateFileName;
+    snapshot_ = CalibratedSnapshot();
+  }
+  void TearDown() override {
+    std::string command = "rm -rf '" + dir_ + "'";
+    ASSERT_EQ(std::system(command.c_str()), 0);
+  }
+  std::string GoodFile() {
+    PersistedCalibration state;
+    state.sensor = SimIdentity();
+    state.snapshot = snapshot_;
+    state.saved_unix_s = 1797000000.5;
+    return FormatStateFile(state);
+  }
+  // Loads the file into a fresh calibrator and expects a quarantine.
+  void ExpectQuarantined(const std::string& contents, StateFileProblem problem,
+                         const std::string& why_substring) {
+    WriteFile(path_, contents);
+    auto calibrator = MakeCalibrator(CalibratorOptions{});
+    const CalibrationEstimate fresh = calibrator->estimate();
+    const LoadResult result = LoadCalibrationState(path_, SimIdentity(), calibrator.get());
+    EXPECT_EQ(result.outcome, LoadOutcome::kQuarantined);
+    EXPECT_EQ(result.problem, problem) << result.message;
+    EXPECT_NE(result.message.find(path_), std::string::npos) << "names the file: " << result.message;
+    EXPECT_NE(result.message.find(why_substring), std::string::npos)
+        << "says why (" << why_substring << "): " << result.message;
+    EXPECT_EQ(result.quarantined_path, path_ + ".bad");
+    EXPECT_FALSE(Exists(path_)) << "the bad file must be moved aside";
+    EXPECT_EQ(ReadFile(path_ + ".bad"), contents) << "and kept intact for inspection";
+    EXPECT_EQ(calibrator->estimate().offset_uT, fresh.offset_uT) << "never silently applied";
+    EXPECT_EQ(calibrator->estimate().state, fresh.state);
+    ::unlink((path_ + ".bad").c_str());
+  }
+
+  std::string dir_;
+  std::string path_;
+  CalibrationSnapshot snapshot_;
+};
+
+TEST(Crc32Test, MatchesZlib) {
+  EXPECT_EQ(Crc32("123456789"), 0xCBF43926u);  // the standard check value
+  EXPECT_EQ(Crc32(""), 0u);
+}
+
+TEST_F(PersistenceTest, FormatIsVersionedReadableAndRoundTripsExactly) {
+  ASSERT_EQ(snapshot_.state, CalibrationState::kCalibrated) << "precondition: a real calibration";
+  const std::string text = GoodFile();
+  EXPECT_EQ(text.rfind("# compassd calibration state", 0), 0u);
+  EXPECT_NE(text.find("\nformat_version = 1\n"), std::string::npos);
+  EXPECT_NE(text.find("\nmode = rls\n"), std::string::npos);
+  EXPECT_NE(text.find("\nstate = calibrated\n"), std::string::npos);
+  EXPECT_NE(text.find("\nsaved_utc = 2026-12-11T14:40:00Z"), std::string::npos) << text;
+
+  PersistedCalibration parsed;
+  StateFileProblem problem;
+  std::string error;
+  ASSERT_TRUE(ParseStateFile(text, &parsed, &problem, &error)) << error;
+  EXPECT_EQ(parsed.sensor, SimIdentity());
+  EXPECT_EQ(parsed.saved_unix_s, 1797000000.5);
+  const CalibrationSnapshot& s = parsed.snapshot;
+  EXPECT_EQ(s.mode, snapshot_.mode);
+  EXPECT_EQ(s.offset_uT, snapshot_.offset_uT) << "bit-exact doubles";
+  EXPECT_EQ(s.field_uT, snapshot_.field_uT);
+  EXPECT_EQ(s.soft_iron_correction, snapshot_.soft_iron_correction);
+  EXPECT_EQ(s.covariance, snapshot_.covariance);
+  EXPECT_EQ(s.residual_rms_uT, snapshot_.residual_rms_uT);
+  EXPECT_EQ(s.confidence, snapshot_.confidence);
+  EXPECT_EQ(s.state, snapshot_.state);
+  EXPECT_EQ(s.accepted_samples, snapshot_.accepted_samples);
+  EXPECT_EQ(s.rejected_samples, snapshot_.rejected_samples);
+  EXPECT_EQ(FormatStateFile(parsed), text);
+}
+
+TEST_F(PersistenceTest, SaveThenLoadRestoresTheCalibrator) {
+  std::string error;
+  ASSERT_TRUE(SaveCalibrationState(path_, SimIdentity(), snapshot_, &error)) << error;
+  EXPECT_FALSE(Exists(path_ + ".tmp")) << "no temp file left behind";
+  auto calibrator = MakeCalibrator(CalibratorOptions{});
+  const LoadResult result = LoadCalibrationState(path_, SimIdentity(), calibrator.get());
+  ASSERT_EQ(result.outcome, LoadOutcome::kRestored) << result.message;
+  EXPECT_TRUE(calibrator->estimate().offset_uT.isApprox(snapshot_.offset_uT, 1e-12));
+  EXPECT_EQ(calibrator->estimate().state, snapshot_.state);
+  EXPECT_TRUE(Exists(path_)) << "a good file stays in place";
+}
+
+TEST_F(PersistenceTest, MissingFileIsAFreshStartNotAWarning) {
+  auto calibrator = MakeCalibrator(CalibratorOptions{});
+  const LoadResult result = LoadCalibrationState(path_, SimIdentity(), calibrator.get());
+  EXPECT_EQ(result.outcome, LoadOutcome::kNoFile);
+  EXPECT_FALSE(Exists(path_ + ".bad"));
+}
+
+TEST_F(PersistenceTest, SaveReplacesTheOldFileAtomically) {
+  std::string error;
+  ASSERT_TRUE(SaveCalibrationState(path_, SimIdentity(), snapshot_, &error)) << error;
+  CalibrationSnapshot moved = snapshot_;
+  moved.offset_uT.x() += 3.0;
+  ASSERT_TRUE(SaveCalibrationState(path_, SimIdentity(), moved, &error)) << error;
+  PersistedCalibration parsed;
+  StateFileProblem problem;
+  ASSERT_TRUE(ParseStateFile(ReadFile(path_), &parsed, &problem, &error)) << error;
+  EXPECT_EQ(parsed.snapshot.offset_uT, moved.offset_uT);
+}
+
+TEST_F(PersistenceTest, SaveIntoMissingDirectoryFailsWithClearError) {
+  std::string error;
+  EXPECT_FALSE(SaveCalibrationState(dir_ + "/nope/x.state", SimIdentity(), snapshot_, &error));
+  EXPECT_NE(error.find(dir_ + "/nope/x.state.tmp"), std::string::npos) << error;
+  EXPECT_NE(error.find("No such file"), std::string::npos) << error;
+}
+
+TEST_F(PersistenceTest, EveryTornLengthIsDetected) {
+  const std::string text = GoodFile();
+  for (std::size_t length = 0; length < text.size(); ++length) {
+    PersistedCalibration parsed;
+    StateFileProblem problem;
+    std::string error;
+    EXPECT_FALSE(ParseStateFile(text.substr(0, length), &parsed, &problem, &error))
+        << "a file torn at byte " << length << " was accepted";
+    EXPECT_EQ(problem, StateFileProblem::kCorrupt) << length;
+  }
+}
+
+TEST_F(PersistenceTest, EveryFlippedByteIsDetected) {
+  const std::string text = GoodFile();
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    std::string bad = text;
+    bad[i] = static_cast<char>(bad[i] ^ 0x04);
+    PersistedCalibration parsed;
+    StateFileProblem problem;
+    std::string error;
+    EXPECT_FALSE(ParseStateFile(bad, &parsed, &problem, &error)) << "flip at " << i;
+  }
+}
+
+TEST_F(PersistenceTest, TornFileIsQuarantined) {
+  const std::string text = GoodFile();
+  ExpectQuarantined(text.substr(0, text.size() / 2), StateFileProblem::kCorrupt, "truncated");
+}
+
+TEST_F(PersistenceTest, EmptyFileIsQuarantined) {
+  ExpectQuarantined("", StateFileProblem::kCorrupt, "empty");
+}
+
+TEST_F(PersistenceTest, GarbageIsQuarantined) {
+  ExpectQuarantined("\x7f" "ELF\x02\x01\x01 binary junk\n", StateFileProblem::kCorrupt,
+                    "format_version");
+}
+
+TEST_F(PersistenceTest, EditedValueFailsTheChecksum) {
+  std::string text = GoodFile();
+  text = Replace(text, "accepted_samples = ", "accepted_samples = 9");
+  ExpectQuarantined(text, StateFileProblem::kCorrupt, "checksum mismatch");
+}
+
+TEST_F(PersistenceTest, MissingChecksumLineIsQuarantined) {
+  std::string text = GoodFile();
+  text = text.substr(0, text.rfind("crc32 = "));
+  ExpectQuarantined(text, StateFileProblem::kCorrupt, "crc32 line is missing");
+}
+
+TEST_F(PersistenceTest, NonFiniteValueIsQuarantinedEvenWithAGoodChecksum) {
+  const std::string text = GoodFile();
+  const auto begin = text.find("field_uT = ");
+  const auto end = text.find('\n', begin);
+  std::string bad = text.substr(0, begin) + "field_uT = nan" + text.substr(end);
+  ExpectQuarantined(Rechecksum(bad), StateFileProblem::kCorrupt, "field_uT");
+}
+
+TEST_F(PersistenceTest, UnknownKeyIsQuarantined) {
+  std::string bad = Replace(GoodFile(), "mode = rls\n", "mode = rls\ncolour = blue\n");
+  ExpectQuarantined(Rechecksum(bad), StateFileProblem::kCorrupt, "unknown key \"colour\"");
+}
+
+TEST_F(PersistenceTest, MissingKeyIsQuarantined) {
+  std::string bad = Replace(GoodFile(), "mode = rls\n", "");
+  ExpectQuarantined(Rechecksum(bad), StateFileProblem::kCorrupt, "missing key \"mode\"");
+}
+
+TEST_F(PersistenceTest, DuplicateKeyIsQuarantined) {
+  std::string bad = Replace(GoodFile(), "mode = rls\n", "mode = rls\nmode = rls\n");
+  ExpectQuarantined(Rechecksum(bad), StateFileProblem::kCorrupt, "duplicate key");
+}
+
+TEST_F(PersistenceTest, FutureVersionIsQuarantined) {
+  // A newer format may change anything, even the checksum: the version
+  // decides first.
+  std::string bad = Replace(GoodFile(), "format_version = 1\n", "format_version = 2\n");
+  ExpectQuarantined(bad, StateFileProblem::kFutureVersion, "newer than this compassd");
+}
+
+TEST_F(PersistenceTest, ForeignSensorIsQuarantined) {
+  std::string bad = Replace(GoodFile(), "mag_chip = sim\n", "mag_chip = hmc5883l\n");
+  ExpectQuarantined(Rechecksum(bad), StateFileProblem::kForeignSensor, "different sensor");
+}
+
+TEST_F(PersistenceTest, OtherModeIsQuarantined) {
+  std::string bad = Replace(GoodFile(), "mode = rls\n", "mode = buffered\n");
+  ExpectQuarantined(Rechecksum(bad), StateFileProblem::kRejected, "buffered calibrator");
+}
+
+TEST_F(PersistenceTest, SnapshotTheCalibratorRefusesIsQuarantined) {
+  // Parses and checks out, but the field is outside the plausible range.
+  const std::string text = GoodFile();
+  const auto begin = text.find("field_uT = ");
+  const auto end = text.find('\n', begin);
+  std::string bad = text.substr(0, begin) + "field_uT = 500" + text.substr(end);
+  ExpectQuarantined(Rechecksum(bad), StateFileProblem::kRejected, "calibrator rejected it");
+}
+
+TEST_F(PersistenceTest, BadFileAfterQuarantineIsReplacedOnNextSave) {
+  WriteFile(path_, "junk\n");
+  auto calibrator = MakeCalibrator(CalibratorOptions{});
+  ASSERT_EQ(LoadCalibrationState(path_, SimIdentity(), calibrator.get()).outcome,
+            LoadOutcome::kQuarantined);
+  std::string error;
+  ASSERT_TRUE(SaveCalibrationState(path_, SimIdentity(), snapshot_, &error)) << error;
+  auto again = MakeCalibrator(CalibratorOptions{});
+  EXPECT_EQ(LoadCalibrationState(path_, SimIdentity(), again.get()).outcome,
+            LoadOutcome::kRestored);
+  EXPECT_TRUE(Exists(path_ + ".bad"));
+}
+
+TEST(SavePolicyTest, MeaningfulChangeAndInterval) {
+  SavePolicy policy(/*min_offset_change_uT=*/0.5, /*save_interval_s=*/60.0);
+  CalibrationSnapshot s;
+  EXPECT_FALSE(policy.ShouldSave(s, 0.0)) << "nothing learned yet: nothing to save";
+  s.accepted_samples = 10;
+  EXPECT_TRUE(policy.ShouldSave(s, 0.0));
+  policy.MarkSaved(s, 0.0);
+  CalibrationSnapshot moved = s;
+  moved.offset_uT.x() = 0.4;
+  EXPECT_FALSE(policy.ShouldSave(moved, 100.0)) << "below min_offset_change_uT";
+  EXPECT_TRUE(policy.Differs(moved)) << "but saved at shutdown";
+  moved.offset_uT.x() = 0.6;
+  EXPECT_FALSE(policy.ShouldSave(moved, 30.0)) << "not before save_interval_s (flash wear)";
+  EXPECT_TRUE(policy.ShouldSave(moved, 61.0));
+  CalibrationSnapshot state_change = s;
+  state_change.state = CalibrationState::kCalibrated;
+  EXPECT_TRUE(policy.ShouldSave(state_change, 61.0)) << "a state change is meaningful";
+  EXPECT_FALSE(policy.Differs(s));
+}
+
+TEST(StateDirectoryTest, EnvironmentThenConfigThenDefault) {
+  ::unsetenv("STATE_DIRECTORY");
+  EXPECT_EQ(ResolveStateDirectory(""), "/var/lib/compassd");
+  EXPECT_EQ(ResolveStateDirectory("/data/compass"), "/data/compass");
+  ::setenv("STATE_DIRECTORY", "/var/lib/compassd-x:/var/lib/other", 1);
+  EXPECT_EQ(ResolveStateDirectory("/data/compass"), "/var/lib/compassd-x");
+  ::unsetenv("STATE_DIRECTORY");
+}
+
+}  // namespace
+}  // namespace compassd

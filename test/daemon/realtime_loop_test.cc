@@ -1,0 +1,408 @@
+// The realtime loop driven by real parts: the replay source over a small CSV
+// written by the test (samples from compassd_sim's handheld stream), the real
+// RLS calibrator and heading solver.
+#include "daemon/realtime_loop.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <new>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "compassd/calibrator_options.h"
+#include "sim/handheld_simulator.h"
+#include "sources/replay_source.h"
+#include "sources/sim_source.h"
+
+// ---- counting allocator: every operator new in the process is counted ----
+namespace {
+std::atomic<bool> g_counting{false};
+std::atomic<uint64_t> g_allocations{0};
+void* CountedAlloc(std::size_t size) {
+  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1);
+  void* p = std::malloc(size == 0 ? 1 : size);
+  if (p == nullptr) throw std::bad_alloc();
+  return p;
+}
+void* CountedAlignedAlloc(std::size_t size, std::align_val_t align) {
+  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1);
+  const std::size_t a = static_cast<std::size_t>(align);
+  void* p = std::aligned_alloc(a, (size + a - 1) / a * a);
+  if (p == nullptr) throw std::bad_alloc();
+  return p;
+}
+}  // namespace
+void* operator new(std::size_t size) { return CountedAlloc(size); }
+void* operator new[](std::size_t size) { return CountedAlloc(size); }
+void* operator new(std::size_t size, std::align_val_t a) { return CountedAlignedAlloc(size, a); }
+void* operator new[](std::size_t size, std::align_val_t a) { return CountedAlignedAlloc(size, a); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+
+namespace compassd {
+namespace {
+
+struct Truth {
+  double heading_deg;
+  Eigen::Vector3d offset_uT;
+};
+
+// Writes `count` handheld samples (plus `stuck` copies of one sample in the
+// middle, if any) to a CSV file and returns the truth per row.
+std::vector<Truth> WriteRecording(const std::string& path, int count, int stuck_at = -1,
+                                  int stuck_rows = 0) {
+  SimDeviceOptions device;
+  device.hard_iron_offset_uT = Eigen::Vector3d(30.0, -20.0, 50.0);
+  HandheldOptions handheld;
+  handheld.magnets_per_minute = 0.0;
+  HandheldSimulator sim(device, handheld);
+  std::FILE* f = std::fopen(path.c_str(), "w");
+  std::fprintf(f, "time_s,mag_x_uT,mag_y_uT,mag_z_uT,accel_x_mps2,accel_y_mps2,accel_z_mps2\n");
+  std::vector<Truth> truth;
+  double t = 0.0;
+  SimSample s;
+  for (int i = 0; i < count; ++i) {
+    if (i != stuck_at || stuck_rows == 0) sim.Next(&s);
+    const int copies = i == stuck_at ? stuck_rows : 1;
+    for (int k = 0; k < copies; ++k) {
+      std::fprintf(f, "%.4f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f\n", t, s.imu.mag_device_uT.x(),
+                   s.imu.mag_device_uT.y(), s.imu.mag_device_uT.z(), s.imu.accel_device_mps2.x(),
+                   s.imu.accel_device_mps2.y(), s.imu.accel_device_mps2.z());
+      truth.push_back({s.truth.heading_deg, s.truth.offset_uT});
+      t += 0.01;
+    }
+  }
+  std::fclose(f);
+  return truth;
+}
+
+double AngleError(double a, double b) {
+  double d = std::fmod(std::fabs(a - b), 360.0);
+  return d > 180.0 ? 360.0 - d : d;
+}
+
+class RealtimeLoopTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    char pattern[] = "/tmp/compassd-loop-XXXXXX";
+    ASSERT_NE(mkdtemp(pattern), nullptr);
+    dir_ = pattern;
+    csv_ = dir_ + "/rec.csv";
+  }
+  void TearDown() override {
+    std::string command = "rm -rf '" + dir_ + "'";
+    ASSERT_EQ(std::system(command.c_str()), 0);
+  }
+  void Drain() {
+    HeadingRecord h;
+    while (outputs_.headings.TryPop(&h)) headings_.push_back(h);
+    CalibrationRecord c;
+    while (outputs_.calibrations.TryPop(&c)) ++calibration_records_;
+    StatusRecord s;
+    while (outputs_.statuses.TryPop(&s)) statuses_.push_back(s);
+    LoopEvent e;
+    while (outputs_.events.TryPop(&e)) events_.push_back(e);
+    CalibrationSnapshot snap;
+    while (outputs_.snapshots.TryPop(&snap)) ++snapshots_;
+  }
+  int CountEvents(LoopEventKind kind) const {
+    int n = 0;
+    for (const auto& e : events_) n += e.kind == kind;
+    return n;
+  }
+
+  std::string dir_, csv_;
+  LoopOutputs outputs_;
+  LoopControl control_;
+  std::vector<HeadingRecord> headings_;
+  std::vector<StatusRecord> statuses_;
+  std::vector<LoopEvent> events_;
+  int calibration_records_ = 0;
+  int snapshots_ = 0;
+};
+
+TEST_F(RealtimeLoopTest, ReplayCalibratesAndPublishesEverySample) {
+  const std::vector<Truth> truth = WriteRecording(csv_, 9000);
+  ReplaySensorConfig config;
+  config.file = csv_;
+  config.pace = ReplayPace::kFast;
+  ReplaySource source(config);
+  std::string error;
+  ASSERT_TRUE(source.Open(&error)) << error;
+  auto calibrator = MakeCalibrator(CalibratorOptions{});
+  RealtimeLoop loop(LoopSettings{}, &source, calibrator.get(), &outputs_, &control_);
+  int steps = 0;
+  while (!control_.stop.load() && steps < 20000) {
+    loop.Step();
+    Drain();
+    ++steps;
+  }
+  EXPECT_TRUE(control_.end_of_stream.load());
+  EXPECT_EQ(CountEvents(LoopEventKind::kEndOfStream), 1);
+  EXPECT_EQ(CountEvents(LoopEventKind::kFirstSample), 1);
+  ASSERT_EQ(headings_.size(), truth.size()) << "one record per sample, none lost";
+  EXPECT_EQ(control_.samples.load(), truth.size());
+  EXPECT_GE(calibration_records_, 1);
+  EXPECT_GE(snapshots_, 1) << "the saver gets the final snapshot at the end of the stream";
+
+  const CalibrationEstimate& e = calibrator->estimate();
+  EXPECT_EQ(e.state, CalibrationState::kCalibrated);
+  EXPECT_LT((e.offset_uT - truth.back().offset_uT).norm(), 2.0)
+      << "estimated " << e.offset_uT.transpose();
+
+  // Headings over the last third (calibrated) follow the truth.
+  double error_sum = 0.0;
+  int valid = 0;
+  for (std::size_t i = truth.size() * 2 / 3; i < truth.size(); ++i) {
+    ASSERT_EQ(headings_[i].utime, static_cast<int64_t>(std::llround(i * 0.01 * 1e6)));
+    if (!headings_[i].heading.valid()) continue;
+    error_sum += AngleError(headings_[i].heading.magnetic_heading_deg, truth[i].heading_deg);
+    ++valid;
+  }
+  ASSERT_GT(valid, static_cast<int>(truth.size() / 4));
+  EXPECT_LT(error_sum / valid, 5.0) << "mean heading error, degrees";
+}
+
+TEST_F(RealtimeLoopTest, MountMatrixMapsSensorToDeviceFrame) {
+  WriteRecording(csv_, 10);
+  ReplaySensorConfig config;
+  config.file = csv_;
+  config.pace = ReplayPace::kFast;
+  ReplaySource source(config);
+  std::string error;
+  ASSERT_TRUE(source.Open(&error)) << error;
+  ReplaySource reference(config);
+  ASSERT_TRUE(reference.Open(&error)) << error;
+  LoopSettings settings;
+  settings.mag_mount << 0, -1, 0, 1, 0, 0, 0, 0, 1;  // sensor rotated 90° about Z
+  settings.accel_mount << 0, 1, 0, -1, 0, 0, 0, 0, -1;
+  auto calibrator = MakeCalibrator(CalibratorOptions{});
+  RealtimeLoop loop(settings, &source, calibrator.get(), &outputs_, &control_);
+  loop.Step();
+  Drain();
+  ImuSample expected;
+  ASSERT_EQ(reference.Read(&expected).status, ReadStatus::kOk);
+  ASSERT_EQ(headings_.size(), 1u);
+  EXPECT_TRUE(headings_[0].raw.mag_device_uT.isApprox(settings.mag_mount * expected.mag_device_uT));
+  EXPECT_TRUE(headings_[0].raw.accel_device_mps2.isApprox(settings.accel_mount *
+                                                          expected.accel_device_mps2));
+}
+
+TEST_F(RealtimeLoopTest, StuckSensorIsRejectedOnceAnEpisode) {
+  // 2 s of motion, then one sample repeated for 3 s, then motion again.
+  WriteRecording(csv_, 400, /*stuck_at=*/200, /*stuck_rows=*/300);
+  ReplaySensorConfig config;
+  config.file = csv_;
+  config.pace = ReplayPace::kFast;
+  ReplaySource source(config);
+  std::string error;
+  ASSERT_TRUE(source.Open(&error)) << error;
+  LoopSettings settings;
+  settings.stuck_after_s = 1.0;
+  auto calibrator = MakeCalibrator(CalibratorOptions{});
+  RealtimeLoop loop(settings, &source, calibrator.get(), &outputs_, &control_);
+  while (!control_.stop.load()) {
+    loop.Step();
+    Drain();
+  }
+  // The stuck run lasts 2.99 s of sample time; the first 1 s is tolerated.
+  int rejected = 0;
+  for (const auto& h : headings_) rejected += !h.sensor_ok;
+  EXPECT_NEAR(rejected, 199, 2);
+  EXPECT_EQ(CountEvents(LoopEventKind::kSamplesRejected), 1);
+  EXPECT_EQ(CountEvents(LoopEventKind::kRejectionEnded), 1);
+  for (const auto& e : events_) {
+    if (e.kind == LoopEventKind::kSamplesRejected) {
+      EXPECT_STREQ(e.what, "stuck: identical readings");
+    }
+  }
+}
+
+TEST_F(RealtimeLoopTest, ReadFailureKeepsCalibrationAndRecovers) {
+  WriteRecording(csv_, 6000);
+  ReplaySensorConfig config;
+  config.file = csv_;
+  config.pace = ReplayPace::kFast;
+  ReplaySource source(config);
+  std::string error;
+  ASSERT_TRUE(source.Open(&error)) << error;
+  LoopSettings settings;
+  settings.retry_initial_ms = 100;
+  settings.retry_max_ms = 400;
+  auto calibrator = MakeCalibrator(CalibratorOptions{});
+  RealtimeLoop loop(settings, &source, calibrator.get(), &outputs_, &control_);
+  for (int i = 0; i < 5000; ++i) {
+    loop.Step();
+    Drain();
+  }
+  const Eigen::Vector3d offset_before = calibrator->estimate().offset_uT;
+  ASSERT_EQ(calibrator->estimate().state, CalibrationState::kCalibrated);
+
+  // The device vanishes: every read fails until re-opened.
+  source.Close();
+  headings_.clear();
+  int64_t previous_not_before = 0;
+  for (int episode_read = 0; episode_read < 4; ++episode_read) {
+    const int64_t before_us = MonotonicMicros();
+    loop.Step();
+    EXPECT_EQ(control_.source_state.load(), static_cast<int>(SourceState::kReopenRequested));
+    const int64_t delay_ms = (control_.reopen_not_before_us.load() - before_us) / 1000;
+    EXPECT_GE(delay_ms, std::min(400, 100 << episode_read) - 1) << "exponential, capped";
+    EXPECT_LE(delay_ms, std::min(400, 100 << episode_read) + 50);
+    EXPECT_GE(control_.reopen_not_before_us.load(), previous_not_before);
+    previous_not_before = control_.reopen_not_before_us.load();
+    // While the maintenance side holds the source, the loop does not touch it.
+    loop.Step();
+    // "Re-open" fails: the source is still closed; hand it back.
+    control_.source_state.store(static_cast<int>(SourceState::kOk));
+  }
+  Drain();
+  EXPECT_EQ(CountEvents(LoopEventKind::kSensorFault), 1) << "logged once per episode";
+  ASSERT_FALSE(headings_.empty());
+  for (const auto& h : headings_) {
+    EXPECT_FALSE(h.sensor_ok);
+    EXPECT_FALSE(h.heading.valid()) << "heading invalid while the sensor fails";
+  }
+  EXPECT_EQ(calibrator->estimate().offset_uT, offset_before) << "calibration kept";
+
+  ASSERT_TRUE(source.Open(&error)) << error;  // what the maintenance thread does
+  headings_.clear();
+  loop.Step();
+  Drain();
+  EXPECT_EQ(CountEvents(LoopEventKind::kSensorRecovered), 1);
+  ASSERT_EQ(headings_.size(), 1u);
+  EXPECT_TRUE(headings_[0].sensor_ok);
+  EXPECT_EQ(headings_[0].calibration_state, CalibrationState::kCalibrated);
+}
+
+TEST_F(RealtimeLoopTest, ResetRequestForgetsTheCalibration) {
+  WriteRecording(csv_, 6000);
+  ReplaySensorConfig config;
+  config.file = csv_;
+  config.pace = ReplayPace::kFast;
+  ReplaySource source(config);
+  std::string error;
+  ASSERT_TRUE(source.Open(&error)) << error;
+  auto calibrator = MakeCalibrator(CalibratorOptions{});
+  RealtimeLoop loop(LoopSettings{}, &source, calibrator.get(), &outputs_, &control_);
+  for (int i = 0; i < 5000; ++i) {
+    loop.Step();
+    Drain();
+  }
+  ASSERT_EQ(calibrator->estimate().state, CalibrationState::kCalibrated);
+  control_.reset_requested = true;
+  loop.Step();
+  EXPECT_NE(calibrator->estimate().state, CalibrationState::kCalibrated);
+  EXPECT_FALSE(control_.reset_requested.load());
+}
+
+// The per-sample path (read, screen, mount, AddSample, SolveHeading, queue
+// push, calibration/status records, snapshots, the fault path) performs no
+// heap allocation.
+TEST_F(RealtimeLoopTest, PerSamplePathDoesNotAllocate) {
+  WriteRecording(csv_, 3000);
+  ReplaySensorConfig config;
+  config.file = csv_;
+  config.pace = ReplayPace::kFast;
+  ReplaySource replay(config);
+  std::string error;
+  ASSERT_TRUE(replay.Open(&error)) << error;
+  SimSensorConfig sim_config;
+  SimSource sim(sim_config);
+  ASSERT_TRUE(sim.Open(&error)) << error;
+
+  for (CalibratorMode mode : {CalibratorMode::kRls, CalibratorMode::kBuffered}) {
+    for (SensorSource* source : {static_cast<SensorSource*>(&replay),
+                                 static_cast<SensorSource*>(&sim)}) {
+      CalibratorOptions options;
+      options.mode = mode;
+      auto calibrator = MakeCalibrator(options);
+      LoopOutputs outputs;
+      LoopControl control;
+      LoopSettings settings;
+      settings.calibration_rate_hz = 1e5;  // records every cycle: exercise that path too
+      settings.status_rate_hz = 1e5;
+      RealtimeLoop loop(settings, source, calibrator.get(), &outputs, &control);
+      HeadingRecord h;
+      CalibrationRecord c;
+      StatusRecord s;
+      LoopEvent e;
+      CalibrationSnapshot snap;
+      auto drain = [&] {
+        while (outputs.headings.TryPop(&h)) {}
+        while (outputs.calibrations.TryPop(&c)) {}
+        while (outputs.statuses.TryPop(&s)) {}
+        while (outputs.events.TryPop(&e)) {}
+        while (outputs.snapshots.TryPop(&snap)) {}
+      };
+      for (int i = 0; i < 50; ++i) {
+        loop.Step();
+        drain();
+      }
+      g_allocations = 0;
+      g_counting = true;
+      for (int i = 0; i < 1200; ++i) {
+        loop.Step();
+        drain();
+      }
+      control.reset_requested = true;
+      loop.Step();
+      source->Close();  // the fault path
+      loop.Step();
+      loop.Step();
+      g_counting = false;
+      EXPECT_EQ(g_allocations.load(), 0u)
+          << "mode " << static_cast<int>(mode) << ", source " << source->identity().source;
+      ASSERT_TRUE(source->Open(&error)) << error;
+    }
+    replay.Close();
+    ASSERT_TRUE(replay.Open(&error));
+  }
+}
+
+TEST_F(RealtimeLoopTest, RunPacesOnTheTimerAndStops) {
+  SimSensorConfig sim_config;
+  SimSource sim(sim_config);
+  std::string error;
+  ASSERT_TRUE(sim.Open(&error)) << error;
+  auto calibrator = MakeCalibrator(CalibratorOptions{});
+  LoopSettings settings;
+  settings.rate_hz = 200.0;
+  settings.status_rate_hz = 10.0;
+  RealtimeLoop loop(settings, &sim, calibrator.get(), &outputs_, &control_);
+  std::atomic<bool> done{false};
+  std::thread consumer([&] {
+    while (!done.load()) {
+      Drain();
+      usleep(1000);
+    }
+  });
+  std::thread runner([&] { loop.Run(); });
+  usleep(500'000);
+  control_.stop = true;
+  runner.join();
+  done = true;
+  consumer.join();
+  Drain();
+  EXPECT_GT(control_.samples.load(), 10u);
+  EXPECT_EQ(headings_.size(), control_.samples.load());
+  EXPECT_GT(loop.jitter_since_start().total(), 10u) << "every wake-up is recorded";
+  ASSERT_FALSE(statuses_.empty());
+  EXPECT_GT(statuses_.back().samples, 0u);
+  EXPECT_GT(loop.mean_update_ns(), 0.0) << "AddSample cost is measured";
+}
+
+}  // namespace
+}  // namespace compassd

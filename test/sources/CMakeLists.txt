@@ -1,0 +1,1 @@
+compassd_add_test(sources_test SOURCES sources_test.cc LIBS compassd_sources)
