@@ -60,6 +60,40 @@ bool EndsWith(std::string_view text, std::string_view suffix) {
 
 }  // namespace
 
+bool ReclaimStaleIioBuffer(const std::string& device_dir, const std::string& chip,
+                           const std::string& dev_path, std::vector<std::string>* notes,
+                           std::string* error) {
+  std::string buffer_dir;
+  for (const char* name : {"/buffer", "/buffer0"}) {
+    if (IioPathExists(device_dir + name + "/enable")) {
+      buffer_dir = device_dir + name;
+      break;
+    }
+  }
+  if (buffer_dir.empty()) return true;
+  std::string text;
+  if (!ReadRequiredIioAttribute(buffer_dir + "/enable", &text, error)) return false;
+  if (TrimIioValue(text) == "0") return true;
+  // The kernel lets one process open /dev/iio:deviceN at a time (EBUSY for
+  // the next): if we can open it, nobody is reading the buffer.
+  IioFd probe(::open(dev_path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC));
+  if (!probe) {
+    const int error_number = errno;
+    *error = "the buffer of IIO device " + device_dir + " ('" + chip + "') is enabled (" +
+             buffer_dir + "/enable = 1) and " + dev_path + " cannot be opened (" +
+             std::strerror(error_number) + ")";
+    *error += error_number == EBUSY
+                  ? ": another program (iio-sensor-proxy?) is reading it; stop that program"
+                  : "; if no other program uses the device, write 0 to " + buffer_dir + "/enable";
+    return false;
+  }
+  probe.reset();
+  if (!WriteIioAttribute(buffer_dir + "/enable", "0", error)) return false;
+  notes->push_back(buffer_dir + "/enable was 1 with nobody reading " + dev_path +
+                   " (a killed program's leftover): disabled it");
+  return true;
+}
+
 bool IioBufferSession::Open(const IioBufferOptions& options, std::vector<std::string>* notes,
                             std::string* error) {
   Close();
@@ -85,13 +119,9 @@ bool IioBufferSession::Open(const IioBufferOptions& options, std::vector<std::st
   };
 
   // 1. Buffer must be free; select exactly our channels (+ timestamp).
-  std::string text;
-  if (!ReadRequiredIioAttribute(buffer_dir_ + "/enable", &text, error)) return fail(error, *error);
-  if (TrimIioValue(text) != "0") {
-    return fail(error, "the buffer of IIO device " + options.device_dir + " ('" + options.chip +
-                           "') is already enabled (" + buffer_dir_ +
-                           "/enable = 1): another program (iio-sensor-proxy?) is using it; "
-                           "stop it or use [sensor.iio] mode = \"polled\"");
+  if (!ReclaimStaleIioBuffer(options.device_dir, options.chip,
+                             options.dev_root + "/" + options.device_dir_name, notes, error)) {
+    return fail(error, *error);
   }
   std::vector<std::string> enable_names;
   if (DIR* dir = ::opendir(scan_dir.c_str())) {

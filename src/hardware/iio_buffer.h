@@ -2,8 +2,8 @@
 // Open() and torn down by Close() / the destructor (RAII).
 //
 // Set-up order (each step names its file in the error when it fails):
-//   1. buffer/enable must read 0 (1 means another program owns the buffer:
-//      an error, compassd never steals it), then every scan_elements/*_en is
+//   1. buffer/enable must read 0 (see ReclaimStaleIioBuffer), then every
+//      scan_elements/*_en is
 //      written: 1 for the wanted channels and in_timestamp_en, 0 for all
 //      others, so the scan layout is exactly ours;
 //   2. current_timestamp_clock := monotonic (the kernel stamps scans with
@@ -62,6 +62,16 @@ struct IioBufferOptions {
   };
   std::vector<Channel> channels;
 };
+
+// A device whose buffer is enabled rejects raw sysfs reads (EBUSY) and
+// buffer set-up. If /dev/iio:deviceN can be opened (the kernel allows one
+// reader), the buffer is a leftover of a killed program: it is disabled and a
+// note says so. If it cannot (EBUSY: another program is reading it), an
+// error names the device and the fix; compassd never steals a buffer in use.
+// True (nothing done) when the device has no buffer or it is disabled.
+bool ReclaimStaleIioBuffer(const std::string& device_dir, const std::string& chip,
+                           const std::string& dev_path, std::vector<std::string>* notes,
+                           std::string* error);
 
 class IioBufferSession {
  public:

@@ -194,6 +194,14 @@ bool IioSource::OpenLocked(std::string* error) {
 
   accel_in_scan_ = false;
   if (options_.mode == IioReadMode::kPolled) {
+    // An enabled buffer makes the drivers answer raw reads with EBUSY.
+    for (const IioDeviceInfo* device : {&mag_device, &accel_device}) {
+      if (!ReclaimStaleIioBuffer(device->dir, device->name,
+                                 options_.dev_root + "/" + device->dir_name, &notes_, error)) {
+        *error += " (in polled mode its raw attributes would fail with EBUSY)";
+        return false;
+      }
+    }
     if (!mag_reader_.Open(mag_, error) || !accel_reader_.Open(accel_, error)) return false;
   } else {
     IioBufferOptions buffer_options;

@@ -249,12 +249,34 @@ TEST_F(IioBufferedTest, SetUpErrorsNameTheFix) {
   EXPECT_EQ(tree_.Attr(0, "trigger/current_trigger"), "sysfstrig0");
   with_sysfs_trigger.Close();
 
-  tree_.SetAttr(0, "buffer/enable", "1");  // someone else's buffer
+  // Buffer left enabled by a killed program: /dev/iio:device0 opens (nobody
+  // holds it), so it is reclaimed, with a note.
+  tree_.SetAttr(0, "buffer/enable", "1");
+  IioSource stale(named);
+  ASSERT_TRUE(stale.Open(&error_)) << error_;
+  bool noted = false;
+  for (const std::string& note : stale.notes()) noted |= note.find("leftover") != std::string::npos;
+  EXPECT_TRUE(noted);
+  stale.Close();
+  // Enabled and the character device cannot be opened (on a real kernel:
+  // EBUSY, another reader): not stolen, in either mode.
+  tree_.SetAttr(0, "buffer/enable", "1");
+  std::filesystem::remove(tree_.dev() + "/iio:device0");
   IioSource busy(named);
   EXPECT_FALSE(busy.Open(&error_));
-  EXPECT_NE(error_.find("is already enabled"), std::string::npos) << error_;
+  EXPECT_NE(error_.find("is enabled (" + tree_.device_dir(0) + "/buffer/enable = 1) and " +
+                        tree_.dev() + "/iio:device0 cannot be opened"),
+            std::string::npos)
+      << error_;
+  named.mode = IioReadMode::kPolled;
+  IioSource busy_polled(named);
+  EXPECT_FALSE(busy_polled.Open(&error_));
+  EXPECT_NE(error_.find("in polled mode its raw attributes would fail with EBUSY"),
+            std::string::npos)
+      << error_;
   EXPECT_EQ(tree_.Attr(0, "buffer/enable"), "1\n");  // not stolen
   tree_.SetAttr(0, "buffer/enable", "0");
+  named.mode = IioReadMode::kBuffered;
 
   std::filesystem::remove_all(tree_.device_dir(1) + "/scan_elements");
   std::filesystem::remove_all(tree_.device_dir(0) + "/scan_elements");
