@@ -238,7 +238,8 @@ struct Stats {
 void RunPaper(const BenchOptions& options) {
   std::printf("\n== Paper comparison (Figs. 6, 7): residual offset d = |v| after the coil rest, "
               "%d seeds, offsets 0-300 uT, sigma 0.4 uT ==\n", options.seeds);
-  std::printf("%-8s %-9s %5s %12s %12s %12s %14s\n", "motion", "mode", "n", "d_mean_uT",
+  std::printf("(buffered = default 200 samples; buffered-50 = a 50-sample buffer)\n");
+  std::printf("%-8s %-11s %5s %12s %12s %12s %14s\n", "motion", "mode", "n", "d_mean_uT",
               "d_median_uT", "d_max_uT", "d_pre_coil_max");
   for (SimScenario motion : {SimScenario::kPaperA, SimScenario::kPaperB}) {
     Plot plot;
@@ -247,11 +248,20 @@ void RunPaper(const BenchOptions& options) {
     plot.x_label = "number of motions";
     plot.y_label = "residual offset d [uT] (mean over seeds, log)";
     plot.log_y = true;
-    for (CalibratorMode mode : {CalibratorMode::kRls, CalibratorMode::kBuffered}) {
-      Series series{ModeName(mode), mode == CalibratorMode::kRls ? kRlsColor : kBufferedColor, {}};
-      Series series_max{std::string(ModeName(mode)) + " (max)",
-                        mode == CalibratorMode::kRls ? kRlsColor * 0.6 : kBufferedColor * 0.6,
-                        {}};
+    struct Variant {
+      CalibratorMode mode;
+      int buffer_size;  // 0 = default
+      std::string name;
+      cv::Scalar color;
+    };
+    const Variant variants[] = {
+        {CalibratorMode::kRls, 0, "rls", kRlsColor},
+        {CalibratorMode::kBuffered, 0, "buffered", kBufferedColor},
+        {CalibratorMode::kBuffered, 50, "buffered-50", cv::Scalar(0, 140, 255)}};
+    for (const Variant& variant : variants) {
+      const CalibratorMode mode = variant.mode;
+      Series series{variant.name, variant.color, {}};
+      Series series_max{variant.name + " (max)", variant.color * 0.6, {}};
       for (int n = 1; n <= 5; ++n) {
         Stats d, pre;
         std::mt19937_64 rng(1000 + n);
@@ -263,7 +273,7 @@ void RunPaper(const BenchOptions& options) {
           for (const SimPhase& phase : sim.phases())
             if (phase.in_coil || phase.label.rfind("carry", 0) == 0)
               coil_start = std::min(coil_start, phase.start_s);
-          auto cal = Make(mode);
+          auto cal = Make(mode, variant.buffer_size);
           double pre_coil = NAN;
           RunSamples(cal.get(), samples, [&](const SimSample& s, const SampleVerdict&) {
             if (std::isnan(pre_coil) && s.time_s >= coil_start) pre_coil = ErrorOf(*cal, offset);
@@ -271,8 +281,8 @@ void RunPaper(const BenchOptions& options) {
           d.Add(ErrorOf(*cal, offset));
           pre.Add(pre_coil);
         }
-        std::printf("%-8s %-9s %5d %12.3f %12.3f %12.3f %14.3f\n",
-                    motion == SimScenario::kPaperA ? "A(fig8)" : "B(swing)", ModeName(mode), n,
+        std::printf("%-8s %-11s %5d %12.3f %12.3f %12.3f %14.3f\n",
+                    motion == SimScenario::kPaperA ? "A(fig8)" : "B(swing)", variant.name.c_str(), n,
                     d.Mean(), d.Median(), d.Max(), pre.Max());
         series.points.emplace_back(n, d.Mean());
         series_max.points.emplace_back(n, d.Max());

@@ -1,0 +1,101 @@
+// Google Benchmark of the calibrators' per-sample cost (reported, never
+// asserted). Samples are precomputed (a noisy tumbling device with a
+// 290 µT offset) so only AddSample() is timed.
+//   build-*/test/bench/calibrator_benchmark
+#include <benchmark/benchmark.h>
+
+#include <vector>
+
+#include "../core/calibration_test_util.h"
+#include "compassd/buffered_calibrator.h"
+#include "compassd/rls_calibrator.h"
+
+namespace compassd {
+namespace {
+
+constexpr int kSamples = 8192;
+
+std::vector<Eigen::Vector3d> TumbleSamples(bool coil_second_half) {
+  testing::Stream s;
+  s.offset_uT = Eigen::Vector3d(152.0, -87.0, 231.0);
+  s.noise_uT = 0.4;
+  std::vector<Eigen::Vector3d> samples;
+  for (int i = 0; i < kSamples; ++i) {
+    if (coil_second_half && i == kSamples / 2) s.field_world_uT.setZero();
+    samples.push_back(s.Sample(testing::TumbleOrientation(0.01 * i, 4.0)));
+  }
+  return samples;
+}
+
+// Steady state: converged, every sample goes through gating, novelty and
+// (for most) the update.
+void BM_RlsAddSample(benchmark::State& state) {
+  const std::vector<Eigen::Vector3d> samples = TumbleSamples(false);
+  RlsCalibratorOptions options;
+  options.min_sample_spacing_uT = state.range(0) / 10.0;
+  RlsCalibrator cal(options);
+  double t = 0.0;
+  for (const auto& m : samples) cal.AddSample(t += 0.01, m);  // converge first
+  size_t i = 0;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(cal.AddSample(t += 0.01, samples[i]));
+    i = (i + 1) % samples.size();
+  }
+  state.counters["accepted_fraction"] =
+      static_cast<double>(cal.estimate().accepted_samples) /
+      static_cast<double>(cal.estimate().accepted_samples + cal.estimate().skipped_samples +
+                          cal.estimate().rejected_samples);
+}
+// Arg = min_sample_spacing_uT × 10: 15 = default, 0 = every sample updates.
+BENCHMARK(BM_RlsAddSample)->Arg(15)->Arg(0);
+
+// Worst case: disturbed samples with the challenger estimator running too
+// (two 4×4 updates per sample).
+void BM_RlsAddSampleRelearning(benchmark::State& state) {
+  std::vector<Eigen::Vector3d> samples = TumbleSamples(false);
+  RlsCalibratorOptions options;
+  options.min_sample_spacing_uT = 0.0;
+  options.relearn_min_samples = 1 << 30;  // never adopt: keep both running
+  RlsCalibrator cal(options);
+  double t = 0.0;
+  for (const auto& m : samples) cal.AddSample(t += 0.01, m);
+  // A disturbance that never ends (a field-cancelling coil): every sample is
+  // gated and fed to the challenger, which is never adopted.
+  const std::vector<Eigen::Vector3d> coil = TumbleSamples(true);
+  samples.assign(coil.begin() + kSamples / 2, coil.end());
+  size_t i = 0;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(cal.AddSample(t += 0.01, samples[i]));
+    i = (i + 1) % samples.size();
+  }
+  state.counters["relearning"] = cal.relearning() ? 1.0 : 0.0;
+}
+BENCHMARK(BM_RlsAddSampleRelearning);
+
+// Buffered: cost per sample including the O(N) spacing scan and the O(N)
+// refit whenever a sample is kept. Arg = buffer size.
+void BM_BufferedAddSample(benchmark::State& state) {
+  const std::vector<Eigen::Vector3d> samples = TumbleSamples(false);
+  BufferedCalibratorOptions options;
+  options.buffer_size = static_cast<int>(state.range(0));
+  options.min_sample_spacing_uT = 1.0;  // small enough that large buffers keep filling
+  BufferedCalibrator cal(options);
+  double t = 0.0;
+  for (const auto& m : samples) cal.AddSample(t += 0.01, m);
+  size_t i = 0;
+  const uint64_t fits_before = cal.cost().fits;
+  const double fit_ns_before = cal.cost().total_fit_cpu_ns;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(cal.AddSample(t += 0.01, samples[i]));
+    i = (i + 1) % samples.size();
+  }
+  const double fits = static_cast<double>(cal.cost().fits - fits_before);
+  state.counters["fits_per_sample"] = fits / static_cast<double>(state.iterations());
+  state.counters["fit_cpu_ns"] = fits > 0 ? (cal.cost().total_fit_cpu_ns - fit_ns_before) / fits : 0;
+}
+BENCHMARK(BM_BufferedAddSample)->Arg(50)->Arg(100)->Arg(200)->Arg(500)->Arg(1000);
+
+}  // namespace
+}  // namespace compassd
+
+BENCHMARK_MAIN();
