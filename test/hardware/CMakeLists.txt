@@ -27,7 +27,7 @@ target_link_libraries(i2c_stub_preload PRIVATE compassd_hardware)
 # character device. iio_allocation_test replaces operator new, so it is its
 # own binary.
 foreach(_iio_test iio_sysfs_test iio_mount_matrix_test iio_scan_test iio_source_test
-        iio_buffered_test iio_allocation_test)
+        iio_buffered_test iio_allocation_test iio_config_test)
   compassd_add_test(${_iio_test} SOURCES ${_iio_test}.cc LIBS compassd_hardware_iio)
 endforeach()
 # GCC flags free() in the replaced operator delete as mismatched once inlined
