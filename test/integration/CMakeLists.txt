@@ -14,3 +14,18 @@ if(TARGET compassd AND TARGET compassctl AND COMPASSD_LCM_TEST_PYTHONPATH)
     LABELS integration TIMEOUT 300
     ENVIRONMENT "PYTHONPATH=${COMPASSD_LCM_TEST_PYTHONPATH}")
 endif()
+
+# ---- daemon: the process (command line, config errors, restart with the
+# saved calibration, SIGHUP), sd_notify/watchdog, kill -9 while saving
+# (owner: daemon). Python 3 standard library only. ----
+if(TARGET compassd)
+  find_package(Python3 COMPONENTS Interpreter)
+  foreach(_test daemon_lifecycle daemon_notify persistence_kill9)
+    add_test(NAME ${_test}
+             COMMAND ${Python3_EXECUTABLE} -m unittest -v ${_test}_test
+             WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+    set_tests_properties(${_test} PROPERTIES
+      LABELS integration TIMEOUT 120
+      ENVIRONMENT "COMPASSD_BINARY=$<TARGET_FILE:compassd>;COMPASSD_SHARED_DIR=${CMAKE_SOURCE_DIR}/../shared;PYTHONDONTWRITEBYTECODE=1")
+  endforeach()
+endif()
