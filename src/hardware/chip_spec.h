@@ -93,6 +93,8 @@ struct ConfigWrites {
   }
 };
 
+// Members with a default are the common case; a chip file names them only
+// when its chip differs (designated initializers, declaration order).
 struct ChipSpec {
   // ---- naming -------------------------------------------------------------
   std::string_view name;          // registry key and config value: "hmc5883l"
@@ -118,23 +120,23 @@ struct ChipSpec {
   bool has_status;                // false: every read is treated as new data
   uint8_t status_register;
   uint8_t ready_mask;             // all bits set = new data on every axis
-  uint8_t overflow_mask;          // any bit set = measurement overflow (reject)
-  uint8_t overrun_mask;           // any bit set = a sample was lost (count only)
+  uint8_t overflow_mask = 0;      // any bit set = measurement overflow (reject)
+  uint8_t overrun_mask = 0;       // any bit set = a sample was lost (count only)
 
   // ---- data -----------------------------------------------------------------
   uint8_t data_register;          // first data register
-  uint8_t block_read_flag;        // OR'ed into data_register for the burst (0x80 on ST)
-  uint8_t data_length;            // bytes in the burst, <= 32
-  std::array<uint8_t, 3> axis_offset;  // byte offset of X, Y, Z words in the burst
-  ByteOrder byte_order;
-  uint8_t right_shift;            // left-justified data: bits to drop
-  bool has_overflow_count;        // the chip marks overflow with a sentinel count
-  int16_t overflow_count;         // e.g. −4096 on the HMC5883L
+  uint8_t block_read_flag = 0;    // OR'ed into data_register for the burst (0x80 on ST)
+  uint8_t data_length = 6;        // bytes in the burst, <= 32
+  std::array<uint8_t, 3> axis_offset = {0, 2, 4};  // byte offset of X, Y, Z words in the burst
+  ByteOrder byte_order = ByteOrder::kLittleEndian;
+  uint8_t right_shift = 0;        // left-justified data: bits to drop
+  bool has_overflow_count = false;  // the chip marks overflow with a sentinel count
+  int16_t overflow_count = 0;     // e.g. −4096 on the HMC5883L
 
   // ---- per-read trigger (single-measurement mode) -----------------------------
-  bool trigger_after_read;
-  uint8_t trigger_register;
-  uint8_t trigger_value;
+  bool trigger_after_read = false;
+  uint8_t trigger_register = 0;
+  uint8_t trigger_value = 0;
 
   // ---- test image -----------------------------------------------------------
   std::span<const RegisterWrite> stub_image;
