@@ -226,18 +226,27 @@ class Reader {
     return list;
   }
   void AddValidatorMessage(const std::string& table, const std::string& message) {
+    // "calibration.rls.x must be ..." → "calibration.rls.x: must be ..."; a
+    // message that does not start with a key stays whole, about the table.
     const size_t end = message.find_first_of(" :");
     std::string key = message.substr(0, end);
-    std::string rest = end == std::string::npos ? "" : message.substr(end);
-    if (Tree().FindKey(key) == nullptr && !Tree().IsTable(key)) {
+    std::string text;
+    if (Tree().FindKey(key) == nullptr) {
       key = table;
-      rest = ": " + message;
+      text = message;
     } else {
-      rest.erase(0, rest.find_first_not_of(" :"));
-      rest = ": " + rest;
+      std::string_view rest = std::string_view(message).substr(key.size());
+      while (!rest.empty() && (rest.front() == ' ' || rest.front() == ':')) rest.remove_prefix(1);
+      if (rest.starts_with("must")) {
+        text = std::string(rest);
+      } else {
+        // e.g. "t.min_fill_fraction * buffer_size must be >= 4": keep the
+        // whole rule, without repeating the table.
+        text = message.substr(key.rfind('.') + 1);
+      }
     }
     const auto it = lines_.find(key);
-    Add(it != lines_.end() ? it->second : FirstLine(table + "."), key + rest);
+    Add(it != lines_.end() ? it->second : FirstLine(table + "."), key + ": " + text);
   }
   uint32_t FirstLine(std::string_view prefix) const {
     uint32_t first = 0;
@@ -284,8 +293,11 @@ bool ParseConfigString(std::string_view text, std::string_view source_name, Daem
     root = toml::parse(text, source_name);
   } catch (const toml::parse_error& e) {
     const toml::source_position where = e.source().begin;
-    *error = Location(source_name, where.line, where.column) +
-             "syntax error: " + std::string(e.description());
+    std::string description(e.description());
+    if (description.find("cannot redefine") != std::string::npos) {
+      description += " (a key or table may appear only once)";
+    }
+    *error = Location(source_name, where.line, where.column) + "syntax error: " + description;
     return false;
   }
 

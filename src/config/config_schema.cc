@@ -602,6 +602,7 @@ const std::vector<KeySpec>& Schema() {
       Number(KEY(calibration.rls.disturbed_hold_s), Closed(0, 3600)),
       Number(KEY(calibration.rls.relearn_field_tolerance_uT), OpenClosed(0, 1000)),
       Integer(KEY(calibration.rls.relearn_min_samples), 4, 1000000, " (a sphere has 4 parameters)"),
+      Bool(KEY(calibration.rls.noise_bias_compensation)),
       // [calibration.buffered]
       Integer(KEY(calibration.buffered.buffer_size), 10, 100000),
       Number(KEY(calibration.buffered.min_sample_spacing_uT), Closed(0, 100)),

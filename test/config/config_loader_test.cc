@@ -140,6 +140,7 @@ TEST(Syntax, DuplicateKey) {
   EXPECT_THAT(error, StartsWith("t.toml:3:"));
   EXPECT_THAT(error, HasSubstr("syntax error:"));
   EXPECT_THAT(error, HasSubstr("rate_hz"));
+  EXPECT_THAT(error, HasSubstr("(a key or table may appear only once)"));
 }
 
 TEST(Syntax, DuplicateTable) {
@@ -474,10 +475,12 @@ TEST(CrossKey, ReplayNeedsAFile) {
 // min_fill_fraction · buffer_size >= 4) are reported at the key's line.
 TEST(CrossKey, CoreValidatorMessagesNameTheLine) {
   EXPECT_THAT(ErrorOf("[calibration.rls]\n\nmin_sample_spacing_uT = 30\n"),
-              StartsWith("t.toml:3: calibration.rls.min_sample_spacing_uT: must be in [0, "
-                         "field_min_uT)"));
+              StartsWith("t.toml:3: calibration.rls.min_sample_spacing_uT: must"));
   EXPECT_THAT(ErrorOf("[calibration.buffered]\nbuffer_size = 10\nmin_fill_fraction = 0.2\n"),
-              StartsWith("t.toml:"));
+              StartsWith("t.toml:3: calibration.buffered.min_fill_fraction: "));
+  // Each component is in range, the norm is not.
+  EXPECT_THAT(ErrorOf("[calibration.rls]\ninitial_offset_uT = [4000, 4000, 0]\n"),
+              StartsWith("t.toml:2: calibration.rls.initial_offset_uT: must"));
 }
 
 // ---- output ----------------------------------------------------------------
