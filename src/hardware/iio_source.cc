@@ -28,6 +28,18 @@ std::string RealPathOr(const std::string& path) {
   return result;
 }
 
+// The identity of an IIO device that survives re-numbering: sysfs lists
+// iio:deviceN as a symlink into /sys/devices/<bus path>/<client>/iio:deviceN,
+// and N depends on probe order (async probing, re-binds), while the parent
+// (e.g. /sys/devices/platform/soc/fe804000.i2c/i2c-1/1-001e) is where the chip
+// is wired. A plain directory (not a symlink) is its own identity.
+std::string StableDevicePath(const std::string& dir) {
+  const std::string resolved = RealPathOr(dir);
+  if (resolved == dir) return dir;
+  const size_t slash = resolved.find_last_of('/');
+  return slash == std::string::npos || slash == 0 ? resolved : resolved.substr(0, slash);
+}
+
 std::string Describe(const IioDeviceInfo& device) {
   return device.dir_name + " '" + device.name + "'" +
          (device.label.empty() ? std::string() : " (label '" + device.label + "')");
@@ -254,9 +266,9 @@ bool IioSource::OpenLocked(std::string* error) {
   }
 
   identity_.source = "iio";
-  identity_.mag_device = mag_device.dir;
+  identity_.mag_device = StableDevicePath(mag_device.dir);
   identity_.mag_chip = mag_device.name;
-  identity_.accel_device = accel_device.dir;
+  identity_.accel_device = StableDevicePath(accel_device.dir);
   identity_.accel_chip = accel_device.name;
   return true;
 }

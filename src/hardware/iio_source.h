@@ -48,6 +48,15 @@
 //             attribute that is not an integer, a non-finite result.
 //   Stuck values are detected by the daemon on the device-frame sample.
 //
+// Identity (persisted with the calibration): source "iio", chip = the
+// `name` attribute, device = the physical device the IIO device belongs to
+// (realpath of iio:deviceN without its last component, e.g.
+// /sys/devices/platform/soc/fe804000.i2c/i2c-1/1-001e), not
+// /sys/bus/iio/devices/iio:deviceN: N changes with probe order and re-binds,
+// and a calibration must survive that. (A plain directory that is not a
+// symlink, as in some test trees, is its own identity.) notes() name the
+// iio:deviceN in use.
+//
 // Threading: see sensor_source.h — Open()/Close() outside the loop, Read()
 // allocation-free and exception-free.
 #ifndef COMPASSD_HARDWARE_IIO_SOURCE_H_

@@ -332,7 +332,9 @@ TEST_F(IioBufferedTest, DeviceGoneTimeoutAndRecoveryUnderANewIndex) {
   tree_.AddBmc150Magn(6, 4);
   tree_.AddCharDeviceFifo(6);
   ASSERT_TRUE(source.Open(&error_)) << error_;
-  EXPECT_EQ(source.identity().mag_device, tree_.device_dir(6));
+  EXPECT_EQ(source.identity().mag_device,
+            std::filesystem::canonical(tree_.physical_parent("bmc150_magn")).string());
+  EXPECT_EQ(source.event_fd() >= 0, true);
   EXPECT_EQ(tree_.Attr(6, "trigger/current_trigger"), "bmc150_magn-dev6");
   OpenWriter(6);
   std::vector<uint8_t> scan(24, 0);

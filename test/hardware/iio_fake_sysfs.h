@@ -81,11 +81,30 @@ class FakeIioTree {
   std::string Attr(int index, const std::string& name) const {
     return Read(device_dir(index) + "/" + name);
   }
-  void RemoveDevice(int index) const { std::filesystem::remove_all(device_dir(index)); }
+  // Where the device really lives, as on real sysfs, where
+  // bus/iio/devices/iio:deviceN is a symlink into /sys/devices/<parent>/:
+  // the parent (here a fake I²C client named after the chip) is the same
+  // after a re-bind, whatever N the device gets.
+  std::string physical_parent(const std::string& name) const {
+    return root_ + "/sys/devices/i2c-1/1-" + name;
+  }
+  // Unbinding removes both the device directory and its symlink.
+  void RemoveDevice(int index) const {
+    const std::string link = device_dir(index);
+    std::error_code ignored;
+    const std::filesystem::path target = std::filesystem::canonical(link, ignored);
+    if (!target.empty()) std::filesystem::remove_all(target);
+    std::filesystem::remove(link, ignored);
+  }
 
   // A bare device: name (+ label), raw channels of `type` with `raw` values.
   void AddDevice(int index, const std::string& name, const std::string& label = "") const {
-    std::filesystem::create_directories(device_dir(index));
+    const std::string physical =
+        physical_parent(name) + "/iio:device" + std::to_string(index);
+    std::filesystem::create_directories(physical);
+    if (!std::filesystem::is_symlink(device_dir(index))) {  // re-adding rewrites the values
+      std::filesystem::create_directory_symlink(physical, device_dir(index));
+    }
     SetAttr(index, "name", name);
     if (!label.empty()) SetAttr(index, "label", label);
     SetAttr(index, "dev", "250:" + std::to_string(index));

@@ -64,9 +64,10 @@ TEST_F(IioPolledTest, SeparateDevicesSharedScaleInMicroteslaAndMps2) {
 
   const SensorIdentity& id = source->identity();
   EXPECT_EQ(id.source, "iio");
-  EXPECT_EQ(id.mag_device, tree_.device_dir(1));
+  // The physical device (the symlink's target's parent), not iio:device1.
+  EXPECT_EQ(id.mag_device, std::filesystem::canonical(tree_.physical_parent("hmc5883l")).string());
   EXPECT_EQ(id.mag_chip, "hmc5883l");
-  EXPECT_EQ(id.accel_device, tree_.device_dir(0));
+  EXPECT_EQ(id.accel_device, std::filesystem::canonical(tree_.physical_parent("mxc4005")).string());
   EXPECT_EQ(id.accel_chip, "mxc4005");
   EXPECT_DOUBLE_EQ(source->nominal_rate_hz(), 15.0);  // left as is
 
@@ -100,7 +101,7 @@ TEST_F(IioPolledTest, ComboDeviceServesBoth) {
   const ImuSample sample = ReadOk(*source);
   EXPECT_NEAR(sample.accel_device_mps2.z(), 4096 * 0.002394, 1e-12);
   EXPECT_NEAR(sample.mag_device_uT.x(), 50 * 0.001 * 100, 1e-12);
-  EXPECT_EQ(source->identity().accel_device, tree_.device_dir(2));
+  EXPECT_EQ(source->identity().accel_device, source->identity().mag_device);
 }
 
 TEST_F(IioPolledTest, MissingDevicesAndChannelsExplainTheFix) {
@@ -312,6 +313,7 @@ TEST_F(IioPolledTest, DeviceVanishesAndComesBackUnderANewIndex) {
   IioSource source(Options("hmc5883l", "mxc4005"));
   ASSERT_TRUE(source.Open(&error_)) << error_;
   ReadOk(source);
+  const SensorIdentity before = source.identity();
 
   tree_.RemoveDevice(0);  // driver unbound: its directory disappears
   ImuSample sample;
@@ -326,7 +328,10 @@ TEST_F(IioPolledTest, DeviceVanishesAndComesBackUnderANewIndex) {
 
   tree_.AddHmc5883l(4, 7, 8, 9);  // re-bound: a new index
   ASSERT_TRUE(source.Open(&error_)) << error_;
-  EXPECT_EQ(source.identity().mag_device, tree_.device_dir(4));
+  // Same physical device, so the same identity: the saved calibration still
+  // applies; the notes name the new directory.
+  EXPECT_EQ(source.identity(), before);
+  EXPECT_NE(source.notes().front().find(tree_.device_dir(4)), std::string::npos);
   EXPECT_NEAR(ReadOk(source).mag_device_uT.z(), 9 * 0.000009174 * 100, 1e-12);
 
   // The accelerometer vanishing is noticed too.
