@@ -32,12 +32,18 @@ static_assert(kI2cFuncSmbusWriteByteData == I2C_FUNC_SMBUS_WRITE_BYTE_DATA);
 static_assert(kI2cFuncSmbusReadI2cBlock == I2C_FUNC_SMBUS_READ_I2C_BLOCK);
 static_assert(kSmbusBlockMax == I2C_SMBUS_BLOCK_MAX);
 
-// The name of the kernel driver bound to bus/address, or "".
-std::string BoundKernelDriver(const std::string& bus, unsigned address) {
+// The sysfs name of the I²C client bus/address ("1-001e"), or "".
+std::string I2cClientName(const std::string& bus, unsigned address) {
   const std::string node = std::filesystem::path(bus).filename().string();  // "i2c-1"
   if (node.rfind("i2c-", 0) != 0) return "";
   char client[32];
   std::snprintf(client, sizeof client, "%s-%04x", node.substr(4).c_str(), address);
+  return client;
+}
+
+// The name of the kernel driver bound to bus/address, or "".
+std::string BoundKernelDriver(const std::string& client) {
+  if (client.empty()) return "";
   std::error_code ec;
   const auto driver = std::filesystem::read_symlink(
       std::filesystem::path("/sys/bus/i2c/devices") / client / "driver", ec);
@@ -84,11 +90,13 @@ I2cDevice::I2cDevice(const std::string& bus, unsigned address)
     ::close(fd_);
     std::string hint;
     if (e == EBUSY) {
-      const std::string driver = BoundKernelDriver(bus, address);
-      hint = " — the address is claimed by the kernel driver" +
-             (driver.empty() ? std::string() : " '" + driver + "'") +
-             ": use source = \"iio\" for it, or unbind it (echo <bus>-00<addr> > "
-             "/sys/bus/i2c/drivers/<driver>/unbind)";
+      const std::string client = I2cClientName(bus, address);
+      const std::string driver = BoundKernelDriver(client);
+      hint = " — the address is claimed by a kernel driver" +
+             (driver.empty() ? std::string() : " ('" + driver + "')") +
+             ": use source = \"iio\" for it, or unbind it (echo " +
+             (client.empty() ? std::string("<bus>-00<addr>") : client) + " > /sys/bus/i2c/drivers/" +
+             (driver.empty() ? std::string("<driver>") : driver) + "/unbind)";
     }
     throw std::system_error(e, std::generic_category(),
                             description_ + ": ioctl(I2C_SLAVE) failed" + hint);
