@@ -87,6 +87,15 @@
 //    persistent change inflate the RMS and swallow itself (seen on BROAD
 //    trial 34). Set it to 3–4× the device's sphere-fit residual RMS (soft
 //    iron); the default 4 µT suits the BROAD devices' 0.8–1.5 µT.
+//    Edges: a disturbance rises and falls smoothly, and its first and last
+//    samples lie inside the gate. A locked estimate therefore uses a sample
+//    only quarantine_s after it arrived (a fixed ring of 64 samples; when
+//    full, the oldest is used early): when the gate trips, the quarantined
+//    samples — the rising edge — are dropped. After the last gated sample,
+//    samples are not used for disturbed_hold_s (the falling edge). The
+//    verdict's `accepted` means "passed the gates"; the estimate changes
+//    quarantine_s later, unless a disturbance follows. Before the lock
+//    (converging) samples are used at once.
 // 3. Real changes (re-learning). A real change of the offset (a part got
 //    magnetised) looks exactly like a disturbance that does not end. On the
 //    first gated sample a CHALLENGER estimator is started from the current
@@ -181,6 +190,7 @@ struct RlsCalibratorOptions {
   double relearn_field_tolerance_uT = 5.0;  // challenger R must be this close to the established R (> 0)
   int relearn_min_samples = 60;           // challenger samples needed before adoption (≥ 4)
   bool noise_bias_compensation = true;    // remove the errors-in-variables bias (see header)
+  double quarantine_s = 0.25;             // delay before a locked estimate uses a sample, [0, 10]
 
   // Returns false and explains in *error if a value is out of range.
   bool Validate(std::string* error) const;
@@ -244,6 +254,8 @@ class RlsCalibrator final : public Calibrator {
   double OffsetSigmaMax(const Filter& filter, Eigen::Vector3d* sigma) const noexcept;
   bool Plausible(double field_squared) const noexcept;
   void FeedChallenger(double time_s, const Eigen::Vector3d& m) noexcept;
+  // Huber weight, residual statistics and Update() of the primary.
+  void ApplyToPrimary(const Eigen::Vector3d& m) noexcept;
   // Recomputes the published estimate from the primary (after an update).
   void Publish(double time_s) noexcept;
   // Only the kDisturbed hold timing (samples that changed nothing).
@@ -264,6 +276,12 @@ class RlsCalibrator final : public Calibrator {
   Eigen::Vector3d lowpass_uT_ = Eigen::Vector3d::Zero();  // novelty gate input
   Eigen::Vector3d previous_uT_[2] = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
   int history_ = 0;             // valid entries of previous_uT_
+  // Quarantine ring (see header, item 2).
+  static constexpr int kQuarantineCapacity = 64;
+  Eigen::Vector3d pending_uT_[kQuarantineCapacity];
+  double pending_time_s_[kQuarantineCapacity] = {};
+  int pending_head_ = 0;
+  int pending_count_ = 0;
   double noise_ms_uT2_ = 0.0;   // EWMA of σ² estimates (per axis)
   double noise_weight_ = 0.0;   // its normaliser
   double last_disturbed_s_ = -1e300;

@@ -78,6 +78,8 @@ bool RlsCalibratorOptions::Validate(std::string* error) const {
   if (!(relearn_field_tolerance_uT > 0.0 && std::isfinite(relearn_field_tolerance_uT)))
     return Fail(error, p + "relearn_field_tolerance_uT must be a finite number > 0, got " +
                            Num(relearn_field_tolerance_uT));
+  if (!(quarantine_s >= 0.0 && quarantine_s <= 10.0))
+    return Fail(error, p + "quarantine_s must be in [0, 10], got " + Num(quarantine_s));
   if (relearn_min_samples < 4)
     return Fail(error, p + "relearn_min_samples must be >= 4 (a sphere has 4 parameters), got " +
                            std::to_string(relearn_min_samples));
@@ -118,6 +120,8 @@ void RlsCalibrator::Reset() noexcept {
   base_confidence_ = 0.0;
   relearn_count_ = 0;
   history_ = 0;
+  pending_head_ = 0;
+  pending_count_ = 0;
   noise_ms_uT2_ = 0.0;
   noise_weight_ = 0.0;
   estimate_ = CalibrationEstimate{};
@@ -234,6 +238,7 @@ void RlsCalibrator::FeedChallenger(double time_s, const Eigen::Vector3d& m) noex
   if (OffsetSigmaMax(ch, nullptr) > options_.calibrated_sigma_uT) return;
 
   const uint64_t accepted_total = primary_.accepted;
+  pending_count_ = 0;  // consistent with the old estimate, not the new one
   primary_ = ch;
   primary_.accepted = accepted_total + ch.accepted;
   challenger_active_ = false;
@@ -356,25 +361,64 @@ SampleVerdict RlsCalibrator::AddSample(double time_s,
     }
   }
 
-  if (!disturbed) {
+  if (disturbed) {
+    // The quarantined samples just before the gate tripped are the rising
+    // edge of the disturbance: drop them.
+    estimate_.rejected_samples += static_cast<uint64_t>(pending_count_);
+    pending_count_ = 0;
+  } else if (locked_ && now - last_disturbed_s_ < options_.disturbed_hold_s) {
+    ++estimate_.rejected_samples;  // the falling edge: inside the gate, not yet trusted
+  } else {
     const double spacing = options_.min_sample_spacing_uT;
     if (primary_.has_last_accepted &&
         (lowpass_uT_ - primary_.last_accepted_uT).squaredNorm() < spacing * spacing) {
       ++estimate_.skipped_samples;
     } else {
-      double weight = 1.0;
-      if (locked_ && std::abs(residual) > 0.5 * gate) weight = 0.5 * gate / std::abs(residual);
-      AddResidual(residual, 2.0 * options_.disturbance_gate_uT, &primary_.residual_ms_uT2,
-                  &primary_.residual_weight);
-      Update(&primary_, mag_device_uT, weight, /*compensate=*/locked_);
-      ++estimate_.accepted_samples;
       verdict.accepted = true;
-      Publish(now);
-      return verdict;
+      primary_.last_accepted_uT = lowpass_uT_;
+      primary_.has_last_accepted = true;
+      if (!locked_ || !(options_.quarantine_s > 0.0)) {
+        ApplyToPrimary(mag_device_uT);
+        Publish(now);
+        return verdict;
+      }
+      if (pending_count_ == kQuarantineCapacity) {
+        ApplyToPrimary(pending_uT_[static_cast<size_t>(pending_head_)]);
+        pending_head_ = (pending_head_ + 1) % kQuarantineCapacity;
+        --pending_count_;
+      }
+      const int tail = (pending_head_ + pending_count_) % kQuarantineCapacity;
+      pending_uT_[static_cast<size_t>(tail)] = mag_device_uT;
+      pending_time_s_[static_cast<size_t>(tail)] = now;
+      ++pending_count_;
     }
   }
-  UpdateState(now);
+  bool applied = false;
+  while (pending_count_ > 0 &&
+         now - pending_time_s_[static_cast<size_t>(pending_head_)] >= options_.quarantine_s) {
+    ApplyToPrimary(pending_uT_[static_cast<size_t>(pending_head_)]);
+    pending_head_ = (pending_head_ + 1) % kQuarantineCapacity;
+    --pending_count_;
+    applied = true;
+  }
+  if (applied) {
+    Publish(now);
+  } else {
+    UpdateState(now);
+  }
   return verdict;
+}
+
+void RlsCalibrator::ApplyToPrimary(const Eigen::Vector3d& m) noexcept {
+  const double gate = options_.disturbance_gate_uT;
+  const double residual = Residual(primary_, m);
+  double weight = 1.0;
+  if (locked_ && std::abs(residual) > 0.5 * gate) weight = 0.5 * gate / std::abs(residual);
+  AddResidual(residual, 2.0 * gate, &primary_.residual_ms_uT2, &primary_.residual_weight);
+  const Eigen::Vector3d novelty_reference = primary_.last_accepted_uT;
+  Update(&primary_, m, weight, /*compensate=*/locked_);
+  primary_.last_accepted_uT = novelty_reference;  // set when the sample was queued
+  ++estimate_.accepted_samples;
 }
 
 CalibrationSnapshot RlsCalibrator::Snapshot() const noexcept {

@@ -74,6 +74,7 @@ TEST(RlsCalibratorTest, EqualsBatchLeastSquaresWithPrior) {
   options.forgetting_factor = 1.0;
   options.min_sample_spacing_uT = 0.0;
   options.noise_bias_compensation = false;  // the plain LS problem
+  options.quarantine_s = 0.0;               // every sample applied at once
   options.initial_covariance = 100.0;  // a prior strong enough to matter
   options.initial_offset_uT = Eigen::Vector3d(10.0, -20.0, 5.0);
   RlsCalibrator cal(options);
@@ -404,6 +405,7 @@ TEST(RlsCalibratorOptionsTest, ValidateExplainsEveryBadValue) {
       {[](RlsCalibratorOptions* o) { o->relearn_field_tolerance_uT = 0.0; },
        "relearn_field_tolerance_uT"},
       {[](RlsCalibratorOptions* o) { o->relearn_min_samples = 3; }, "relearn_min_samples"},
+      {[](RlsCalibratorOptions* o) { o->quarantine_s = -0.1; }, "quarantine_s"},
   };
   std::string error;
   EXPECT_TRUE(RlsCalibratorOptions{}.Validate(&error)) << error;
