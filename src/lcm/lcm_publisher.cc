@@ -74,9 +74,13 @@ bool LcmPublisher::Send(const std::string& channel, const Message& message) {
 
 bool LcmPublisher::Publish(const HeadingRecord& record) {
   if (!heading_limit_.Admit(record.utime)) return false;
+  const int64_t entered_us = record.publish_deadline_utime > 0 ? MonotonicNowUs() : 0;
   const bool ok = Send(config_.heading_channel, ToHeadingMessage(record));
   if (ok && record.publish_deadline_utime > 0) {
-    latency_.Record(MonotonicNowUs() - record.publish_deadline_utime);
+    const int64_t done_us = MonotonicNowUs();
+    latency_.Record(done_us - record.publish_deadline_utime);
+    queue_wait_.Record(entered_us - record.publish_deadline_utime);
+    send_.Record(done_us - entered_us);
   }
   return ok;
 }

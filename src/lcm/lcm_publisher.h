@@ -69,6 +69,12 @@ class LcmPublisher {
   void AttachCommandListener(const CommandListener* listener) { commands_ = listener; }
 
   const LatencyHistogram& publish_latency() const { return latency_; }
+  // The same samples split in two (diagnosis: scheduling or network stack?):
+  // queue wait = queued → Publish() entered; send = Publish() entered →
+  // lcm_publish() returned (conversion, encoding, the kernel's sendmsg,
+  // which on loopback also delivers to every local subscriber).
+  const LatencyHistogram& queue_wait_latency() const { return queue_wait_; }
+  const LatencyHistogram& send_latency() const { return send_; }
   uint64_t published_messages() const { return published_; }
   uint64_t publish_errors() const { return errors_; }
   const LcmConfig& config() const { return config_; }
@@ -92,6 +98,8 @@ class LcmPublisher {
   RateLimiter status_limit_;
   std::vector<uint8_t> buffer_;
   LatencyHistogram latency_;
+  LatencyHistogram queue_wait_;
+  LatencyHistogram send_;
   uint64_t published_ = 0;
   uint64_t errors_ = 0;
   const CommandListener* commands_ = nullptr;

@@ -20,8 +20,10 @@
 //
 // At the end one JSON line on stdout: published counts, commands and the
 // latency histogram (p50, p90, p99, p99.9, max, µs). Usage:
-//   lcm_udpm_peer --url URL [--count N] [--rate HZ] [--linger S]
+//   lcm_udpm_peer --url URL [--count N] [--rate HZ] [--linger S] [--fifo PRIO]
 //   lcm_udpm_peer --fingerprints 1     (prints the C++ type fingerprints)
+#include <pthread.h>
+#include <sched.h>
 #include <time.h>
 
 #include <atomic>
@@ -64,12 +66,14 @@ int Run(int argc, char** argv) {
   int count = 500;
   double rate_hz = 100.0;
   double linger_s = 1.0;
+  int fifo_priority = 0;  // SCHED_FIFO for both threads (like [realtime]); 0 = off
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string key = argv[i];
     if (key == "--url") config.url = argv[i + 1];
     else if (key == "--count") count = std::atoi(argv[i + 1]);
     else if (key == "--rate") rate_hz = std::atof(argv[i + 1]);
     else if (key == "--linger") linger_s = std::atof(argv[i + 1]);
+    else if (key == "--fifo") fifo_priority = std::atoi(argv[i + 1]);
     else if (key == "--fingerprints") {  // the C++ side of the fingerprint check
       std::printf("heading_t 0x%016llx\ncalibration_t 0x%016llx\nstatus_t 0x%016llx\n"
                   "raw_t 0x%016llx\ncommand_t 0x%016llx\n",
@@ -102,7 +106,17 @@ int Run(int argc, char** argv) {
   std::atomic<bool> done{false};
   uint64_t dropped = 0;
 
+  auto make_realtime = [&](int priority) {
+    if (priority <= 0) return;
+    sched_param param{};
+    param.sched_priority = priority;
+    if (pthread_setschedparam(pthread_self(), SCHED_FIFO, &param) != 0) {
+      std::fprintf(stderr, "lcm_udpm_peer: SCHED_FIFO %d refused\n", priority);
+    }
+  };
+  make_realtime(fifo_priority > 1 ? fifo_priority - 1 : fifo_priority);  // consumer (this thread)
   std::thread producer([&] {
+    make_realtime(fifo_priority);
     timespec next{};
     clock_gettime(CLOCK_MONOTONIC, &next);
     const long period_ns = static_cast<long>(1e9 / rate_hz);
@@ -169,7 +183,9 @@ int Run(int argc, char** argv) {
       "{\"headings\":%llu,\"dropped\":%llu,\"published\":%llu,\"publish_errors\":%llu,"
       "\"commands_accepted\":%llu,\"commands_rejected\":%llu,\"last_nonce\":%lld,"
       "\"latency_samples\":%llu,\"latency_p50_us\":%.0f,\"latency_p90_us\":%.0f,"
-      "\"latency_p99_us\":%.0f,\"latency_p999_us\":%.0f,\"latency_max_us\":%lld}\n",
+      "\"latency_p99_us\":%.0f,\"latency_p999_us\":%.0f,\"latency_max_us\":%lld,"
+      "\"queue_wait_p50_us\":%.0f,\"queue_wait_p99_us\":%.0f,\"send_p50_us\":%.0f,"
+      "\"send_p99_us\":%.0f}\n",
       static_cast<unsigned long long>(headings), static_cast<unsigned long long>(dropped),
       static_cast<unsigned long long>(publisher.published_messages()),
       static_cast<unsigned long long>(publisher.publish_errors()),
@@ -177,7 +193,9 @@ int Run(int argc, char** argv) {
       static_cast<unsigned long long>(commands.rejected()),
       static_cast<long long>(commands.last_nonce()),
       static_cast<unsigned long long>(h.total()), h.Percentile(0.5), h.Percentile(0.9),
-      h.Percentile(0.99), h.Percentile(0.999), static_cast<long long>(h.max_us()));
+      h.Percentile(0.99), h.Percentile(0.999), static_cast<long long>(h.max_us()),
+      publisher.queue_wait_latency().Percentile(0.5), publisher.queue_wait_latency().Percentile(0.99),
+      publisher.send_latency().Percentile(0.5), publisher.send_latency().Percentile(0.99));
   return 0;
 }
 
