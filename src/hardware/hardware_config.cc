@@ -1,6 +1,10 @@
 // compassd — config structs → hardware options.
 #include "hardware/hardware_config.h"
 
+#include <utility>
+
+#include "hardware/data_ready_source.h"
+
 namespace compassd {
 
 I2cSourceOptions I2cSourceOptionsFromConfig(const I2cSensorConfig& config) {
@@ -29,6 +33,21 @@ DataReadyOptions DataReadyOptionsFromConfig(const DataReadyConfig& config) {
   options.active_low = config.active_low;
   options.timeout_ms = config.timeout_ms;
   return options;
+}
+
+std::unique_ptr<SensorSource> AttachDataReadyLine(std::unique_ptr<SensorSource> source,
+                                                  const DataReadyConfig& config,
+                                                  std::string* error) {
+  if (source == nullptr) return nullptr;
+  DataReadyOptions options = DataReadyOptionsFromConfig(config);
+  if (!options.enabled()) return source;
+  if (!options.Validate(error)) return nullptr;
+  return std::make_unique<DataReadySource>(std::move(source), std::move(options));
+}
+
+std::unique_ptr<SensorSource> MakeI2cSensorSource(const SensorConfig& config, std::string* error) {
+  return AttachDataReadyLine(MakeI2cSource(I2cSourceOptionsFromConfig(config.i2c), error),
+                             config.data_ready, error);
 }
 
 }  // namespace compassd

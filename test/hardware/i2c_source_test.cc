@@ -10,6 +10,7 @@
 
 #include "fake_smbus_bus.h"
 #include "hardware/chip_registry.h"
+#include "hardware/data_ready_source.h"
 #include "hardware/hardware_config.h"
 #include "hardware/i2c_device.h"
 
@@ -252,6 +253,28 @@ TEST(HardwareConfigTest, MapsTheConfigTables) {
   EXPECT_EQ(line.edge, DataReadyEdge::kFalling);
   EXPECT_TRUE(line.active_low);
   EXPECT_EQ(line.timeout_ms, 250);
+}
+
+TEST(HardwareConfigTest, DataReadyLineIsAttachedWhenConfigured) {
+  SensorConfig config;
+  std::string error;
+  auto plain = MakeI2cSensorSource(config, &error);
+  ASSERT_NE(plain, nullptr) << error;
+  EXPECT_EQ(dynamic_cast<DataReadySource*>(plain.get()), nullptr);
+  config.data_ready.gpio_chip = "gpiochip99";
+  config.data_ready.timeout_ms = 40;
+  auto woken = MakeI2cSensorSource(config, &error);
+  ASSERT_NE(woken, nullptr) << error;
+  auto* data_ready = dynamic_cast<DataReadySource*>(woken.get());
+  ASSERT_NE(data_ready, nullptr);
+  EXPECT_EQ(data_ready->timeout_ms(), 40);
+  EXPECT_EQ(woken->identity().source, "i2c");
+  config.data_ready.timeout_ms = 0;
+  EXPECT_EQ(MakeI2cSensorSource(config, &error), nullptr);
+  EXPECT_THAT(error, HasSubstr("timeout_ms = 0"));
+  config.i2c.magnetometer_chip = "nope";
+  EXPECT_EQ(MakeI2cSensorSource(config, &error), nullptr);
+  EXPECT_THAT(error, HasSubstr("magnetometer_chip = \"nope\""));
 }
 
 TEST(HardwareConfigTest, ShippedDefaultsMakeASource) {
