@@ -24,6 +24,8 @@ namespace compassd {
 namespace {
 
 using config_internal::CrossChecks;
+using config_internal::EditDistance;
+using config_internal::ToLower;
 using config_internal::KeySpec;
 using config_internal::Schema;
 
@@ -39,34 +41,6 @@ std::string Location(std::string_view source_name, uint32_t line, uint32_t colum
   if (line > 0) location += ":" + std::to_string(line);
   if (column > 0) location += ":" + std::to_string(column);
   return location + ": ";
-}
-
-std::string ToLower(std::string_view text) {
-  std::string lower(text);
-  for (char& ch : lower) {
-    if (ch >= 'A' && ch <= 'Z') ch = static_cast<char>(ch - 'A' + 'a');
-  }
-  return lower;
-}
-
-// Optimal string alignment distance (Levenshtein plus adjacent
-// transpositions), case-insensitive.
-size_t EditDistance(std::string_view a_text, std::string_view b_text) {
-  const std::string a = ToLower(a_text);
-  const std::string b = ToLower(b_text);
-  std::vector<std::vector<size_t>> d(a.size() + 1, std::vector<size_t>(b.size() + 1));
-  for (size_t i = 0; i <= a.size(); ++i) d[i][0] = i;
-  for (size_t j = 0; j <= b.size(); ++j) d[0][j] = j;
-  for (size_t i = 1; i <= a.size(); ++i) {
-    for (size_t j = 1; j <= b.size(); ++j) {
-      const size_t cost = a[i - 1] == b[j - 1] ? 0 : 1;
-      d[i][j] = std::min({d[i - 1][j] + 1, d[i][j - 1] + 1, d[i - 1][j - 1] + cost});
-      if (i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1]) {
-        d[i][j] = std::min(d[i][j], d[i - 2][j - 2] + 1);
-      }
-    }
-  }
-  return d[a.size()][b.size()];
 }
 
 // The schema seen as a tree of tables: for each table path ("" = root,

@@ -144,6 +144,35 @@ std::string DescribeNode(const toml::node& node) {
   return "nothing";
 }
 
+std::string ToLower(std::string_view text) {
+  std::string lower(text);
+  for (char& ch : lower) {
+    if (ch >= 'A' && ch <= 'Z') ch = static_cast<char>(ch - 'A' + 'a');
+  }
+  return lower;
+}
+
+// Optimal string alignment distance (Levenshtein plus adjacent
+// transpositions), case-insensitive.
+size_t EditDistance(std::string_view a_text, std::string_view b_text) {
+  const std::string a = ToLower(a_text);
+  const std::string b = ToLower(b_text);
+  std::vector<std::vector<size_t>> d(a.size() + 1, std::vector<size_t>(b.size() + 1));
+  for (size_t i = 0; i <= a.size(); ++i) d[i][0] = i;
+  for (size_t j = 0; j <= b.size(); ++j) d[0][j] = j;
+  for (size_t i = 1; i <= a.size(); ++i) {
+    for (size_t j = 1; j <= b.size(); ++j) {
+      const size_t cost = a[i - 1] == b[j - 1] ? 0 : 1;
+      d[i][j] = std::min({d[i - 1][j] + 1, d[i][j - 1] + 1, d[i - 1][j - 1] + cost});
+      if (i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1]) {
+        d[i][j] = std::min(d[i][j], d[i - 2][j - 2] + 1);
+      }
+    }
+  }
+  return d[a.size()][b.size()];
+}
+
+
 namespace {
 
 // ---- ranges ------------------------------------------------------------------
@@ -348,17 +377,6 @@ std::string LcmUrl(std::string_view text) {
   return "";
 }
 
-StringRule OneOf(std::vector<std::string_view> allowed) {
-  return [allowed](std::string_view text) {
-    if (std::find(allowed.begin(), allowed.end(), text) != allowed.end()) return std::string();
-    std::string message = "must be one of ";
-    for (size_t i = 0; i < allowed.size(); ++i) {
-      message += (i ? ", " : "") + QuoteString(allowed[i]);
-    }
-    return message;
-  };
-}
-
 template <typename Access>
 KeySpec String(std::string key, Access access, StringRule rule = AnyString) {
   return {std::move(key),
@@ -379,23 +397,59 @@ KeySpec String(std::string key, Access access, StringRule rule = AnyString) {
           [access](const DaemonConfig& c) { return QuoteString(access(c)); }};
 }
 
+// "must be one of "a", "b", got "x"" plus a suggestion when x is close to
+// one of them (a typo or the wrong case).
+std::string NotOneOf(const std::vector<std::string_view>& allowed, std::string_view got_text,
+                     const std::string& got_description) {
+  std::string message = "must be one of ";
+  std::string_view best;
+  size_t best_distance = std::string::npos;
+  for (size_t i = 0; i < allowed.size(); ++i) {
+    message += (i ? ", " : "") + QuoteString(allowed[i]);
+    const size_t distance = EditDistance(got_text, allowed[i]);
+    if (distance < best_distance) {
+      best_distance = distance;
+      best = allowed[i];
+    }
+  }
+  message += ", got " + got_description;
+  if (!got_text.empty() && best_distance <= std::max<size_t>(2, got_text.size() / 3)) {
+    message += "; did you mean " + QuoteString(best) + "?";
+  }
+  return message;
+}
+
+// A string member restricted to a list of names (e.g. chip names).
+template <typename Access>
+KeySpec Choice(std::string key, Access access, std::vector<std::string_view> allowed) {
+  return {std::move(key),
+          [access, allowed](const toml::node& node, DaemonConfig& c) {
+            const auto* string = node.as_string();
+            if (string == nullptr) return NotOneOf(allowed, "", DescribeNode(node));
+            if (std::find(allowed.begin(), allowed.end(), string->get()) == allowed.end()) {
+              return NotOneOf(allowed, string->get(), QuoteString(string->get()));
+            }
+            access(c) = string->get();
+            return std::string();
+          },
+          [access](const DaemonConfig& c) { return QuoteString(access(c)); }};
+}
+
 template <typename E, typename Access>
 KeySpec Enum(std::string key, Access access, const EnumNames<E>& names) {
   return {std::move(key),
           [access, &names](const toml::node& node, DaemonConfig& c) {
-            std::string allowed = "must be one of ";
-            for (size_t i = 0; i < names.size(); ++i) {
-              allowed += (i ? ", " : "") + QuoteString(names[i].first);
-            }
+            std::vector<std::string_view> allowed;
+            for (const auto& entry : names) allowed.push_back(entry.first);
             const auto* string = node.as_string();
-            if (string == nullptr) return allowed + ", got " + DescribeNode(node);
+            if (string == nullptr) return NotOneOf(allowed, "", DescribeNode(node));
             for (const auto& [name, value] : names) {
               if (name == string->get()) {
                 access(c) = value;
                 return std::string();
               }
             }
-            return allowed + ", got " + QuoteString(string->get());
+            return NotOneOf(allowed, string->get(), QuoteString(string->get()));
           },
           [access, &names](const DaemonConfig& c) {
             return QuoteString(NameOf(names, access(c)));
@@ -567,9 +621,9 @@ const std::vector<KeySpec>& Schema() {
       String(KEY(sensor.iio.dev_root), AbsolutePath),
       // [sensor.i2c]
       String(KEY(sensor.i2c.bus), AbsolutePath),
-      String(KEY(sensor.i2c.magnetometer_chip), OneOf(Names(kI2cMagnetometerChips))),
+      Choice(KEY(sensor.i2c.magnetometer_chip), Names(kI2cMagnetometerChips)),
       I2cAddress(KEY(sensor.i2c.magnetometer_address)),
-      String(KEY(sensor.i2c.accelerometer_chip), OneOf(Names(kI2cAccelerometerChips))),
+      Choice(KEY(sensor.i2c.accelerometer_chip), Names(kI2cAccelerometerChips)),
       I2cAddress(KEY(sensor.i2c.accelerometer_address)),
       Number(KEY(sensor.i2c.magnetometer_range_uT), Closed(0, 10000), " (0 = the driver's default)"),
       Number(KEY(sensor.i2c.accelerometer_range_g), Closed(0, 64), " (0 = the driver's default)"),
@@ -603,6 +657,7 @@ const std::vector<KeySpec>& Schema() {
       Number(KEY(calibration.rls.relearn_field_tolerance_uT), OpenClosed(0, 1000)),
       Integer(KEY(calibration.rls.relearn_min_samples), 4, 1000000, " (a sphere has 4 parameters)"),
       Bool(KEY(calibration.rls.noise_bias_compensation)),
+      Number(KEY(calibration.rls.quarantine_s), Closed(0, 10)),
       // [calibration.buffered]
       Integer(KEY(calibration.buffered.buffer_size), 10, 100000),
       Number(KEY(calibration.buffered.min_sample_spacing_uT), Closed(0, 100)),

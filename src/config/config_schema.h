@@ -46,6 +46,11 @@ const std::vector<CrossCheck>& CrossChecks();
 std::string FormatDouble(double value);
 // A TOML basic string with escapes.
 std::string QuoteString(std::string_view text);
+// Lower-case ASCII copy.
+std::string ToLower(std::string_view text);
+// Optimal string alignment distance (Levenshtein plus adjacent
+// transpositions), case-insensitive: for "did you mean" suggestions.
+size_t EditDistance(std::string_view a, std::string_view b);
 // "string \"abc\"", "float 1.5", "integer 3", "boolean true", "array of 2 elements", "table".
 std::string DescribeNode(const toml::node& node);
 

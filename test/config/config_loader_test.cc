@@ -286,7 +286,10 @@ TEST(Enum, BadValueListsTheAllowedOnes) {
             "integer 3");
   EXPECT_EQ(ErrorOf("[sensor.data_ready]\nedge = \"Rising\"\n"),
             "t.toml:2: sensor.data_ready.edge: must be one of \"rising\", \"falling\", \"both\", "
-            "got \"Rising\"");
+            "got \"Rising\"; did you mean \"rising\"?");
+  EXPECT_EQ(ErrorOf("[calibration]\nmode = \"bufferd\"\n"),
+            "t.toml:2: calibration.mode: must be one of \"rls\", \"buffered\", got \"bufferd\"; "
+            "did you mean \"buffered\"?");
   EXPECT_EQ(ErrorOf("[sensor.iio]\nmode = \"dma\"\n"),
             "t.toml:2: sensor.iio.mode: must be one of \"polled\", \"buffered\", got \"dma\"");
   EXPECT_EQ(ErrorOf("[sensor.replay]\npace = \"slow\"\n"),
@@ -310,6 +313,9 @@ TEST(Enum, ChipsAreValidated) {
   EXPECT_EQ(ErrorOf("[sensor.i2c]\nmagnetometer_chip = \"ak8963\"\n"),
             "t.toml:2: sensor.i2c.magnetometer_chip: must be one of \"qmc5883l\", \"hmc5883l\", "
             "\"lis3mdl\", \"mmc5983ma\", got \"ak8963\"");
+  EXPECT_EQ(ErrorOf("[sensor.i2c]\nmagnetometer_chip = \"QMC5883\"\n"),
+            "t.toml:2: sensor.i2c.magnetometer_chip: must be one of \"qmc5883l\", \"hmc5883l\", "
+            "\"lis3mdl\", \"mmc5983ma\", got \"QMC5883\"; did you mean \"qmc5883l\"?");
   EXPECT_EQ(ErrorOf("[sensor.i2c]\naccelerometer_chip = \"\"\n"),
             "t.toml:2: sensor.i2c.accelerometer_chip: must be one of \"lis3dh\", \"adxl345\", "
             "\"mpu6050\", \"mxc4005\", got \"\"");

@@ -106,6 +106,8 @@ const std::vector<BadValue>& BadValues() {
        "must be in [4, 1000000] (a sphere has 4 parameters), got 3"},
       {"calibration.rls.relearn_min_samples", "1000001",
        "must be in [4, 1000000] (a sphere has 4 parameters), got 1000001"},
+      {"calibration.rls.quarantine_s", "-0.1", "must be in [0, 10], got -0.1"},
+      {"calibration.rls.quarantine_s", "11", "must be in [0, 10], got 11.0"},
       {"calibration.buffered.buffer_size", "9", "must be in [10, 100000], got 9"},
       {"calibration.buffered.buffer_size", "100001", "must be in [10, 100000], got 100001"},
       {"calibration.buffered.min_sample_spacing_uT", "-1", "must be in [0, 100], got -1.0"},
