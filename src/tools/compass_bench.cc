@@ -73,10 +73,12 @@ double ThreadCpuNs() {
   return static_cast<double>(ts.tv_sec) * 1e9 + static_cast<double>(ts.tv_nsec);
 }
 
-std::unique_ptr<Calibrator> Make(CalibratorMode mode, int buffer_size = 0) {
+std::unique_ptr<Calibrator> Make(CalibratorMode mode, int buffer_size = 0,
+                                 double buffered_spacing_uT = -1.0) {
   CalibratorOptions options;
   options.mode = mode;
   if (buffer_size > 0) options.buffered.buffer_size = buffer_size;
+  if (buffered_spacing_uT >= 0.0) options.buffered.min_sample_spacing_uT = buffered_spacing_uT;
   return MakeCalibrator(options);
 }
 
@@ -297,7 +299,8 @@ void RunPaper(const BenchOptions& options) {
 
 // ---------------------------------------------------------------- cost
 void RunCost(const BenchOptions& options) {
-  std::printf("\n== CPU cost per sample (Fig. 8), thread CPU clock, paper_a x5 + handheld ==\n");
+  std::printf("\n== CPU cost per sample (Fig. 8), thread CPU clock, paper_a x5 + handheld, "
+              "buffered with 1 uT spacing ==\n");
   std::vector<SimSample> samples;
   {
     ScenarioSimulator a(Scenario(SimScenario::kPaperA, 5, 7, Eigen::Vector3d(152, -87, 231)));
@@ -337,7 +340,9 @@ void RunCost(const BenchOptions& options) {
     double best = 1e300;
     CalibratorCost cost;
     for (int r = 0; r < repeats; ++r) {
-      auto cal = Make(CalibratorMode::kBuffered, size);
+      // 1 µT spacing (default 5) so that even 1000-sample buffers fill and
+      // refit: the regime of Fig. 8.
+      auto cal = Make(CalibratorMode::kBuffered, size, 1.0);
       const double t0 = ThreadCpuNs();
       for (const SimSample& s : samples) cal->AddSample(s.time_s, s.imu.mag_device_uT);
       best = std::min(best, (ThreadCpuNs() - t0) / samples.size());
