@@ -61,7 +61,11 @@
 //    (a) Novelty gate: a sample closer than min_sample_spacing_uT to the
 //        last accepted one carries (almost) no new information and is
 //        skipped (counted in skipped_samples): a resting device updates
-//        nothing at all.
+//        nothing at all. The distance is measured between low-passed
+//        samples (first order, factor 1/4: noise σ × 0.38); on raw samples
+//        the gate would let exactly the noise outliers of a resting device
+//        through, and they random-walk the estimate. The estimators always
+//        get the raw sample.
 //    (b) Directional forgetting (Kulhavý 1987): the information matrix
 //        Λ = P⁻¹ is forgotten only along the direction the new sample
 //        informs, Λ ← Λ − (1−ρ)·z zᵀ/(zᵀPz) + z zᵀ. By Sherman–Morrison
@@ -74,11 +78,13 @@
 //        level as exponential forgetting (zᵀPz → 1 − ρ, memory ≈ 1/(1−ρ)
 //        samples). For ρ = 1 the two updates coincide.
 //    Invariant: P stays symmetric positive definite (1 + w·zᵀPz = ρ + zᵀPz
-//    > 0); it is re-symmetrised after every update.
+//    > 0); the rank-one update is exactly symmetric in floating point and
+//    P is re-symmetrised after every re-centring.
 // 2. Disturbances. Once the estimate is locked (it has reached the
 //    calibrated state), a sample whose residual r = |m − c| − R exceeds the
-//    gate disturbance_gate_uT is inconsistent with the sphere: a magnet passing, a motor starting, a steel cabinet, a field-
-//    cancelling coil (|m − c| ≈ 0). It does not touch the estimate; the
+//    gate disturbance_gate_uT is inconsistent with the sphere: a magnet
+//    passing, a motor starting, a steel cabinet, a field-cancelling coil
+//    (|m − c| ≈ 0). It does not touch the estimate; the
 //    verdict says disturbed and the state is kDisturbed until
 //    disturbed_hold_s after the last such sample. Inside the gate, samples
 //    are Huber-weighted (weight min(1, (gate/2)/|r|)), so the tails of a
