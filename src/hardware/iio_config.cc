@@ -18,4 +18,15 @@ IioSourceOptions IioSourceOptionsFromConfig(const IioSensorConfig& iio,
   return options;
 }
 
+std::unique_ptr<SensorSource> MakeIioSensorSource(const SensorConfig& config,
+                                                  bool use_kernel_mount_matrix,
+                                                  std::string* error,
+                                                  std::function<void(const std::string&)> log) {
+  FramesConfig frames;
+  frames.use_kernel_mount_matrix = use_kernel_mount_matrix;
+  IioSourceOptions options = IioSourceOptionsFromConfig(config.iio, frames);
+  options.log = std::move(log);
+  return MakeIioSource(options, error);
+}
+
 }  // namespace compassd

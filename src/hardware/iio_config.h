@@ -17,6 +17,15 @@ namespace compassd {
 IioSourceOptions IioSourceOptionsFromConfig(const IioSensorConfig& iio,
                                             const FramesConfig& frames);
 
+// The daemon's one call for [sensor] source = "iio": MakeIioSource from
+// [sensor.iio] and [frames] use_kernel_mount_matrix (MakeSensorSource gets
+// only SensorConfig, hence the flag), `log` receiving Open()'s choices.
+// nullptr and *error for invalid values. Not opened. A [sensor.data_ready]
+// line, if any, is attached by the caller (AttachDataReadyLine).
+std::unique_ptr<SensorSource> MakeIioSensorSource(
+    const SensorConfig& config, bool use_kernel_mount_matrix, std::string* error,
+    std::function<void(const std::string&)> log = {});
+
 }  // namespace compassd
 
 #endif  // COMPASSD_HARDWARE_IIO_CONFIG_H_

@@ -41,5 +41,19 @@ TEST(IioConfig, EveryKeyMaps) {
   EXPECT_EQ(defaults.Validate(), "");
 }
 
+TEST(IioConfig, DaemonFactory) {
+  SensorConfig config;
+  config.source = SensorSourceKind::kIio;
+  config.iio.magnetometer = "hmc5883l";
+  std::string error;
+  auto source = MakeIioSensorSource(config, true, &error);
+  ASSERT_NE(source, nullptr) << error;
+  EXPECT_EQ(source->identity().source, "iio");
+  EXPECT_EQ(source->event_fd(), -1);  // polled, not opened
+  config.iio.watermark = 0;
+  EXPECT_EQ(MakeIioSensorSource(config, true, &error), nullptr);
+  EXPECT_NE(error.find("[sensor.iio] watermark"), std::string::npos) << error;
+}
+
 }  // namespace
 }  // namespace compassd
