@@ -1,0 +1,41 @@
+#include "daemon/lcm_sink.h"
+
+#include <exception>
+
+#include "daemon/log.h"
+#include "lcm/lcm_publisher.h"
+
+namespace compassd {
+namespace {
+
+class LcmTelemetrySink final : public TelemetrySink {
+ public:
+  explicit LcmTelemetrySink(const LcmConfig& config)
+      : raw_enabled_(config.raw_enabled),
+        publisher_(config, LcmPublisher::DefaultVersion(),
+                   [](const std::string& line) { LogWarning(line); }) {}
+
+  void PublishHeading(const HeadingRecord& record) override {
+    publisher_.Publish(record);
+    if (raw_enabled_ && record.sensor_ok) publisher_.PublishRaw(record.raw);
+  }
+  void PublishCalibration(const CalibrationRecord& record) override { publisher_.Publish(record); }
+  void PublishStatus(const StatusRecord& record) override { publisher_.Publish(record); }
+
+ private:
+  bool raw_enabled_;
+  LcmPublisher publisher_;
+};
+
+}  // namespace
+
+std::unique_ptr<TelemetrySink> MakeLcmSink(const LcmConfig& config, std::string* error) {
+  try {
+    return std::make_unique<LcmTelemetrySink>(config);
+  } catch (const std::exception& e) {
+    *error = e.what();
+    return nullptr;
+  }
+}
+
+}  // namespace compassd
