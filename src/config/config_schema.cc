@@ -541,12 +541,12 @@ std::string Orthonormal(const Eigen::Matrix3d& m) {
 }
 
 // Simulated soft iron: invertible and not too distorting (the simulator's
-// own limit: condition number below 10).
+// own limit: condition number at most 10).
 std::string WellConditioned(const Eigen::Matrix3d& m) {
   const Eigen::Vector3d singular = Eigen::JacobiSVD<Eigen::Matrix3d>(m).singularValues();
   const double condition = singular(2) > 0.0 ? singular(0) / singular(2) : std::numeric_limits<double>::infinity();
-  if (condition < 10.0) return "";
-  return "must be invertible with a condition number below 10 (identity = no soft iron), got " +
+  if (condition <= 10.0) return "";
+  return "must be invertible with a condition number of at most 10 (identity = no soft iron), got " +
          FormatDouble(condition);
 }
 
@@ -590,12 +590,12 @@ const std::vector<KeySpec>& Schema() {
       Matrix3(KEY_AS(sensor.sim.soft_iron, sensor.sim.device.soft_iron), Closed(-10, 10),
               WellConditioned),
       Number(KEY_AS(sensor.sim.mag_noise_uT, sensor.sim.device.mag_noise_uT), Closed(0, 100)),
-      Number(KEY_AS(sensor.sim.mag_quantum_uT, sensor.sim.device.mag_quantum_uT), Closed(0, 100),
+      Number(KEY_AS(sensor.sim.mag_quantum_uT, sensor.sim.device.mag_quantum_uT), Closed(0, 10),
              " (0 = no quantisation)"),
       Number(KEY_AS(sensor.sim.accel_noise_mps2, sensor.sim.device.accel_noise_mps2),
-             Closed(0, 10)),
+             Closed(0, 20)),
       Number(KEY_AS(sensor.sim.accel_quantum_mps2, sensor.sim.device.accel_quantum_mps2),
-             Closed(0, 10), " (0 = no quantisation)"),
+             Closed(0, 1), " (0 = no quantisation)"),
       Bool(KEY_AS(sensor.sim.linear_acceleration, sensor.sim.device.linear_acceleration)),
       Number(KEY_AS(sensor.sim.gravity_mps2, sensor.sim.device.gravity_mps2), OpenClosed(0, 20)),
       Number(KEY_AS(sensor.sim.max_tilt_deg, sensor.sim.handheld.max_tilt_deg), Closed(0, 80)),

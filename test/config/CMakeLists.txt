@@ -9,3 +9,11 @@ compassd_add_test(config_ranges_test
 compassd_add_test(shipped_config_test
   SOURCES shipped_config_test.cc
   LIBS compassd_config compassd_core tomlplusplus::tomlplusplus)
+
+# The [sensor.sim] ranges must agree with the simulator's own Validate()
+# (built only when the sim module is).
+if(TARGET compassd_sim)
+  compassd_add_test(config_sim_agreement_test
+    SOURCES config_sim_agreement_test.cc
+    LIBS compassd_config compassd_sim)
+endif()

@@ -358,7 +358,7 @@ TEST(MountMatrix, RotationsAndFlipsAreAccepted) {
 TEST(SimSoftIron, MustBeWellConditioned) {
   EXPECT_THAT(ErrorOf("[sensor.sim]\nsoft_iron = [[1, 0, 0], [0, 1, 0], [0, 0, 0.05]]\n"),
               StartsWith("t.toml:2: sensor.sim.soft_iron: must be invertible with a condition "
-                         "number below 10 (identity = no soft iron), got 20."));
+                         "number of at most 10 (identity = no soft iron), got 20."));
   EXPECT_EQ(Parse("[sensor.sim]\nsoft_iron = [[1.1, 0.05, 0], [0.05, 0.95, 0], [0, 0, 1]]\n")
                 .sensor.sim.device.soft_iron(0, 0),
             1.1);
