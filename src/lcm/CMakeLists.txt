@@ -143,6 +143,9 @@ target_include_directories(compassd_lcm PUBLIC
 target_link_libraries(compassd_lcm PUBLIC compassd_core compassd_lcmtypes Threads::Threads)
 target_compile_definitions(compassd_lcm PRIVATE
   COMPASSD_VERSION_STRING="${PROJECT_VERSION}")
+# The Python types are what the tests' clients decode with: generate them
+# whenever the library is built (cheap), not only with `ninja all`.
+add_dependencies(compassd_lcm compassd_lcmtypes_python)
 
 # ---- compassctl ---------------------------------------------------------------
 add_executable(compassctl compassctl.cc)

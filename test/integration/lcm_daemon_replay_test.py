@@ -7,10 +7,13 @@ and a Python client (PyPI lcm + the lcm-gen types) checks what it publishes:
 Phase A — pace "fast", the whole recording, then the daemon exits 0:
   * the last calibration_t offset is within OFFSET_TOLERANCE_UT of the true
     offset, state calibrated;
-  * on the final still segment (after calibration converged), heading_t's
-    magnetic heading matches the truth once the constant optical-north
-    difference (the circular mean of the difference) is removed:
-    95 % within HEADING_P95_DEG, none beyond HEADING_MAX_DEG.
+  * every calibrated heading (all orientations of the rotation) equals the
+    heading computed from the same raw sample with the true offset
+    (IDEAL_P95_DEG);
+  * on the final still segment, heading_t's magnetic heading matches the
+    motion-capture truth once the constant optical-north difference is
+    removed: single samples within the data's own noise, 1 s means within
+    HEADING_WINDOW_DEG.
 Phase B — pace "recorded", looping, for the command line and the commands:
   * compassctl status (exit 0, healthy), status --json, watch --json;
   * garbage on the command channel is ignored and counted (status_t), the
@@ -38,8 +41,15 @@ import time
 import compassd_lcm_testing as t
 
 OFFSET_TOLERANCE_UT = 2.0
-HEADING_P95_DEG = 3.0
-HEADING_MAX_DEG = 6.0
+# Daemon vs the true-offset heading, any orientation. The estimate is still
+# settling while the device turns (an offset error of 1 uT on this
+# recording's ~20 uT horizontal field is ~3 deg); a frame/sign convention
+# error would be tens of degrees.
+IDEAL_P95_DEG = 4.0
+IDEAL_MEDIAN_DEG = 2.0
+HEADING_P95_DEG = 7.0      # single samples vs truth (data noise: 5.2 with the true offset)
+HEADING_MAX_DEG = 12.0     # (data noise: 9.7)
+HEADING_WINDOW_DEG = 2.5   # 1 s means vs truth (data: 0.64 with the true offset; seen 1.6)
 URL = t.DEFAULT_URL
 
 
@@ -82,7 +92,7 @@ def phase_a(lcm, types, compassd, recording, workdir):
     truth = read_truth(recording)
     any_row = next(iter(truth.values()))
     true_offset = [float(any_row["truth_offset_%s_uT" % a]) for a in "xyz"]
-    config = write_config(workdir, recording, "fast", False, (20.0, 100.0, 100.0))
+    config = write_config(workdir, recording, "fast", False, (10.0, 50.0, 50.0))
     lc = lcm.LCM(URL)
     collector = t.Collector(lc, types)
     daemon = subprocess.Popen([compassd, "--config", config, "--foreground"])
@@ -115,26 +125,78 @@ def phase_a(lcm, types, compassd, recording, workdir):
             break
         still_start = utime
     diffs = []
+    ideal_diffs = []
     for h in collector.headings:
         row = truth.get(h.utime)
-        if row is None or h.utime < still_start + 1000000:  # skip 1 s of settling
-            continue
-        if not row["truth_heading_deg"] or abs(float(row["truth_y_up"] or 1)) > 0.8:
-            continue
-        if h.quality == types.heading_t.QUALITY_INVALID or \
+        if row is None or h.quality == types.heading_t.QUALITY_INVALID or \
                 h.calibration_state != types.calibration_t.STATE_CALIBRATED:
             continue
-        diffs.append(wrap180(h.magnetic_heading_deg - float(row["truth_heading_deg"])))
-    t.check(len(diffs) >= 100, "phase A: %d valid calibrated headings on the final still segment "
-            "(%.1f s to %.1f s)" % (len(diffs), still_start / 1e6, last_time / 1e6))
-    mean = math.degrees(math.atan2(sum(math.sin(math.radians(d)) for d in diffs),
-                                   sum(math.cos(math.radians(d)) for d in diffs)))
-    residuals = sorted(abs(wrap180(d - mean)) for d in diffs)
+        if not row["truth_y_up"] or abs(float(row["truth_y_up"])) > 0.8:
+            continue
+        ideal = ideal_heading(row)
+        if ideal is not None:
+            ideal_diffs.append(abs(wrap180(h.magnetic_heading_deg - ideal)))
+        if h.utime >= still_start + 1000000 and row["truth_heading_deg"]:  # 1 s settling
+            diffs.append((h.utime, wrap180(h.magnetic_heading_deg -
+                                           float(row["truth_heading_deg"]))))
+
+    # (1) Every orientation of the rotation: the daemon's heading equals the
+    # heading computed here from the same raw sample with the TRUE offset
+    # (frame convention of the brief, implemented independently below), so a
+    # convention error or a wrong offset shows; no constant is removed.
+    ideal_diffs.sort()
+    t.check(len(ideal_diffs) >= 500, "phase A: %d calibrated headings (all orientations) to "
+            "compare with the true-offset heading" % len(ideal_diffs))
+    p95 = ideal_diffs[int(0.95 * (len(ideal_diffs) - 1))]
+    median = ideal_diffs[len(ideal_diffs) // 2]
+    t.check(p95 <= IDEAL_P95_DEG and median <= IDEAL_MEDIAN_DEG,
+            "phase A: |heading - heading with the true offset| p95 %.2f deg (<= %.1f), "
+            "median %.2f deg (<= %.1f)" % (p95, IDEAL_P95_DEG, median, IDEAL_MEDIAN_DEG))
+
+    # (2) Against the motion-capture truth on the final still segment, after
+    # removing the constant optical-north difference. Single samples carry
+    # the sensor's noise (the data itself, with the true offset, gives p95
+    # 5.2 deg, max 9.7 deg here); 1 s means must agree within HEADING_WINDOW_DEG.
+    t.check(len(diffs) >= 100, "phase A: %d valid calibrated headings on the final still "
+            "segment (%.1f s to %.1f s)" % (len(diffs), still_start / 1e6, last_time / 1e6))
+    mean = circular_mean([d for _, d in diffs])
+    residuals = sorted(abs(wrap180(d - mean)) for _, d in diffs)
     p95 = residuals[int(0.95 * (len(residuals) - 1))]
     t.check(p95 <= HEADING_P95_DEG and residuals[-1] <= HEADING_MAX_DEG,
             "phase A: heading vs truth after removing the optical-north difference %.2f deg: "
             "p95 %.2f deg (<= %.1f), max %.2f deg (<= %.1f)"
             % (mean, p95, HEADING_P95_DEG, residuals[-1], HEADING_MAX_DEG))
+    windows = {}
+    for utime, d in diffs:
+        windows.setdefault(utime // 1000000, []).append(d)
+    worst = max(abs(wrap180(circular_mean(v) - mean)) for v in windows.values() if len(v) >= 10)
+    t.check(worst <= HEADING_WINDOW_DEG, "phase A: 1 s mean heading vs truth within %.2f deg "
+            "(<= %.1f)" % (worst, HEADING_WINDOW_DEG))
+
+
+def circular_mean(angles_deg):
+    return math.degrees(math.atan2(sum(math.sin(math.radians(a)) for a in angles_deg),
+                                   sum(math.cos(math.radians(a)) for a in angles_deg)))
+
+
+def ideal_heading(row):
+    """Heading of +Y clockwise from magnetic north from the raw sample minus
+    the TRUE offset: up = a/|a|; north = horizontal part of the field;
+    east = north x up; heading = atan2(Y_h . east, Y_h . north)."""
+    m = [float(row["mag_%s_uT" % a]) - float(row["truth_offset_%s_uT" % a]) for a in "xyz"]
+    a = [float(row["accel_%s_mps2" % k]) for k in "xyz"]
+    norm = math.sqrt(sum(x * x for x in a))
+    if norm < 3.0:
+        return None
+    up = [x / norm for x in a]
+    dot = lambda p, q: sum(x * y for x, y in zip(p, q))
+    north = [m[i] - dot(m, up) * up[i] for i in range(3)]
+    if dot(north, north) < 1.0:
+        return None
+    east = [north[1] * up[2] - north[2] * up[1], north[2] * up[0] - north[0] * up[2],
+            north[0] * up[1] - north[1] * up[0]]
+    y_h = [(1.0 if i == 1 else 0.0) - up[1] * up[i] for i in range(3)]
+    return math.degrees(math.atan2(dot(y_h, east), dot(y_h, north))) % 360.0
 
 
 def compassctl(binary, *args):
