@@ -110,7 +110,8 @@ bool Daemon::Start(std::string* error) {
                          config_.persistence.save_interval_s);
   }
 
-  source_ = MakeSensorSource(config_.sensor, error);
+  source_ = MakeSensorSource(config_.sensor, config_.frames, error,
+                             [](const std::string& line) { LogInfo(line); });
   if (!source_) return false;
   calibrator_ = MakeCalibrator(config_.calibration);
   if (!calibrator_) {
@@ -124,13 +125,16 @@ bool Daemon::Start(std::string* error) {
   identity_ = source_->identity();
   if (!opened) {
     LogWarning("sensor " + DeviceName() + ": " + open_error +
-               "; retrying in the background, heading invalid until it opens");
+               "; retrying in the background, heading invalid until it opens (the saved "
+               "calibration is loaded then)");
     control_.reopen_not_before_us = MonotonicMicros() + config_.sensor.faults.retry_initial_ms * 1000;
     control_.source_state = static_cast<int>(SourceState::kReopenRequested);
+    initial_open_failures_ = 1;
+    state_pending_ = true;
   } else {
     LogInfo("sensor " + DeviceName() + " open");
+    LoadState();
   }
-  LoadState();
 
   outputs_ = std::make_unique<LoopOutputs>();
   loop_ = std::make_unique<RealtimeLoop>(LoopSettingsFromConfig(config_), source_.get(),
@@ -431,7 +435,7 @@ void Daemon::MaintenanceMain() {
   pthread_setname_np(pthread_self(), "compassd-maint");
   CalibrationSnapshot latest;
   bool have_latest = false;
-  int open_failures = 0;
+  int open_failures = initial_open_failures_.exchange(0);
   const timespec tick{0, 20'000'000};
   while (!maintenance_stop_.load(std::memory_order_acquire)) {
     CalibrationSnapshot snapshot;
@@ -439,7 +443,7 @@ void Daemon::MaintenanceMain() {
       latest = snapshot;
       have_latest = true;
     }
-    if (have_latest) {
+    if (have_latest && !state_pending_.load()) {
       bool save = force_save_.exchange(false);
       const char* why = save ? "requested" : "changed";
       if (!save) {
@@ -453,7 +457,7 @@ void Daemon::MaintenanceMain() {
     }
     if (control_.source_state.load(std::memory_order_acquire) ==
             static_cast<int>(SourceState::kReopenRequested) &&
-        MonotonicMicros() >= control_.reopen_not_before_us.load()) {
+        !opened_pending_.load() && MonotonicMicros() >= control_.reopen_not_before_us.load()) {
       std::lock_guard<std::mutex> lock(source_mutex_);
       source_->Close();
       std::string error;
@@ -463,8 +467,12 @@ void Daemon::MaintenanceMain() {
                          open_failures));
         }
         open_failures = 0;
-        control_.source_state.store(static_cast<int>(SourceState::kOk),
-                                    std::memory_order_release);
+        if (state_pending_.load()) {
+          opened_pending_ = true;  // the control thread loads the state, then resumes
+        } else {
+          control_.source_state.store(static_cast<int>(SourceState::kOk),
+                                      std::memory_order_release);
+        }
       } else {
         if (open_failures == 0) LogWarning("sensor " + DeviceName() + ": " + error);
         ++open_failures;
@@ -540,6 +548,7 @@ void Daemon::ControlLoop(int signal_fd) {
       if (terminate) return;
     }
     if (control_.end_of_stream.load(std::memory_order_acquire)) return;
+    if (opened_pending_.exchange(false)) OnFirstOpen();
     const int mode = mode_request_.exchange(-1);
     if (mode >= 0) SwitchMode(static_cast<CalibratorMode>(mode));
     if (!ready_sent && control_.samples.load(std::memory_order_acquire) > 0) {
@@ -562,6 +571,18 @@ void Daemon::ControlLoop(int signal_fd) {
       }
     }
   }
+}
+
+void Daemon::OnFirstOpen() {
+  StopLoop();
+  StopPublisher();
+  identity_ = source_->identity();
+  LogInfo("sensor " + DeviceName() + " open");
+  LoadState();
+  state_pending_ = false;
+  control_.source_state.store(static_cast<int>(SourceState::kOk), std::memory_order_release);
+  StartPublisher();
+  StartLoop();
 }
 
 void Daemon::SwitchMode(CalibratorMode mode) {
@@ -600,14 +621,16 @@ void Daemon::Reload() {
     return;
   }
   for (const auto& line : changed) LogInfo("reload: " + line);
-  const bool sensor_changed = AnyKeyWithPrefix(changed, "sensor.");
+  const bool sensor_changed = AnyKeyWithPrefix(changed, "sensor.") ||
+                              AnyKeyWithPrefix(changed, "frames.use_kernel_mount_matrix");
   const bool calibration_changed = AnyKeyWithPrefix(changed, "calibration.");
   const bool lcm_changed = AnyKeyWithPrefix(changed, "lcm.");
   const bool restart_publisher = lcm_changed || sensor_changed || AnyKeyWithPrefix(changed, "log.");
 
   std::unique_ptr<SensorSource> new_source;
   if (sensor_changed) {
-    new_source = MakeSensorSource(fresh.sensor, &error);
+    new_source = MakeSensorSource(fresh.sensor, fresh.frames, &error,
+                                  [](const std::string& line) { LogInfo(line); });
     if (!new_source) {
       LogError("reload: " + error + "; keeping the running configuration");
       notifier_.Notify("READY=1");
@@ -645,9 +668,10 @@ void Daemon::Reload() {
     source_ = std::move(new_source);
     std::string open_error;
     const bool opened = source_->Open(&open_error);
-    identity_changed = !(source_->identity() == identity_);
+    identity_changed = !opened || !(source_->identity() == identity_);
     if (identity_changed) SaveNow(before, "sensor changed");
     identity_ = source_->identity();
+    if (!opened) state_pending_ = true;
     if (opened) {
       control_.source_state = static_cast<int>(SourceState::kOk);
       LogInfo("reload: sensor " + DeviceName() + " open");
@@ -661,7 +685,7 @@ void Daemon::Reload() {
   if (calibration_changed || identity_changed) {
     calibrator_ = MakeCalibrator(config_.calibration);
     if (identity_changed) {
-      LoadState();
+      if (!state_pending_) LoadState();
     } else {
       std::string restore_error;
       if (calibrator_->Restore(before, &restore_error)) {
@@ -695,7 +719,7 @@ void Daemon::Shutdown() {
     std::lock_guard<std::mutex> lock(policy_mutex_);
     differs = policy_.Differs(final_snapshot);
   }
-  if (differs) {
+  if (differs && !state_pending_) {
     SaveNow(final_snapshot, "shutdown");
     LogInfo(Format("saved calibration to %s: state %s, offset (%.3f, %.3f, %.3f) uT",
                    state_path_.c_str(), StateName(final_snapshot.state).c_str(),

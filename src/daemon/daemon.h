@@ -104,6 +104,13 @@ class Daemon {
   std::mutex policy_mutex_;  // maintenance thread vs. control thread
   SavePolicy policy_{0.5, 60.0};
   bool restored_ = false;
+  // The source failed to open at start (or after a reload): its identity
+  // may be incomplete, so the saved calibration is loaded only once it opens
+  // (by the control thread, with the loop paused).
+  std::atomic<bool> state_pending_{false};
+  std::atomic<bool> opened_pending_{false};
+  std::atomic<int> initial_open_failures_{0};
+  void OnFirstOpen();
 };
 
 }  // namespace compassd

@@ -10,3 +10,12 @@ target_include_directories(compassd_sources PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src>)
 target_link_libraries(compassd_sources PUBLIC compassd_core compassd_config compassd_sim
                       compassd_io Eigen3::Eigen)
+# The hardware sources (iio, i2c) when that module is built. It is added
+# after this one (module order), so test for it by name, not by target.
+if("hardware" IN_LIST COMPASSD_MODULES AND
+   EXISTS ${PROJECT_SOURCE_DIR}/src/hardware/CMakeLists.txt AND
+   EXISTS ${PROJECT_SOURCE_DIR}/src/hardware/hardware_config.h AND
+   EXISTS ${PROJECT_SOURCE_DIR}/src/hardware/iio_config.h)
+  target_link_libraries(compassd_sources PUBLIC compassd_hardware)
+  target_compile_definitions(compassd_sources PRIVATE COMPASSD_HAVE_HARDWARE=1)
+endif()

@@ -4,6 +4,7 @@ state file at start-up. Starts the real binary."""
 
 import os
 import re
+import shutil
 import signal
 import time
 import unittest
@@ -67,13 +68,32 @@ class CommandLineTest(unittest.TestCase):
             self.assertIn(bad + ":2:", log)
             self.assertIn("--check-config", log, "says how to check it")
 
-    def test_missing_replay_file_is_a_clear_start_error(self):
+    def test_sensor_missing_at_start_is_retried_then_calibration_restored(self):
         with t.tempdir() as d:
+            recording = os.path.join(d, "rec.csv")
+            shutil.copy(RECORDING, recording)
             cfg = t.write_config(d, '[sensor]\nsource = "replay"\n[sensor.replay]\n'
-                                    'file = "%s/none.csv"\n' % d)
+                                    'file = "%s"\npace = "fast"\n' % recording)
+            self.assertEqual(t.Daemon(cfg).wait(60), 0)  # calibrate, save
+            os.rename(recording, recording + ".away")
+            cfg = t.write_config(d, '[sensor]\nsource = "replay"\n[sensor.replay]\n'
+                                    'file = "%s"\npace = "recorded"\n'
+                                    '[sensor.faults]\nretry_initial_ms = 50\n'
+                                    'retry_max_ms = 200\n' % recording, name="recorded.toml")
             daemon = t.Daemon(cfg)
-            # The source keeps being retried in the background; the log names it.
-            daemon.wait_for(r"none\.csv", timeout=10)
+            # The device is missing: a warning naming it, retried in the background,
+            # and the saved calibration neither applied nor moved aside yet.
+            line = daemon.wait_for(r"rec\.csv.*retrying in the background", timeout=10)
+            time.sleep(0.5)
+            self.assertIsNone(daemon.proc.poll())
+            self.assertNotIn("ignoring saved calibration", daemon.log())
+            self.assertTrue(os.path.exists(os.path.join(d, "calibration.state")))
+            # It appears: opened, the calibration restored, headings calibrated.
+            os.rename(recording + ".away", recording)
+            daemon.wait_for(r"sensor replay .*rec\.csv.* open", timeout=10)
+            daemon.wait_for(r"restored calibration from")
+            line = daemon.wait_for(r"first heading")
+            self.assertIn("calibration calibrated", line)
             self.assertEqual(daemon.stop(), 0)
 
 
