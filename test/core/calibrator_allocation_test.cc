@@ -16,6 +16,13 @@ namespace {
 std::atomic<long> g_allocations{0};
 }  // namespace
 
+// The replacement operator new/delete below are a matched malloc/free pair;
+// GCC (notably with -fsanitize) cannot see that through the inlined gtest
+// factories and warns.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+#endif
+
 void* operator new(std::size_t size) {
   g_allocations.fetch_add(1, std::memory_order_relaxed);
   if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
