@@ -13,7 +13,12 @@ i2cdump() { /usr/sbin/i2cdump "$@"; }
 i2ctransfer() { /usr/sbin/i2ctransfer "$@"; }
 
 note() { echo "scenario: $*"; }
-fail() { echo "scenario: FAIL: $*"; exit 1; }
+fail() {
+  if [ -s /tmp/compassd.log ]; then
+    echo "scenario: compassd log (last 30 lines):"; tail -n 30 /tmp/compassd.log | sed 's/^/  compassd| /'
+  fi
+  echo "scenario: FAIL: $*"; exit 1
+}
 
 # uptime in milliseconds (for timing notes)
 now_ms() { awk '{ printf "%d\n", $1 * 1000 }' /proc/uptime; }
@@ -186,9 +191,11 @@ hrtimer_trigger() {
 # be valid ("good") and within LIMIT (default 3°) of the truth. The default
 # on_hold of motion_play.
 HOLD_LIMIT_DEG=3.0
+# Judged on the newest heading published while the hold's last steps were
+# being written (no pause first: the registers are static once the phase
+# ends, and a static reading soon counts as a stuck sensor).
 check_hold() {
   compassd_alive
-  sleep 0.3
   _m=$(last_msg heading)
   _got=$(echo "$_m" | json_get magnetic_heading_deg)
   _q=$(echo "$_m" | json_get quality)

@@ -53,10 +53,9 @@ wait_until 20 grep -q '"type":"heading"' /tmp/watch.jsonl ||
   { cat /tmp/compassd.log /tmp/watch.err; fail "no heading message from compassd"; }
 s0=$(last_msg status | json_get samples)
 t0=$(now_ms)
-on_hold() { :; }   # judged below, after the sample count
 motion_play /scenario/prepared.txt 0x0d 0x00 0x68 0x3b 50 "$GPIOSIM_SYSFS/sim_gpio3/pull"
 elapsed=$(( $(now_ms) - t0 ))
-sleep 1
+sleep 0.6
 s1=$(last_msg status | json_get samples)
 [ -n "$s0" ] && [ -n "$s1" ] || fail "no status messages with a sample count"
 got=$((s1 - s0))
@@ -65,7 +64,5 @@ note "$pulses pulses in $elapsed ms; compassd took $got samples (its 50 Hz timer
 # Each pulse wakes the loop once; allow for the status messages' granularity.
 [ "$got" -ge $((pulses * 8 / 10)) ] && [ "$got" -le $((pulses * 12 / 10 + 5)) ] ||
   fail "compassd took $got samples for $pulses data-ready edges (expected one per edge)"
-last_h=$(grep '^hold:level' /scenario/prepared.txt | tail -n 1 | cut -d' ' -f2)
-check_hold level "$last_h"
 check_calibration 25 -40 15 2.0
 compassd_stop
