@@ -4,7 +4,8 @@
 //
 // Every member below is named exactly like its key in the file, and a
 // struct's position in DaemonConfig is its table: `c.sensor.iio.mode` is the
-// key `mode` of the table `[sensor.iio]`. The default member initialisers ARE
+// key `mode` of the table `[sensor.iio]` (one exception: the flat
+// [sensor.sim] table spreads over SimSensorConfig's two structs). The default member initialisers ARE
 // the defaults of the file — the loader starts from a default-constructed
 // DaemonConfig and overwrites only the keys that are present, and a test
 // checks that the shipped file parses to exactly DaemonConfig{} and names
@@ -12,9 +13,11 @@
 // (include/compassd/), so their tuned defaults live in one place only.
 //
 // Units are part of every name that has one (_uT, _hz, _s, _ms, _deg,
-// _mps2). Ranges are stated beside each member; the loader
-// (config/config_loader.h) enforces them and names the file and line of any
-// violation. Structs here are plain data: no validation, no I/O.
+// _mps2). Ranges are stated beside each member (for the reused structs, in
+// their headers and in config/compassd.toml); the loader
+// (config/config_loader.h, keys in config_schema.cc) enforces them and names
+// the file and line of any violation. Structs here are plain data: no
+// validation, no I/O.
 //
 // Conventions shared with the rest of compassd:
 //   * Frames: device X right, Y forward (top edge), Z out of the face
