@@ -66,10 +66,27 @@ ReplayReader::ReplayReader(std::FILE* file, std::string name)
 bool ReplayReader::ReadLine() {
   line_.clear();
   if (stream_ != nullptr) {
-    if (!std::getline(*stream_, line_)) {
-      if (stream_->bad()) read_failed_ = true;
+    // Bounded getline: an over-long line is consumed to its end but only
+    // its first kMaxLineLength + 1 characters are kept (SplitLine reports it).
+    std::streambuf* buffer = stream_->rdbuf();
+    if (buffer == nullptr || !stream_->good()) return false;
+    bool got_any = false;
+    try {
+      while (true) {
+        const int c = buffer->sbumpc();
+        if (c == std::char_traits<char>::eof()) {
+          stream_->setstate(std::ios::eofbit);
+          break;
+        }
+        got_any = true;
+        if (c == '\n') break;
+        if (line_.size() <= kMaxLineLength) line_.push_back(static_cast<char>(c));
+      }
+    } catch (...) {
+      read_failed_ = true;
       return false;
     }
+    if (!got_any) return false;
   } else {
     if (file_ == nullptr) return false;
     bool got_any = false;

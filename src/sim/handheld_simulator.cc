@@ -7,22 +7,16 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "sim/option_checks.h"
+
 namespace compassd {
 namespace {
+
+using sim_internal::InRange;
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr uint64_t kNoiseSeedSalt = 0x6e6f697365ULL;  // "noise"
 constexpr double kMagnetDurationS = 2.0;
-
-bool InRange(std::string_view key, double value, double lo, double hi, std::string* error) {
-  const bool ok = std::isfinite(value) && value >= lo && value <= hi;
-  if (!ok && error != nullptr) {
-    std::ostringstream message;
-    message << key << ": must be in [" << lo << ", " << hi << "], got " << value;
-    *error = message.str();
-  }
-  return ok;
-}
 
 Eigen::Vector3d RandomUnitVector(SimRandom* rng) noexcept {
   Eigen::Vector3d v;

@@ -9,6 +9,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "sim/option_checks.h"
+
 #include "sim/handheld_simulator.h"
 #include "sim/sensor_model.h"
 #include "sim/sim_random.h"
@@ -16,6 +18,8 @@
 
 namespace compassd {
 namespace {
+
+using sim_internal::InRange;
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr uint64_t kNoiseSeedSalt = 0x6e6f697365ULL;  // "noise", as the handheld stream
@@ -45,16 +49,6 @@ constexpr std::array<SimScenarioInfo, 8> kScenarios = {{
      "handled like a phone: turns, rests, tilts, wobbles, an occasional passing magnet", "minutes",
      1, 60},
 }};
-
-bool InRange(std::string_view key, double value, double lo, double hi, std::string* error) {
-  const bool ok = std::isfinite(value) && value >= lo && value <= hi;
-  if (!ok && error != nullptr) {
-    std::ostringstream message;
-    message << key << ": must be in [" << lo << ", " << hi << "], got " << value;
-    *error = message.str();
-  }
-  return ok;
-}
 
 struct MagnetPass {
   double start_s = 0.0;

@@ -6,7 +6,10 @@
 // at the sample rate; SimDeviceOptions turns it into sensor readings (see
 // sim/sim_types.h for frames and physics). Every scenario starts with the
 // device resting face up, top edge towards magnetic north rotated by a
-// seed-dependent heading, for 1 s (so a calibrator sees a still start).
+// seed-dependent heading, for 1 s (so a calibrator sees a still start);
+// motion amplitudes vary by ±10 % with the seed. Hand motions ramp in and
+// out smoothly (angles over 0.15·T, translation over T/2), so the
+// accelerometer sees hand-like linear acceleration (a few m/s²) and no jumps.
 //
 // Scenarios (name: what happens; meaning of `repetitions`, default, max):
 //
@@ -18,15 +21,18 @@
 //                   reads the bare offset (the paper's reference).
 //                   repetitions = number of figures, 1, max 5.
 //   paper_b         The paper's motion B: the device swung back and forth
-//                   about a diagonal axis (±80°, one swing = out and back in
-//                   T), then the coil as in paper_a.
+//                   about the diagonal of its face (±80°, one swing = out
+//                   and back in T, with a ±25° wobble about Z at 2/T and a
+//                   ±0.3 m diagonal hand arc), then the coil as in paper_a.
 //                   repetitions = number of swings, 1, max 5.
 //   flat_turns      Face up on a table, slow 360° turns alternately
 //                   clockwise and anticlockwise, turn_period_s each, 1 s rest
 //                   between. repetitions = number of turns, 2, max 20.
-//   tilted_turn     A slow 360° turn about the vertical while held tilted
-//                   (pitch tilt_pitch_deg, roll tilt_roll_deg), after a 2 s
-//                   tilt-up. repetitions = number of turns, 1, max 20.
+//   tilted_turn     Tilt up (2 s) to pitch tilt_pitch_deg / roll tilt_roll_deg
+//                   (eq. 3 angles of compassd/heading_solver.h), rest 1 s,
+//                   slow 360° turns about the vertical (turn_period_s each),
+//                   rest 1 s, tilt down (2 s), rest 1 s.
+//                   repetitions = number of turns, 1, max 20.
 //   rest            Lying still face up for rest_duration_s.
 //                   repetitions = number of rest_duration_s blocks, 1, max 60.
 //   offset_step     repetitions × paper_a figures, then the hard-iron offset

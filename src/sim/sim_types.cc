@@ -6,35 +6,27 @@
 
 #include <Eigen/SVD>
 
+#include "sim/option_checks.h"
+
 namespace compassd {
 namespace {
 
-bool InRange(std::string_view key, double value, double lo, double hi, bool lo_open,
-             std::string* error) {
-  const bool ok = std::isfinite(value) && (lo_open ? value > lo : value >= lo) && value <= hi;
-  if (!ok && error != nullptr) {
-    std::ostringstream message;
-    message << key << ": must be in " << (lo_open ? "(" : "[") << lo << ", " << hi << "], got "
-            << value;
-    *error = message.str();
-  }
-  return ok;
-}
+using sim_internal::InRange;
 
 }  // namespace
 
 bool SimDeviceOptions::Validate(std::string* error) const {
-  if (!InRange("rate_hz", rate_hz, 0.0, 10000.0, true, error) ||
-      !InRange("earth_field_uT", earth_field_uT, 1.0, 200.0, false, error) ||
-      !InRange("dip_deg", dip_deg, -90.0, 90.0, false, error) ||
-      !InRange("hard_iron_offset_uT.x", hard_iron_offset_uT.x(), -2000.0, 2000.0, false, error) ||
-      !InRange("hard_iron_offset_uT.y", hard_iron_offset_uT.y(), -2000.0, 2000.0, false, error) ||
-      !InRange("hard_iron_offset_uT.z", hard_iron_offset_uT.z(), -2000.0, 2000.0, false, error) ||
-      !InRange("mag_noise_uT", mag_noise_uT, 0.0, 100.0, false, error) ||
-      !InRange("mag_quantum_uT", mag_quantum_uT, 0.0, 10.0, false, error) ||
-      !InRange("accel_noise_mps2", accel_noise_mps2, 0.0, 20.0, false, error) ||
-      !InRange("accel_quantum_mps2", accel_quantum_mps2, 0.0, 1.0, false, error) ||
-      !InRange("gravity_mps2", gravity_mps2, 0.0, 20.0, true, error)) {
+  if (!InRange("rate_hz", rate_hz, 0.0, 10000.0, error, true) ||
+      !InRange("earth_field_uT", earth_field_uT, 1.0, 200.0, error) ||
+      !InRange("dip_deg", dip_deg, -90.0, 90.0, error) ||
+      !InRange("hard_iron_offset_uT.x", hard_iron_offset_uT.x(), -2000.0, 2000.0, error) ||
+      !InRange("hard_iron_offset_uT.y", hard_iron_offset_uT.y(), -2000.0, 2000.0, error) ||
+      !InRange("hard_iron_offset_uT.z", hard_iron_offset_uT.z(), -2000.0, 2000.0, error) ||
+      !InRange("mag_noise_uT", mag_noise_uT, 0.0, 100.0, error) ||
+      !InRange("mag_quantum_uT", mag_quantum_uT, 0.0, 10.0, error) ||
+      !InRange("accel_noise_mps2", accel_noise_mps2, 0.0, 20.0, error) ||
+      !InRange("accel_quantum_mps2", accel_quantum_mps2, 0.0, 1.0, error) ||
+      !InRange("gravity_mps2", gravity_mps2, 0.0, 20.0, error, true)) {
     return false;
   }
   if (!soft_iron.allFinite()) {

@@ -204,6 +204,23 @@ TEST(ReplayReaderTest, RejectsQuotesAndNul) {
   EXPECT_EQ(error.rfind("t.csv:2:6: NUL byte", 0), 0u) << error;
 }
 
+TEST(ReplayReaderTest, RejectsOverLongLineAndContinues) {
+  const std::string long_line = "0," + std::string(ReplayReader::kMaxLineLength + 100, '1');
+  std::istringstream in(std::string(kHeader) + "\n" + long_line + "\n0,1,2,3,4,5,6\n");
+  ReplayReader reader(in, "s.csv");
+  std::string error;
+  ASSERT_TRUE(reader.Open(&error));
+  ReplayRow row;
+  EXPECT_EQ(reader.Next(&row, &error), ReplayReader::Status::kBadRow);
+  EXPECT_EQ(error.rfind("s.csv:2:" + std::to_string(ReplayReader::kMaxLineLength + 1) +
+                            ": line longer than",
+                        0),
+            0u)
+      << error.substr(0, 100);
+  ASSERT_EQ(reader.Next(&row, &error), ReplayReader::Status::kRow) << error;
+  EXPECT_EQ(row.line_number, 3);
+}
+
 TEST(ReplayReaderTest, BadRowDoesNotEndTheStream) {
   std::istringstream in(std::string(kHeader) +
                         "\n0,1,2,3,4,5,6\nx,1,2,3,4,5,6\n0,1,2,3,4,5,6\n1,1,2,3,4,5,6\n");

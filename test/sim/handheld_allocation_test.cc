@@ -1,6 +1,7 @@
 // HandheldSimulator::Next() runs in the daemon's realtime loop: it must not
 // allocate. This binary counts every global operator new.
 #include <atomic>
+#include <cmath>
 #include <cstdlib>
 #include <new>
 
@@ -11,6 +12,12 @@
 namespace {
 std::atomic<long> g_allocations{0};
 }  // namespace
+
+// The replacements below are a matched malloc/free pair; GCC (with
+// -fsanitize) cannot see that through gtest's inlined factories and warns.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+#endif
 
 void* operator new(std::size_t size) {
   g_allocations.fetch_add(1, std::memory_order_relaxed);
