@@ -107,6 +107,6 @@ else()
     # in_magn_scale 100x smaller than the datasheet's gauss per count
     # (0.000009174 at 1090 LSB/G), compassd trusts it and sees a 0.5 uT field.
     compassd_add_vm_test(iio_polled_hmc5883l BINARIES compassd compassctl vm_i2c_player
-      DISABLED_REASON "the kernel hmc5843 driver's in_magn_scale is 100x too small; compassd needs a per-driver correction (hardware/iio)")
+      DISABLED_REASON "the kernel hmc5843 driver's in_magn_scale is 100x too small, compassd needs a per-driver correction (hardware/iio)")
   endif()
 endif()

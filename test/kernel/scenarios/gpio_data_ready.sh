@@ -51,6 +51,7 @@ pulse() { gpiosim_pull 3 up; gpiosim_pull 3 down; }
 pulse
 wait_until 20 grep -q '"type":"heading"' /tmp/watch.jsonl ||
   { cat /tmp/compassd.log /tmp/watch.err; fail "no heading message from compassd"; }
+wait_until 10 grep -q '"type":"status"' /tmp/watch.jsonl || fail "no status message from compassd"
 s0=$(last_msg status | json_get samples)
 t0=$(now_ms)
 motion_play /scenario/prepared.txt 0x0d 0x00 0x68 0x3b 50 "$GPIOSIM_SYSFS/sim_gpio3/pull"
