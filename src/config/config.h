@@ -105,11 +105,11 @@ struct I2cSensorConfig {
   // One of kI2cMagnetometerChips (below).
   std::string magnetometer_chip = "qmc5883l";
   // 7-bit address, 0x03–0x77; 0 = the chip's usual address (e.g. 0x0d
-  // qmc5883l, 0x1e hmc5883l/lis3mdl, 0x30 mmc5983ma).
+  // qmc5883l, 0x1e hmc5883l/lis3mdl).
   int magnetometer_address = 0;
   // One of kI2cAccelerometerChips (below).
   std::string accelerometer_chip = "lis3dh";
-  int accelerometer_address = 0;          // as magnetometer_address (0x18 lis3dh, 0x53 adxl345, 0x68 mpu6050, 0x15 mxc4005)
+  int accelerometer_address = 0;          // as magnetometer_address (0x18 lis3dh, 0x53 adxl345, 0x68 mpu6050)
   // Chip-specific settings; 0 = the driver's default. Checked loosely here
   // (sign and plausibility), exactly by the driver, which names the values
   // the chip supports.
@@ -118,11 +118,12 @@ struct I2cSensorConfig {
   double data_rate_hz = 0.0;              // output data rate of both chips, Hz, [0, 10000]
 };
 
-// Chips the i2c driver knows (keep in sync with src/hardware).
+// Chips the i2c driver knows (src/hardware/chips/; a hardware test checks
+// that the two lists agree).
 inline constexpr std::string_view kI2cMagnetometerChips[] = {
-    "qmc5883l", "hmc5883l", "lis3mdl", "mmc5983ma"};
+    "qmc5883l", "hmc5883l", "lis3mdl"};
 inline constexpr std::string_view kI2cAccelerometerChips[] = {
-    "lis3dh", "adxl345", "mpu6050", "mxc4005"};
+    "lis3dh", "adxl345", "mpu6050"};
 
 // [sensor.data_ready] edge.
 enum class GpioEdge : uint8_t {

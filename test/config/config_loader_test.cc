@@ -312,13 +312,13 @@ TEST(Enum, EveryValueIsAccepted) {
 TEST(Enum, ChipsAreValidated) {
   EXPECT_EQ(ErrorOf("[sensor.i2c]\nmagnetometer_chip = \"ak8963\"\n"),
             "t.toml:2: sensor.i2c.magnetometer_chip: must be one of \"qmc5883l\", \"hmc5883l\", "
-            "\"lis3mdl\", \"mmc5983ma\", got \"ak8963\"");
+            "\"lis3mdl\", got \"ak8963\"");
   EXPECT_EQ(ErrorOf("[sensor.i2c]\nmagnetometer_chip = \"QMC5883\"\n"),
             "t.toml:2: sensor.i2c.magnetometer_chip: must be one of \"qmc5883l\", \"hmc5883l\", "
-            "\"lis3mdl\", \"mmc5983ma\", got \"QMC5883\"; did you mean \"qmc5883l\"?");
+            "\"lis3mdl\", got \"QMC5883\"; did you mean \"qmc5883l\"?");
   EXPECT_EQ(ErrorOf("[sensor.i2c]\naccelerometer_chip = \"\"\n"),
             "t.toml:2: sensor.i2c.accelerometer_chip: must be one of \"lis3dh\", \"adxl345\", "
-            "\"mpu6050\", \"mxc4005\", got \"\"");
+            "\"mpu6050\", got \"\"");
 }
 
 // ---- matrices --------------------------------------------------------------
