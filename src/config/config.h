@@ -97,6 +97,10 @@ struct IioSensorConfig {
   int watermark = 1;                   // samples per wake-up, [1, buffer_length] (buffered mode)
   std::string sysfs_root = "/sys/bus/iio/devices";  // overridable for tests; absolute path
   std::string dev_root = "/dev";                    // where iio:deviceN nodes live; absolute path
+  // Gauss per count for all three magnetometer axes, replacing the driver's
+  // in_magn_scale (and compassd's known-driver corrections, see
+  // hardware/iio_source.h); 0 = use the driver's; [0, 1].
+  double magnetometer_scale_override = 0.0;
 };
 
 // [sensor.i2c]: chips driven directly through the i2c-dev interface.

@@ -619,6 +619,8 @@ const std::vector<KeySpec>& Schema() {
       Integer(KEY(sensor.iio.watermark), 1, 65536),
       String(KEY(sensor.iio.sysfs_root), AbsolutePath),
       String(KEY(sensor.iio.dev_root), AbsolutePath),
+      Number(KEY(sensor.iio.magnetometer_scale_override), Closed(0, 1),
+             " (gauss per count; 0 = the driver's in_magn_scale)"),
       // [sensor.i2c]
       String(KEY(sensor.i2c.bus), AbsolutePath),
       Choice(KEY(sensor.i2c.magnetometer_chip), Names(kI2cMagnetometerChips)),

@@ -14,6 +14,7 @@ IioSourceOptions IioSourceOptionsFromConfig(const IioSensorConfig& iio,
   options.watermark = iio.watermark;
   options.sysfs_root = iio.sysfs_root;
   options.dev_root = iio.dev_root;
+  options.magnetometer_scale_override_G = iio.magnetometer_scale_override;
   options.use_kernel_mount_matrix = frames.use_kernel_mount_matrix;
   return options;
 }

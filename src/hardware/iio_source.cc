@@ -6,8 +6,10 @@
 #include <cerrno>
 #include <climits>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <ctime>
+#include <string_view>
 
 #include "hardware/iio_mount_matrix.h"
 
@@ -40,6 +42,47 @@ std::string StableDevicePath(const std::string& dir) {
   return slash == std::string::npos || slash == 0 ? resolved : resolved.substr(0, slash);
 }
 
+// Kernel drivers whose in_magn_scale is known not to be in the ABI's unit
+// (Gauss per count), keyed by the device's `name` attribute; see the header.
+struct IioMagnScaleQuirk {
+  std::string_view chip;
+  double factor;              // ABI value = kernel value × factor
+  std::string_view what;      // for the open report
+};
+
+// drivers/iio/magnetometer/hmc5843_core.c (Linux 6.1 source; the same
+// tables are in Debian's 6.12 module): regval_to_nanoscale[] = 10^7/gain,
+// returned as IIO_VAL_INT_PLUS_NANO, i.e. 0.01/gain, where the data sheet
+// gives 1/gain G per count (gain in LSB/G): the kernel's number is 1/100 of
+// the ABI's Gauss per count (equivalently, it is in units of 100 G).
+constexpr std::string_view kHmc5843Family =
+    "kernel in_magn_scale is 1/100 of Gauss per count (hmc5843_core.c: 10^7/gain nano, "
+    "data sheet 1/gain G)";
+constexpr IioMagnScaleQuirk kIioMagnScaleQuirks[] = {
+    {"hmc5843", 100.0, kHmc5843Family},
+    {"hmc5883", 100.0, kHmc5843Family},
+    {"hmc5883l", 100.0, kHmc5843Family},
+    {"hmc5983", 100.0, kHmc5843Family},
+};
+
+const IioMagnScaleQuirk* FindIioMagnScaleQuirk(std::string_view chip) {
+  for (const IioMagnScaleQuirk& quirk : kIioMagnScaleQuirks) {
+    if (quirk.chip == chip) return &quirk;
+  }
+  return nullptr;
+}
+
+// A scale in Gauss per count as the kernel prints it (fixed point, 10
+// decimals, trailing zeros dropped): "0.000009174", not "9.174e-06".
+std::string FormatGaussPerCount(double value) {
+  char buffer[64];
+  std::snprintf(buffer, sizeof(buffer), "%.10f", value);
+  std::string text(buffer);
+  while (text.size() > 1 && text.back() == '0') text.pop_back();
+  if (text.back() == '.') text.pop_back();
+  return text;
+}
+
 std::string Describe(const IioDeviceInfo& device) {
   return device.dir_name + " '" + device.name + "'" +
          (device.label.empty() ? std::string() : " (label '" + device.label + "')");
@@ -60,6 +103,10 @@ std::string IioSourceOptions::Validate() const {
   }
   if (!(buffer_timeout_s >= 0.0) || !std::isfinite(buffer_timeout_s)) {
     return "[sensor.iio] buffer_timeout_s must be >= 0";
+  }
+  if (!(magnetometer_scale_override_G >= 0.0 && magnetometer_scale_override_G <= 1.0)) {
+    return "[sensor.iio] magnetometer_scale_override must be in [0, 1] gauss per count (0 = the "
+           "driver's in_magn_scale)";
   }
   if (sysfs_root.empty() || dev_root.empty() || configfs_root.empty()) {
     return "[sensor.iio] sysfs_root, dev_root and configfs_root must not be empty";
@@ -176,6 +223,22 @@ bool IioSource::OpenLocked(std::string* error) {
   }
   notes_.push_back("magnetometer " + mag_device.dir + " '" + mag_device.name + "', scale from " +
                    mag_.scale_source);
+  if (options_.magnetometer_scale_override_G > 0) {
+    for (IioAxis& axis : mag_.axes) {
+      axis.scale_si = options_.magnetometer_scale_override_G * kIioMagnGaussToMicrotesla;
+    }
+    notes_.push_back("magnetometer scale " +
+                     FormatGaussPerCount(options_.magnetometer_scale_override_G) +
+                     " G per count from [sensor.iio] magnetometer_scale_override (driver's " +
+                     mag_.scale_source + " ignored)");
+  } else if (const IioMagnScaleQuirk* quirk = FindIioMagnScaleQuirk(mag_device.name)) {
+    const double kernel_scale_G = mag_.axes[0].scale_si / kIioMagnGaussToMicrotesla;
+    for (IioAxis& axis : mag_.axes) axis.scale_si *= quirk->factor;
+    notes_.push_back(std::string(quirk->chip) + ": " + std::string(quirk->what) + " (" +
+                     FormatGaussPerCount(kernel_scale_G) + "); corrected ×" +
+                     FormatIioNumber(quirk->factor) + " to " +
+                     FormatGaussPerCount(kernel_scale_G * quirk->factor) + " G per count");
+  }
   notes_.push_back("accelerometer " + accel_device.dir + " '" + accel_device.name +
                    "', scale from " + accel_.scale_source);
 

@@ -10,7 +10,8 @@
 // Close()/Open() recovery finds it again.
 //
 // Values: per axis  v_sensor = (raw + offset) × scale  (IioVectorChannel),
-// magnetometer Gauss → µT (×100), accelerometer m/s² as is; then
+// magnetometer Gauss → µT (×100; scale after the kernel quirks below),
+// accelerometer m/s² as is; then
 //   mag_device_uT     = M_kernel_mag   · v_sensor_mag
 //   accel_device_mps2 = M_kernel_accel · v_sensor_accel
 // where M_kernel_* is the device's mount matrix (iio_mount_matrix.h: the
@@ -19,6 +20,26 @@
 // config (M_config) are applied by the daemon on top, for every source
 // (v_device = M_config · M_kernel · v_sensor, see config.h), so this source
 // never applies them itself.
+//
+// Kernel scale quirks (iio_source.cc, kIioMagnScaleQuirks, keyed by the
+// device's `name`): drivers whose in_magn_scale is known not to be in the
+// ABI's Gauss per count get their scale multiplied by a fixed factor at
+// Open(), reported once in notes(). Today one family: the hmc5843 driver
+// (hmc5843, hmc5883, hmc5883l, hmc5983) reports 10^7/gain as
+// IIO_VAL_INT_PLUS_NANO = 0.01/gain, 100× smaller than the data sheet's
+// 1/gain G per count (HMC5883L default gain 1090 LSB/G: 0.000009174 instead
+// of 0.000917), in Linux 6.1 and 6.12 alike; corrected ×100. Should a kernel
+// fix the driver, its value would come out 100× too large after the
+// correction: remove the entry then (or key it on the kernel release).
+// [sensor.iio] magnetometer_scale_override (> 0) replaces the driver's scale
+// and these corrections altogether, for a driver not (yet) in the table.
+//
+// Plausibility (every driver, no check at Open(): a scale cannot be judged
+// without a field): a wrong or unknown-unit scale shows up as a field
+// magnitude outside 22–67 µT (the Earth's field everywhere; RlsCalibrator /
+// BufferedCalibrator field_min_uT/field_max_uT), which the calibrator never
+// adopts — the heading stays invalid instead of being wrong. An uncorrected
+// hmc58x3 reads ≈ 0.5 µT.
 //
 // Modes:
 //   kPolled    Read() pread()s the in_*_raw attributes (kept open) and stamps
@@ -101,6 +122,10 @@ struct IioSourceOptions {
   // [frames] use_kernel_mount_matrix: false ignores the devices' mount
   // matrices (the config's own matrix then stands for the whole mounting).
   bool use_kernel_mount_matrix = true;
+  // [sensor.iio] magnetometer_scale_override: Gauss per count for all three
+  // magnetometer axes instead of the driver's scale (and the quirk table);
+  // offsets are kept. 0 = the driver's scale. [0, 1].
+  double magnetometer_scale_override_G = 0.0;
   // Receives one line per choice Open() made (devices, scale files, mount
   // matrix, chosen sampling frequency, trigger). Called outside the loop.
   std::function<void(const std::string&)> log;

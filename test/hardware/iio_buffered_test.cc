@@ -214,7 +214,8 @@ TEST_F(IioBufferedTest, HrtimerTriggerCreatedThroughConfigfsAndRemoved) {
   Put(&scan, 4, static_cast<uint16_t>(300), 2, true);
   WriteScan(scan);
   ASSERT_EQ(source.Read(&sample).status, ReadStatus::kOk);
-  EXPECT_NEAR(sample.mag_device_uT.x(), -1000 * 0.000009174 * 100, 1e-12);
+  // kernel scale ×100 (hmc58x3 quirk, iio_source.h) × 100 µT/G.
+  EXPECT_NEAR(sample.mag_device_uT.x(), -1000 * 0.000009174 * 100 * 100, 1e-12);
   EXPECT_EQ(sample.utime, 7);
 
   source.Close();

@@ -17,6 +17,7 @@ TEST(IioConfig, EveryKeyMaps) {
   iio.watermark = 4;
   iio.sysfs_root = "/tmp/sys";
   iio.dev_root = "/tmp/dev";
+  iio.magnetometer_scale_override = 0.00092;
   FramesConfig frames;
   frames.use_kernel_mount_matrix = false;
 
@@ -30,6 +31,7 @@ TEST(IioConfig, EveryKeyMaps) {
   EXPECT_EQ(options.watermark, 4);
   EXPECT_EQ(options.sysfs_root, "/tmp/sys");
   EXPECT_EQ(options.dev_root, "/tmp/dev");
+  EXPECT_DOUBLE_EQ(options.magnetometer_scale_override_G, 0.00092);
   EXPECT_FALSE(options.use_kernel_mount_matrix);
   EXPECT_EQ(options.Validate(), "");
 
@@ -38,6 +40,7 @@ TEST(IioConfig, EveryKeyMaps) {
   EXPECT_EQ(defaults.mode, IioReadMode::kPolled);
   EXPECT_TRUE(defaults.use_kernel_mount_matrix);
   EXPECT_EQ(defaults.sysfs_root, "/sys/bus/iio/devices");
+  EXPECT_EQ(defaults.magnetometer_scale_override_G, 0.0);
   EXPECT_EQ(defaults.Validate(), "");
 }
 

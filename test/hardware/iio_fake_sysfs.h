@@ -146,7 +146,9 @@ class FakeIioTree {
 
   // drivers/iio/magnetometer/hmc5843_core.c, hmc5883l variant: shared scale
   // and sampling frequency (by type), IIO_SHARED_BY_DIR mount matrix, BE
-  // s16 scans, no trigger of its own (needs an hrtimer/sysfs trigger).
+  // s16 scans, no trigger of its own (needs an hrtimer/sysfs trigger). The
+  // scale is what the driver prints (10^7/gain nano, 100× smaller than the
+  // data sheet's 1/gain G; IioSource corrects it).
   void AddHmc5883l(int index, int x = 100, int y = -200, int z = 300) const {
     AddDevice(index, "hmc5883l");
     AddRaw(index, "magn", x, y, z);

@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 
 #include <cerrno>
+#include <cmath>
 #include <filesystem>
 
 #include "iio_fake_sysfs.h"
@@ -19,6 +20,10 @@ namespace compassd {
 namespace {
 
 using testing::FakeIioTree;
+
+// The hmc5883l fake prints the kernel's 0.000009174 (hmc5843_core.c,
+// 10^7/gain nano); IioSource corrects it ×100 to the data sheet's 1/1090 G.
+constexpr double kHmc5883lScaleG = 0.000009174 * 100;
 
 class IioPolledTest : public ::testing::Test {
  protected:
@@ -53,10 +58,10 @@ TEST_F(IioPolledTest, SeparateDevicesSharedScaleInMicroteslaAndMps2) {
   auto source = OpenSource(Options("hmc5883l", "mxc4005"));
   ASSERT_TRUE(source);
   const ImuSample sample = ReadOk(*source);
-  // (raw + 0) × 0.000009174 G × 100 µT/G.
-  EXPECT_NEAR(sample.mag_device_uT.x(), 1000 * 0.000009174 * 100, 1e-12);
-  EXPECT_NEAR(sample.mag_device_uT.y(), -2000 * 0.000009174 * 100, 1e-12);
-  EXPECT_NEAR(sample.mag_device_uT.z(), 3000 * 0.000009174 * 100, 1e-12);
+  // (raw + 0) × 0.0009174 G (kernel value ×100, the hmc58x3 quirk) × 100 µT/G.
+  EXPECT_NEAR(sample.mag_device_uT.x(), 1000 * kHmc5883lScaleG * 100, 1e-12);
+  EXPECT_NEAR(sample.mag_device_uT.y(), -2000 * kHmc5883lScaleG * 100, 1e-12);
+  EXPECT_NEAR(sample.mag_device_uT.z(), 3000 * kHmc5883lScaleG * 100, 1e-12);
   EXPECT_NEAR(sample.accel_device_mps2.x(), 10 * 0.019164, 1e-12);
   EXPECT_NEAR(sample.accel_device_mps2.z(), 512 * 0.019164, 1e-12);
   EXPECT_GT(sample.utime, 0);
@@ -74,7 +79,77 @@ TEST_F(IioPolledTest, SeparateDevicesSharedScaleInMicroteslaAndMps2) {
   // New values are picked up by the kept-open descriptors (pread at 0).
   tree_.AddRaw(1, "magn", 1, 2, 3);
   const ImuSample next = ReadOk(*source);
-  EXPECT_NEAR(next.mag_device_uT.z(), 3 * 0.000009174 * 100, 1e-12);
+  EXPECT_NEAR(next.mag_device_uT.z(), 3 * kHmc5883lScaleG * 100, 1e-12);
+}
+
+// The hmc5843 driver's in_magn_scale is 100× smaller than the ABI's Gauss
+// per count (hmc5843_core.c regval_to_nanoscale = 10^7/gain). A 49 µT field
+// at the HMC5883L default gain (1090 LSB/G: 534 counts) must come out as
+// 49 µT, inside the 22–67 µT the calibrator accepts, not 0.49 µT; the
+// correction is reported once in the notes; other drivers are left alone.
+TEST_F(IioPolledTest, Hmc58x3KernelScaleCorrectedToGaussPerCount) {
+  tree_.AddMxc4005(0);
+  tree_.AddHmc5883l(1, 300, -200, 400);  // |raw| = 538.5 counts
+  tree_.AddMag3110(2);
+  auto source = OpenSource(Options("hmc5883l", "mxc4005"));
+  ASSERT_TRUE(source);
+  const double field_uT = ReadOk(*source).mag_device_uT.norm();
+  EXPECT_NEAR(field_uT, 538.5165 / 1090.0 * 100.0, 0.01);
+  EXPECT_GE(field_uT, 22.0);
+  EXPECT_LE(field_uT, 67.0);
+  int quirk_notes = 0;
+  for (const std::string& note : source->notes()) {
+    if (note.find("hmc5883l: kernel in_magn_scale is 1/100 of Gauss per count") == 0) {
+      ++quirk_notes;
+      EXPECT_NE(note.find("(0.000009174); corrected ×100 to 0.0009174 G per count"),
+                std::string::npos)
+          << note;
+    }
+  }
+  EXPECT_EQ(quirk_notes, 1);
+
+  // Every member of the family, one Open() each; a driver outside the table
+  // (mag3110, already in Gauss per count) is untouched.
+  for (const char* chip : {"hmc5843", "hmc5883", "hmc5983"}) {
+    tree_.SetAttr(1, "name", chip);
+    auto member = OpenSource(Options(chip, "mxc4005"));
+    ASSERT_TRUE(member);
+    EXPECT_NEAR(ReadOk(*member).mag_device_uT.z(), 400 * kHmc5883lScaleG * 100, 1e-9) << chip;
+  }
+  auto mag3110 = OpenSource(Options("mag3110", "mxc4005"));
+  ASSERT_TRUE(mag3110);
+  EXPECT_NEAR(ReadOk(*mag3110).mag_device_uT.z(), 3 * 0.001 * 100, 1e-12);
+  for (const std::string& note : mag3110->notes()) {
+    EXPECT_EQ(note.find("corrected"), std::string::npos) << note;
+  }
+}
+
+// [sensor.iio] magnetometer_scale_override replaces the driver's scale (and
+// the quirk correction) on every axis; out of [0, 1] is an option error.
+TEST_F(IioPolledTest, MagnetometerScaleOverrideReplacesTheDriversScale) {
+  tree_.AddMxc4005(0);
+  tree_.AddHmc5883l(1, 300, -200, 400);
+  IioSourceOptions options = Options("hmc5883l", "mxc4005");
+  options.magnetometer_scale_override_G = 0.001;
+  auto source = OpenSource(options);
+  ASSERT_TRUE(source);
+  const ImuSample sample = ReadOk(*source);
+  EXPECT_NEAR(sample.mag_device_uT.x(), 300 * 0.001 * 100, 1e-12);
+  EXPECT_NEAR(sample.mag_device_uT.z(), 400 * 0.001 * 100, 1e-12);
+  bool noted = false;
+  for (const std::string& note : source->notes()) {
+    EXPECT_EQ(note.find("corrected"), std::string::npos) << note;
+    noted = noted || note == "magnetometer scale 0.001 G per count from [sensor.iio] "
+                             "magnetometer_scale_override (driver's in_magn_scale ignored)";
+  }
+  EXPECT_TRUE(noted);
+
+  for (const double bad : {-0.001, 1.5, std::nan("")}) {
+    options.magnetometer_scale_override_G = bad;
+    EXPECT_EQ(options.Validate(),
+              "[sensor.iio] magnetometer_scale_override must be in [0, 1] gauss per count (0 = "
+              "the driver's in_magn_scale)");
+  }
 }
 
 TEST_F(IioPolledTest, PerAxisScaleAndOffsets) {
@@ -332,7 +407,7 @@ TEST_F(IioPolledTest, DeviceVanishesAndComesBackUnderANewIndex) {
   // applies; the notes name the new directory.
   EXPECT_EQ(source.identity(), before);
   EXPECT_NE(source.notes().front().find(tree_.device_dir(4)), std::string::npos);
-  EXPECT_NEAR(ReadOk(source).mag_device_uT.z(), 9 * 0.000009174 * 100, 1e-12);
+  EXPECT_NEAR(ReadOk(source).mag_device_uT.z(), 9 * kHmc5883lScaleG * 100, 1e-12);
 
   // The accelerometer vanishing is noticed too.
   tree_.RemoveDevice(1);

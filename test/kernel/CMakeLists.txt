@@ -99,14 +99,12 @@ else()
   if(_vm_hw_missing)
     message(STATUS "kernel: hardware VM scenarios not registered: need ${_vm_hw_missing}")
   else()
-    foreach(scenario iio_polled_mag3110 iio_broad_mag3110 iio_buffered_mag3110
-                     i2c_raw_qmc5883l gpio_data_ready iio_rebind)
+    # iio_polled_hmc5883l: Linux's hmc5843 driver reports in_magn_scale 100x
+    # smaller than the datasheet's gauss per count (0.000009174 at 1090 LSB/G);
+    # compassd's IIO source corrects it (kIioMagnScaleQuirks, iio_source.h).
+    foreach(scenario iio_polled_mag3110 iio_polled_hmc5883l iio_broad_mag3110
+                     iio_buffered_mag3110 i2c_raw_qmc5883l gpio_data_ready iio_rebind)
       compassd_add_vm_test(${scenario} BINARIES compassd compassctl vm_i2c_player)
     endforeach()
-    # Fails today for a real reason: Linux's hmc5843 driver reports
-    # in_magn_scale 100x smaller than the datasheet's gauss per count
-    # (0.000009174 at 1090 LSB/G), compassd trusts it and sees a 0.5 uT field.
-    compassd_add_vm_test(iio_polled_hmc5883l BINARIES compassd compassctl vm_i2c_player
-      DISABLED_REASON "the kernel hmc5843 driver's in_magn_scale is 100x too small, compassd needs a per-driver correction (hardware/iio)")
   endif()
 endif()
