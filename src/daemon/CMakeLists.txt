@@ -5,6 +5,7 @@
 #   persistence.*, crc32.*              the calibration state file
 #   sd_notify.*, log.*                  systemd notification, log lines
 #   daemon.*                            threads, signals, reload, shutdown
+#   watch_printer.*                     --watch: live heading lines on stdout
 add_library(compassd_daemon STATIC
   crc32.cc
   persistence.cc
@@ -12,6 +13,7 @@ add_library(compassd_daemon STATIC
   sd_notify.cc
   log.cc
   daemon.cc
+  watch_printer.cc
 )
 target_include_directories(compassd_daemon PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src>)

@@ -21,6 +21,7 @@
 #include "compassd/calibrator_options.h"
 #include "config/config_loader.h"
 #include "daemon/log.h"
+#include "daemon/watch_printer.h"
 #include "sources/sensor_factory.h"
 
 #ifdef COMPASSD_HAVE_LCM
@@ -96,13 +97,7 @@ bool Daemon::Start(std::string* error) {
   }
 
   const std::string dir = ResolveStateDirectory(config_.persistence.state_directory);
-  struct stat st {};
-  if (::stat(dir.c_str(), &st) != 0 && ::mkdir(dir.c_str(), 0755) != 0) {
-    LogWarning(Format("state directory %s does not exist and cannot be created: %s; the "
-                      "calibration will not be saved (set [persistence] state_directory or "
-                      "StateDirectory= in compassd.service)",
-                      dir.c_str(), std::strerror(errno)));
-  }
+  CheckStateDirectory(dir);
   state_path_ = dir + "/" + kStateFileName;
   {
     std::lock_guard<std::mutex> lock(policy_mutex_);
@@ -146,6 +141,37 @@ bool Daemon::Start(std::string* error) {
   return true;
 }
 
+// Warns once, naming the fix, when the calibration cannot be saved in `dir`
+// (typical: a normal user runs the daemon from a terminal, /var/lib/compassd
+// is root's and $STATE_DIRECTORY is unset). The daemon runs on either way.
+void Daemon::CheckStateDirectory(const std::string& dir) {
+  save_failure_warned_ = false;
+  struct stat st {};
+  const char* problem = nullptr;
+  int error_number = 0;
+  if (::stat(dir.c_str(), &st) != 0) {
+    if (::mkdir(dir.c_str(), 0755) != 0) {
+      problem = "does not exist and cannot be created";
+      error_number = errno;
+    }
+  } else if (!S_ISDIR(st.st_mode)) {
+    problem = "is not a directory";
+    error_number = ENOTDIR;
+  } else if (::access(dir.c_str(), W_OK | X_OK) != 0) {
+    problem = "is not writable";
+    error_number = errno;
+  }
+  if (problem == nullptr) return;
+  save_failure_warned_ = true;
+  LogWarning(Format("state directory %s %s (%s): running on, but the calibration will not be "
+                    "saved or restored across restarts (fix: set [persistence] state_directory "
+                    "in %s to a directory this user can write, e.g. \"%s/.local/state/compassd\", "
+                    "or set $STATE_DIRECTORY; installed as a service, StateDirectory= in "
+                    "compassd.service provides /var/lib/compassd)",
+                    dir.c_str(), problem, std::strerror(error_number), config_path_.c_str(),
+                    std::getenv("HOME") != nullptr ? std::getenv("HOME") : "$HOME"));
+}
+
 void Daemon::LoadState() {
   restored_ = false;
   LoadResult result = LoadCalibrationState(state_path_, identity_, calibrator_.get());
@@ -171,7 +197,7 @@ void Daemon::LoadState() {
   }
 }
 
-void Daemon::SaveNow(const CalibrationSnapshot& snapshot, const char* why) {
+bool Daemon::SaveNow(const CalibrationSnapshot& snapshot, const char* why) {
   std::string error;
   if (SaveCalibrationState(state_path_, identity_, snapshot, &error)) {
     {
@@ -181,19 +207,31 @@ void Daemon::SaveNow(const CalibrationSnapshot& snapshot, const char* why) {
     LogDebug(Format("saved calibration to %s (%s): offset (%.3f, %.3f, %.3f) uT, state %s",
                     state_path_.c_str(), why, snapshot.offset_uT.x(), snapshot.offset_uT.y(),
                     snapshot.offset_uT.z(), StateName(snapshot.state).c_str()));
-  } else {
-    LogWarning("cannot save the calibration: " + error);
+    save_failure_warned_ = false;
+    return true;
   }
+  if (!save_failure_warned_.exchange(true)) {
+    LogWarning("cannot save the calibration: " + error +
+               " (further failures are logged at debug level until a save succeeds)");
+  } else {
+    LogDebug("cannot save the calibration: " + error);
+  }
+  return false;
 }
 
 std::unique_ptr<TelemetrySink> Daemon::MakeSink() {
 #ifdef COMPASSD_HAVE_LCM
   std::string error;
-  auto sink = MakeLcmSink(config_.lcm, &error);
-  if (sink) return sink;
-  LogWarning("LCM publishing disabled: " + error);
+  std::unique_ptr<TelemetrySink> sink = MakeLcmSink(config_.lcm, &error);
+  if (!sink) {
+    LogWarning("LCM publishing disabled: " + error);
+    sink = std::make_unique<NullTelemetrySink>();
+  }
+#else
+  std::unique_ptr<TelemetrySink> sink = std::make_unique<NullTelemetrySink>();
 #endif
-  return std::make_unique<NullTelemetrySink>();
+  if (watch_) sink = std::make_unique<WatchPrinter>(std::move(sink), stdout);
+  return sink;
 }
 
 void Daemon::StartCommands() {
@@ -681,6 +719,7 @@ void Daemon::Reload() {
       control_.source_state = static_cast<int>(SourceState::kReopenRequested);
     }
   }
+  if (new_state_path != state_path_) CheckStateDirectory(dir);
   state_path_ = new_state_path;
   if (calibration_changed || identity_changed) {
     calibrator_ = MakeCalibrator(config_.calibration);
@@ -719,8 +758,7 @@ void Daemon::Shutdown() {
     std::lock_guard<std::mutex> lock(policy_mutex_);
     differs = policy_.Differs(final_snapshot);
   }
-  if (differs && !state_pending_) {
-    SaveNow(final_snapshot, "shutdown");
+  if (differs && !state_pending_ && SaveNow(final_snapshot, "shutdown")) {
     LogInfo(Format("saved calibration to %s: state %s, offset (%.3f, %.3f, %.3f) uT",
                    state_path_.c_str(), StateName(final_snapshot.state).c_str(),
                    final_snapshot.offset_uT.x(), final_snapshot.offset_uT.y(),

@@ -57,6 +57,11 @@ class Daemon {
   // the process exit status.
   int Run();
 
+  // `compassd --watch`: also print about two heading lines a second to
+  // stdout (WatchPrinter around the sink, on the publisher thread). Call
+  // before Run().
+  void set_watch(bool watch) { watch_ = watch; }
+
  private:
   bool Start(std::string* error);
   void StartLoop();
@@ -72,7 +77,7 @@ class Daemon {
   void Reload();
   void SwitchMode(CalibratorMode mode);
   void LoadState();
-  void SaveNow(const CalibrationSnapshot& snapshot, const char* why);
+  bool SaveNow(const CalibrationSnapshot& snapshot, const char* why);  // true: saved
   void Shutdown();
   std::unique_ptr<TelemetrySink> MakeSink();
   void StartCommands();
@@ -81,6 +86,12 @@ class Daemon {
   std::string config_path_;
   DaemonConfig config_;
   std::string state_path_;
+  bool watch_ = false;
+  // A failed save is warned about once (with the fix), then logged at debug
+  // level until a save succeeds again; also set when the state directory is
+  // found unusable at start.
+  std::atomic<bool> save_failure_warned_{false};
+  void CheckStateDirectory(const std::string& dir);
 
   std::unique_ptr<SensorSource> source_;
   std::mutex source_mutex_;  // held by whoever re-opens / replaces the source

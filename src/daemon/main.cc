@@ -1,6 +1,7 @@
 // compassd — the executable: command line, config loading, then Daemon::Run.
 //
-//   compassd [--config FILE] [--check-config FILE] [--foreground] [--version] [--help]
+//   compassd [--config FILE] [--check-config FILE] [--foreground] [--watch] [--version]
+//            [--help]
 //
 // Exit status: 0 on a clean stop (SIGTERM/SIGINT, end of a replay) or a
 // valid --check-config; 1 on a configuration or start-up error; 2 on a
@@ -24,7 +25,7 @@ namespace {
 
 void PrintUsage(std::FILE* out) {
   std::fprintf(out,
-               "Usage: compassd [--config FILE] [--check-config FILE] [--foreground]\n"
+               "Usage: compassd [--config FILE] [--check-config FILE] [--foreground] [--watch]\n"
                "                [--version] [--help]\n"
                "\n"
                "Compass daemon: reads a magnetometer and accelerometer, removes the hard-iron\n"
@@ -35,6 +36,10 @@ void PrintUsage(std::FILE* out) {
                "  --check-config FILE  validate FILE, print its errors, exit 0 (valid) or 1\n"
                "  --foreground         log as \"compassd: level: message\" even under systemd\n"
                "                       (compassd never forks; systemd runs it as Type=notify)\n"
+               "  --watch              also print the live heading to stdout, about twice a\n"
+               "                       second (heading, pitch, roll, |field|, calibration\n"
+               "                       state, offset, confidence); implies --foreground.\n"
+               "                       Try: compassd --config config/compassd.toml --watch\n"
                "  --version            print the version and exit\n"
                "  --help               print this help and exit\n"
                "\n"
@@ -48,6 +53,7 @@ int main(int argc, char** argv) {
   std::string check_path;
   bool check = false;
   bool foreground = false;
+  bool watch = false;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     auto value = [&](const char* name) -> const char* {
@@ -72,6 +78,9 @@ int main(int argc, char** argv) {
       check_path = arg.substr(15);
       check = true;
     } else if (arg == "--foreground" || arg == "-f") {
+      foreground = true;
+    } else if (arg == "--watch" || arg == "-w") {
+      watch = true;
       foreground = true;
     } else if (arg == "--version") {
       std::printf("compassd %s\n", COMPASSD_VERSION_STRING);
@@ -114,5 +123,6 @@ int main(int argc, char** argv) {
   compassd::LogInfo(std::string("compassd ") + COMPASSD_VERSION_STRING + " starting with " +
                     config_path);
   compassd::Daemon daemon(config_path, config);
+  daemon.set_watch(watch);
   return daemon.Run();
 }

@@ -6,6 +6,7 @@ import os
 import re
 import shutil
 import signal
+import subprocess
 import time
 import unittest
 
@@ -23,7 +24,7 @@ class CommandLineTest(unittest.TestCase):
         self.assertRegex(out, r"^compassd \d+\.\d+\.\d+")
         rc, out, _ = t.run(["--help"])
         self.assertEqual(rc, 0)
-        for option in ("--config", "--check-config", "--foreground", "--version"):
+        for option in ("--config", "--check-config", "--foreground", "--watch", "--version"):
             self.assertIn(option, out)
 
     def test_unknown_option_is_a_usage_error(self):
@@ -206,6 +207,70 @@ class ReloadTest(unittest.TestCase):
             daemon.wait_for(r"reload: sensor sim open", start=n)
             daemon.wait_for(r"reload: .* applied", start=n)
             self.assertEqual(daemon.stop(), 0, daemon.log())
+
+
+# One `compassd --watch` line (see src/daemon/watch_printer.h).
+WATCH_LINE = re.compile(
+    r"^heading +\d+\.\d\u00b0 \(true +\d+\.\d\u00b0\)  pitch +-?\d+\.\d\u00b0  "
+    r"roll +-?\d+\.\d\u00b0  field +\d+\.\d \u00b5T  "
+    r"(uncalibrated|converging|calibrated|disturbed)  "
+    r"offset \(-?\d+\.\d, -?\d+\.\d, -?\d+\.\d\) \u00b5T  conf [01]\.\d\d(  DISTURBED)?$")
+
+
+def run_watch(config, seconds, **popen_args):
+    """Runs `compassd --config CONFIG --watch` for SECONDS, then SIGINT (as
+    Ctrl-C would); returns (exit code, stdout lines, stderr)."""
+    env = dict(os.environ)
+    for name in ("NOTIFY_SOCKET", "WATCHDOG_USEC", "STATE_DIRECTORY", "JOURNAL_STREAM"):
+        env.pop(name, None)
+    proc = subprocess.Popen([t.BINARY, "--config", config, "--watch"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, encoding="utf-8", env=env,
+                            **popen_args)
+    try:
+        time.sleep(seconds)
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=15)
+    except BaseException:
+        proc.kill()
+        proc.communicate()
+        raise
+    return proc.returncode, out.splitlines(), err
+
+
+class WatchTest(unittest.TestCase):
+    def test_watch_prints_heading_lines_and_ctrl_c_exits_0(self):
+        with t.tempdir() as d:
+            cfg = t.write_config(d, '[sensor]\nsource = "sim"\n')
+            rc, out, err = run_watch(cfg, 2.6)
+            self.assertEqual(rc, 0, err)
+            self.assertIn("received Interrupt", err)
+            self.assertTrue(out, "no --watch lines on stdout; stderr:\n" + err)
+            for line in out:
+                self.assertRegex(line, WATCH_LINE, "every stdout line is a watch line")
+            # About two lines a second (the first at the first heading).
+            self.assertGreaterEqual(len(out), 3, out)
+            self.assertLessEqual(len(out), 8, out)
+            self.assertNotIn("heading ", err.replace("first heading", ""),
+                             "watch lines go to stdout only")
+
+    def test_unwritable_state_directory_warns_once_and_runs_on(self):
+        with t.tempdir() as d:
+            os.chmod(d, 0o755)
+            state_dir = os.path.join(d, "state")
+            os.mkdir(state_dir, 0o555)
+            cfg = t.write_config(d, '[sensor]\nsource = "sim"\n[persistence]\n'
+                                    'state_directory = "%s"\n' % state_dir)
+            os.chmod(cfg, 0o644)
+            # root can write anything: run as nobody, as a newcomer's user would.
+            user = {"user": 65534, "group": 65534, "extra_groups": []} if os.geteuid() == 0 else {}
+            rc, out, err = run_watch(cfg, 2.0, **user)
+            self.assertEqual(rc, 0, err)
+            warnings = [l for l in err.splitlines() if ": warning: " in l]
+            self.assertEqual(len(warnings), 1, err)
+            self.assertIn("state directory " + state_dir + " is not writable", warnings[0])
+            self.assertIn("state_directory", warnings[0], "names the fix")
+            self.assertTrue(out and all(WATCH_LINE.match(l) for l in out), out)
+            self.assertFalse(os.path.exists(os.path.join(state_dir, "calibration.state")))
 
 
 if __name__ == "__main__":

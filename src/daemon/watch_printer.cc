@@ -1,0 +1,84 @@
+#include "daemon/watch_printer.h"
+
+#include <time.h>
+
+#include <cassert>
+#include <cstdio>
+#include <string>
+#include <utility>
+
+#include <Eigen/Core>
+
+namespace compassd {
+namespace {
+
+int64_t NowMonotonicMicros() {
+  timespec ts{};
+  ::clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1'000'000 + ts.tv_nsec / 1000;
+}
+
+const char* CalibrationStateText(CalibrationState state) {
+  switch (state) {
+    case CalibrationState::kUncalibrated: return "uncalibrated";
+    case CalibrationState::kConverging: return "converging";
+    case CalibrationState::kCalibrated: return "calibrated";
+    case CalibrationState::kDisturbed: return "disturbed";
+  }
+  return "unknown";
+}
+
+}  // namespace
+
+WatchPrinter::WatchPrinter(std::unique_ptr<TelemetrySink> inner, std::FILE* out,
+                           double period_s)
+    : inner_(std::move(inner)),
+      out_(out),
+      period_us_(static_cast<int64_t>(period_s * 1e6)) {
+  assert(inner_ != nullptr && out_ != nullptr && period_s > 0.0);
+}
+
+std::string WatchPrinter::FormatLine(const HeadingRecord& record) {
+  char buffer[512];
+  if (!record.sensor_ok) {
+    return "sensor failing: heading invalid (re-opening; see the log on stderr)";
+  }
+  const HeadingSolution& h = record.heading;
+  int n;
+  if (h.valid()) {
+    n = std::snprintf(buffer, sizeof buffer,
+                      "heading %5.1f\u00b0 (true %5.1f\u00b0)  pitch %6.1f\u00b0  roll %6.1f\u00b0",
+                      h.magnetic_heading_deg, h.true_heading_deg, h.pitch_deg, h.roll_deg);
+  } else {
+    n = std::snprintf(buffer, sizeof buffer, "heading invalid (%s)",
+                      std::string(ToString(h.invalid_reason)).c_str());
+  }
+  std::string line(buffer, n > 0 ? static_cast<std::size_t>(n) : 0);
+  const Eigen::Vector3d offset_uT = record.raw.mag_device_uT - record.mag_cal_device_uT;
+  n = std::snprintf(buffer, sizeof buffer,
+                    "  field %5.1f \u00b5T  %s  offset (%.1f, %.1f, %.1f) \u00b5T  conf %.2f%s",
+                    record.mag_cal_device_uT.norm(),
+                    CalibrationStateText(record.calibration_state), offset_uT.x(), offset_uT.y(),
+                    offset_uT.z(), record.confidence, record.disturbed ? "  DISTURBED" : "");
+  if (n > 0) line.append(buffer, static_cast<std::size_t>(n));
+  return line;
+}
+
+void WatchPrinter::PublishHeading(const HeadingRecord& record) {
+  inner_->PublishHeading(record);
+  const int64_t now_us = NowMonotonicMicros();
+  if (printed_ && now_us - last_print_us_ < period_us_) return;
+  printed_ = true;
+  last_print_us_ = now_us;
+  const std::string line = FormatLine(record);
+  std::fprintf(out_, "%s\n", line.c_str());
+  std::fflush(out_);
+}
+
+void WatchPrinter::PublishCalibration(const CalibrationRecord& record) {
+  inner_->PublishCalibration(record);
+}
+
+void WatchPrinter::PublishStatus(const StatusRecord& record) { inner_->PublishStatus(record); }
+
+}  // namespace compassd
