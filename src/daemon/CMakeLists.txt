@@ -43,3 +43,9 @@ configure_file(${PROJECT_SOURCE_DIR}/systemd/compassd.service
                ${CMAKE_CURRENT_BINARY_DIR}/compassd.service @ONLY)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/compassd.service
         DESTINATION lib/systemd/system)
+# The groups the unit's SupplementaryGroups= names (sysusers.d reads only
+# *.conf) and the udev rule giving them the sensor device nodes.
+install(FILES ${PROJECT_SOURCE_DIR}/systemd/compassd.sysusers
+        DESTINATION lib/sysusers.d RENAME compassd.conf)
+install(FILES ${PROJECT_SOURCE_DIR}/systemd/60-compassd.rules
+        DESTINATION lib/udev/rules.d)

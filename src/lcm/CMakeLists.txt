@@ -123,7 +123,7 @@ if(Java_FOUND AND COMPASSD_LCM_JAR)
     VERBATIM)
   add_custom_target(compassd_lcmtypes_jar ALL DEPENDS ${_jar})
   set(COMPASSD_LCMTYPES_JAR ${_jar} CACHE INTERNAL "compassd-lcmtypes.jar")
-  install(FILES ${_jar} DESTINATION ${CMAKE_INSTALL_DATADIR}/java)
+  install(FILES ${_jar} DESTINATION ${CMAKE_INSTALL_DATADIR}/java OPTIONAL)
   message(STATUS "compassd_lcm: Java types jar with ${Java_JAVAC_EXECUTABLE}, ${COMPASSD_LCM_JAR}")
 else()
   message(STATUS "compassd_lcm: no JDK or no lcm.jar: compassd-lcmtypes.jar and "

@@ -5,8 +5,10 @@ compassd_add_test(daemon_persistence_test SOURCES persistence_test.cc
 compassd_add_test(daemon_realtime_loop_test SOURCES realtime_loop_test.cc
                   LIBS compassd_daemon compassd_sources compassd_sim)
 
-# The systemd unit, checked by systemd-analyze (verify + security exposure).
+# The systemd unit, checked by systemd-analyze (verify + security exposure),
+# and its sysusers.d file and udev rules (systemd-sysusers --root).
 add_test(NAME daemon_systemd_unit
          COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/systemd_unit_test.sh
-                 ${PROJECT_BINARY_DIR}/src/daemon/compassd.service $<TARGET_FILE:compassd>)
+                 ${PROJECT_BINARY_DIR}/src/daemon/compassd.service $<TARGET_FILE:compassd>
+                 ${PROJECT_SOURCE_DIR}/systemd)
 set_tests_properties(daemon_systemd_unit PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 60)
