@@ -1,0 +1,77 @@
+// WatchPrinter (compassd --watch): every record reaches the wrapped sink,
+// at most one line per period is printed, and the line says what it must.
+#include "daemon/watch_printer.h"
+
+#include <cstdio>
+#include <memory>
+#include <string>
+
+#include <gtest/gtest.h>
+
+namespace compassd {
+namespace {
+
+struct CountingSink final : TelemetrySink {
+  int headings = 0, calibrations = 0, statuses = 0;
+  void PublishHeading(const HeadingRecord&) override { ++headings; }
+  void PublishCalibration(const CalibrationRecord&) override { ++calibrations; }
+  void PublishStatus(const StatusRecord&) override { ++statuses; }
+};
+
+HeadingRecord ValidRecord() {
+  HeadingRecord r;
+  r.raw.mag_device_uT = Eigen::Vector3d(45.0 + 20.0, -30.0, 80.0 - 44.0);
+  r.mag_cal_device_uT = Eigen::Vector3d(20.0, 0.0, -44.0);
+  r.heading.quality = HeadingQuality::kGood;
+  r.heading.magnetic_heading_deg = 123.44;
+  r.heading.true_heading_deg = 125.56;
+  r.heading.pitch_deg = -3.1;
+  r.heading.roll_deg = 12.0;
+  r.calibration_state = CalibrationState::kCalibrated;
+  r.confidence = 0.97;
+  return r;
+}
+
+TEST(WatchPrinterTest, LineNamesHeadingAttitudeFieldStateOffsetConfidence) {
+  const std::string line = WatchPrinter::FormatLine(ValidRecord());
+  EXPECT_EQ(line,
+            "heading 123.4\u00b0 (true 125.6\u00b0)  pitch   -3.1\u00b0  roll   12.0\u00b0  "
+            "field  48.3 \u00b5T  calibrated  offset (45.0, -30.0, 80.0) \u00b5T  conf 0.97");
+  HeadingRecord disturbed = ValidRecord();
+  disturbed.disturbed = true;
+  EXPECT_NE(WatchPrinter::FormatLine(disturbed).find("DISTURBED"), std::string::npos);
+}
+
+TEST(WatchPrinterTest, InvalidHeadingAndFailingSensorSaySo) {
+  HeadingRecord invalid = ValidRecord();
+  invalid.heading.quality = HeadingQuality::kInvalid;
+  invalid.heading.invalid_reason = HeadingInvalidReason::kFreeFall;
+  EXPECT_EQ(WatchPrinter::FormatLine(invalid).rfind("heading invalid (free fall)", 0), 0u);
+  HeadingRecord failing = ValidRecord();
+  failing.sensor_ok = false;
+  EXPECT_EQ(WatchPrinter::FormatLine(failing).rfind("sensor failing", 0), 0u);
+}
+
+TEST(WatchPrinterTest, ForwardsEveryRecordPrintsAtMostOneLinePerPeriod) {
+  std::FILE* out = std::tmpfile();
+  ASSERT_NE(out, nullptr);
+  auto counting = std::make_unique<CountingSink>();
+  CountingSink* sink = counting.get();
+  {
+    WatchPrinter printer(std::move(counting), out, /*period_s=*/60.0);
+    for (int i = 0; i < 100; ++i) printer.PublishHeading(ValidRecord());
+    printer.PublishCalibration(CalibrationRecord{});
+    printer.PublishStatus(StatusRecord{});
+    EXPECT_EQ(sink->headings, 100);
+    EXPECT_EQ(sink->calibrations, 1);
+    EXPECT_EQ(sink->statuses, 1);
+  }
+  std::rewind(out);
+  int lines = 0;
+  for (int c; (c = std::fgetc(out)) != EOF;) lines += c == '\n';
+  std::fclose(out);
+  EXPECT_EQ(lines, 1) << "the first heading, then none within the period";
+}
+
+}  // namespace
+}  // namespace compassd
