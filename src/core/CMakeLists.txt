@@ -2,6 +2,7 @@
 # beyond the thread CPU clock used for cost accounting.
 add_library(compassd_core
   calibration.cc            # ToString/Parse of the shared enums
+  calibration_checks.cc     # ValidateCalibrationSnapshot (internal)
   rls_calibrator.cc
   buffered_calibrator.cc
   calibrator_options.cc     # CalibratorOptions::Validate, MakeCalibrator
@@ -9,4 +10,6 @@ add_library(compassd_core
 )
 target_include_directories(compassd_core PUBLIC
   $<BUILD_INTERFACE:${COMPASSD_INCLUDE_DIR}>)
+# Internal headers (core/calibration_checks.h) are included as "core/...".
+target_include_directories(compassd_core PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(compassd_core PUBLIC Eigen3::Eigen)

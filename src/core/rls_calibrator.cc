@@ -4,12 +4,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <limits>
 #include <stdexcept>
 #include <string>
 
-#include <Eigen/Cholesky>
+#include "core/calibration_checks.h"
 
 namespace compassd {
 namespace {
@@ -27,16 +26,8 @@ constexpr double kNoiseD2CapUt2 = 18.0 * 2.0 * 2.0;
 // Floor of the residual RMS used for σ (no sensor is noise-free).
 constexpr double kResidualFloorUt = 0.1;
 
-std::string Num(double value) {
-  char buffer[64];
-  std::snprintf(buffer, sizeof buffer, "%g", value);
-  return buffer;
-}
-
-bool Fail(std::string* error, const std::string& message) {
-  if (error != nullptr) *error = message;
-  return false;
-}
+using internal::Fail;
+using internal::Num;
 
 }  // namespace
 
@@ -450,29 +441,9 @@ bool RlsCalibrator::Restore(const CalibrationSnapshot& snapshot, std::string* er
   if (snapshot.mode != CalibratorMode::kRls)
     return Fail(error, "calibration snapshot is for mode '" +
                            std::string(ToString(snapshot.mode)) + "', not 'rls'");
-  if (!snapshot.offset_uT.allFinite() ||
-      snapshot.offset_uT.norm() > kMaxPlausibleMagnitudeUt)
-    return Fail(error, "calibration snapshot offset is not finite or larger than " +
-                           Num(kMaxPlausibleMagnitudeUt) + " uT");
-  if (!(snapshot.field_uT >= options_.field_min_uT && snapshot.field_uT <= options_.field_max_uT))
-    return Fail(error, "calibration snapshot field " + Num(snapshot.field_uT) +
-                           " uT is outside the plausible range [" + Num(options_.field_min_uT) +
-                           ", " + Num(options_.field_max_uT) + "] uT");
-  if (!snapshot.covariance.allFinite())
-    return Fail(error, "calibration snapshot covariance is not finite");
-  const double asymmetry = (snapshot.covariance - snapshot.covariance.transpose()).norm();
-  if (asymmetry > 1e-9 * std::max(1.0, snapshot.covariance.norm()))
-    return Fail(error, "calibration snapshot covariance is not symmetric");
-  Eigen::LLT<Eigen::Matrix4d> llt(snapshot.covariance);
-  if (llt.info() != Eigen::Success)
-    return Fail(error, "calibration snapshot covariance is not positive definite");
-  if (!(snapshot.residual_rms_uT >= 0.0 && std::isfinite(snapshot.residual_rms_uT)))
-    return Fail(error, "calibration snapshot residual_rms_uT must be finite and >= 0");
-  if (!(snapshot.confidence >= 0.0 && snapshot.confidence <= 1.0))
-    return Fail(error, "calibration snapshot confidence must be in [0, 1]");
-  if (static_cast<unsigned>(snapshot.state) > static_cast<unsigned>(CalibrationState::kDisturbed))
-    return Fail(error, "calibration snapshot state " +
-                           std::to_string(static_cast<unsigned>(snapshot.state)) + " is unknown");
+  if (!ValidateCalibrationSnapshot(snapshot, kMaxPlausibleMagnitudeUt, options_.field_min_uT,
+                                   options_.field_max_uT, error))
+    return false;
   if (!snapshot.soft_iron_correction.isIdentity(1e-12))
     return Fail(error, "calibration snapshot has a soft-iron correction; the RLS calibrator "
                        "estimates none");

@@ -1,0 +1,58 @@
+// compassd — checks of a CalibrationSnapshot shared by the calibrators.
+#include "core/calibration_checks.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+#include <Eigen/Cholesky>
+
+namespace compassd {
+namespace internal {
+
+std::string Num(double value) {
+  char buffer[64];
+  std::snprintf(buffer, sizeof buffer, "%g", value);
+  return buffer;
+}
+
+bool Fail(std::string* error, const std::string& message) {
+  if (error != nullptr) *error = message;
+  return false;
+}
+
+}  // namespace internal
+
+using internal::Fail;
+using internal::Num;
+
+bool ValidateCalibrationSnapshot(const CalibrationSnapshot& snapshot, double max_offset_uT,
+                                 double field_min_uT, double field_max_uT,
+                                 std::string* error) {
+  if (!snapshot.offset_uT.allFinite() || snapshot.offset_uT.norm() > max_offset_uT)
+    return Fail(error, "calibration snapshot offset is not finite or larger than " +
+                           Num(max_offset_uT) + " uT");
+  if (!(snapshot.field_uT >= field_min_uT && snapshot.field_uT <= field_max_uT))
+    return Fail(error, "calibration snapshot field " + Num(snapshot.field_uT) +
+                           " uT is outside the plausible range [" + Num(field_min_uT) + ", " +
+                           Num(field_max_uT) + "] uT");
+  if (!snapshot.covariance.allFinite())
+    return Fail(error, "calibration snapshot covariance is not finite");
+  const double asymmetry = (snapshot.covariance - snapshot.covariance.transpose()).norm();
+  if (asymmetry > 1e-9 * std::max(1.0, snapshot.covariance.norm()))
+    return Fail(error, "calibration snapshot covariance is not symmetric");
+  const Eigen::LLT<Eigen::Matrix4d> llt(snapshot.covariance);
+  if (llt.info() != Eigen::Success)
+    return Fail(error, "calibration snapshot covariance is not positive definite");
+  if (!(snapshot.residual_rms_uT >= 0.0 && std::isfinite(snapshot.residual_rms_uT)))
+    return Fail(error, "calibration snapshot residual_rms_uT must be finite and >= 0");
+  if (!(snapshot.confidence >= 0.0 && snapshot.confidence <= 1.0))
+    return Fail(error, "calibration snapshot confidence must be in [0, 1]");
+  if (static_cast<unsigned>(snapshot.state) > static_cast<unsigned>(CalibrationState::kDisturbed))
+    return Fail(error, "calibration snapshot state " +
+                           std::to_string(static_cast<unsigned>(snapshot.state)) + " is unknown");
+  return true;
+}
+
+}  // namespace compassd

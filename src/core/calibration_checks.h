@@ -1,0 +1,43 @@
+// compassd — checks of a CalibrationSnapshot shared by the calibrators.
+//
+// Internal to compassd_core. Both calibrators' Restore() accept a snapshot
+// only if it passes ValidateCalibrationSnapshot() and their own mode-specific
+// checks (mode, soft-iron correction), which stay beside the call. The daemon
+// does not call this directly: it restores through Calibrator::Restore().
+#ifndef COMPASSD_CORE_CALIBRATION_CHECKS_H_
+#define COMPASSD_CORE_CALIBRATION_CHECKS_H_
+
+#include <string>
+
+#include "compassd/calibration.h"
+
+namespace compassd {
+namespace internal {
+
+// printf "%g" of `value`, as used in every core error message.
+std::string Num(double value);
+
+// Sets *error to `message` when `error` is not null; returns false.
+bool Fail(std::string* error, const std::string& message);
+
+}  // namespace internal
+
+// Checks the calibrator-independent invariants of `snapshot`, in this order:
+//   - offset_uT finite and |offset_uT| <= max_offset_uT;
+//   - field_uT in [field_min_uT, field_max_uT] (NaN fails);
+//   - covariance finite, symmetric (‖P − Pᵀ‖ <= 1e-9·max(1, ‖P‖)) and
+//     positive definite (Cholesky succeeds);
+//   - residual_rms_uT finite and >= 0;
+//   - confidence in [0, 1];
+//   - state one of the known CalibrationState values.
+// Does not look at mode or soft_iron_correction. Returns false and, when
+// `error` is not null, sets it to a message starting "calibration snapshot"
+// on the first check that fails; returns true and leaves `error` untouched
+// otherwise.
+bool ValidateCalibrationSnapshot(const CalibrationSnapshot& snapshot, double max_offset_uT,
+                                 double field_min_uT, double field_max_uT,
+                                 std::string* error);
+
+}  // namespace compassd
+
+#endif  // COMPASSD_CORE_CALIBRATION_CHECKS_H_
