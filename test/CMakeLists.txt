@@ -4,6 +4,11 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# The counting global allocator of the no-allocation tests
+# (counting_allocator.h): link it into a test binary to replace operator new.
+add_library(compassd_counting_allocator OBJECT counting_allocator.cc)
+target_include_directories(compassd_counting_allocator PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+
 # compassd_add_test(NAME SOURCES a.cc b.cc LIBS lib1 lib2 [LABELS l])
 function(compassd_add_test name)
   cmake_parse_arguments(ARG "" "" "SOURCES;LIBS;LABELS" ${ARGN})

@@ -5,7 +5,8 @@
 compassd_add_test(calibration_test SOURCES calibration_test.cc LIBS compassd_core)
 compassd_add_test(rls_calibrator_test SOURCES rls_calibrator_test.cc LIBS compassd_core)
 compassd_add_test(buffered_calibrator_test SOURCES buffered_calibrator_test.cc LIBS compassd_core)
-compassd_add_test(calibrator_allocation_test SOURCES calibrator_allocation_test.cc LIBS compassd_core)
+compassd_add_test(calibrator_allocation_test SOURCES calibrator_allocation_test.cc
+                  LIBS compassd_core compassd_counting_allocator)
 
 # --- heading solver (owner: sim) ---
 compassd_add_test(heading_solver_test SOURCES heading_solver_test.cc LIBS compassd_core)

@@ -1,38 +1,15 @@
 // Proves that AddSample() of both calibrators performs no heap allocation:
-// a counting global operator new (this test binary only) counts every
+// a counting global operator new (test/counting_allocator.h) counts every
 // allocation while samples are fed, including through disturbance gating,
 // re-learning and the buffered fits.
-#include <atomic>
 #include <cstdlib>
-#include <new>
 
 #include <gtest/gtest.h>
 
+#include "counting_allocator.h"
 #include "calibration_test_util.h"
 #include "compassd/buffered_calibrator.h"
 #include "compassd/rls_calibrator.h"
-
-namespace {
-std::atomic<long> g_allocations{0};
-}  // namespace
-
-// The replacement operator new/delete below are a matched malloc/free pair;
-// GCC (notably with -fsanitize) cannot see that through the inlined gtest
-// factories and warns.
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-#endif
-
-void* operator new(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t size) { return ::operator new(size); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 
 namespace compassd {
 namespace {
@@ -43,7 +20,7 @@ using testing::TumbleOrientation;
 // Every path of AddSample: converging, calibrated, skipped (rest),
 // disturbed (coil), re-learning after an offset step.
 template <typename Cal>
-long AllocationsWhileFeeding(Cal* cal) {
+uint64_t AllocationsWhileFeeding(Cal* cal) {
   Stream s;
   s.offset_uT = Eigen::Vector3d(100.0, -50.0, 200.0);
   s.noise_uT = 0.4;
@@ -59,22 +36,22 @@ long AllocationsWhileFeeding(Cal* cal) {
                                                  : TumbleOrientation(t, 4.0));
   }
   samples[100].x() = std::numeric_limits<double>::quiet_NaN();
-  const long before = g_allocations.load();
+  const uint64_t before = testing::HeapAllocationCount();
   for (int i = 0; i < kSamples; ++i) cal->AddSample(0.01 * i, samples[i]);
-  return g_allocations.load() - before;
+  return testing::HeapAllocationCount() - before;
 }
 
 TEST(CalibratorAllocationTest, CounterWorks) {
   static int* volatile sink = nullptr;
-  const long before = g_allocations.load();
+  const uint64_t before = testing::HeapAllocationCount();
   sink = new int(3);
   delete sink;
-  EXPECT_EQ(g_allocations.load() - before, 1);
+  EXPECT_EQ(testing::HeapAllocationCount() - before, 1u);
 }
 
 TEST(CalibratorAllocationTest, RlsAddSampleAllocatesNothing) {
   RlsCalibrator cal({});
-  EXPECT_EQ(AllocationsWhileFeeding(&cal), 0);
+  EXPECT_EQ(AllocationsWhileFeeding(&cal), 0u);
   EXPECT_EQ(cal.relearn_count(), 1u);  // the re-learning path ran too
   EXPECT_GT(cal.estimate().rejected_samples, 100u);
 }
@@ -83,7 +60,7 @@ TEST(CalibratorAllocationTest, BufferedAddSampleAllocatesNothing) {
   BufferedCalibratorOptions options;
   options.buffer_size = 300;
   BufferedCalibrator cal(options);
-  EXPECT_EQ(AllocationsWhileFeeding(&cal), 0);
+  EXPECT_EQ(AllocationsWhileFeeding(&cal), 0u);
   EXPECT_GT(cal.cost().fits, 10u);
 }
 

@@ -3,7 +3,7 @@ compassd_add_test(daemon_spsc_queue_test SOURCES spsc_queue_test.cc LIBS compass
 compassd_add_test(daemon_persistence_test SOURCES persistence_test.cc
                   LIBS compassd_daemon compassd_sim)
 compassd_add_test(daemon_realtime_loop_test SOURCES realtime_loop_test.cc
-                  LIBS compassd_daemon compassd_sources compassd_sim)
+                  LIBS compassd_daemon compassd_sources compassd_sim compassd_counting_allocator)
 compassd_add_test(daemon_watch_printer_test SOURCES watch_printer_test.cc LIBS compassd_daemon)
 
 # The systemd unit, checked by systemd-analyze (verify + security exposure),

@@ -17,39 +17,9 @@
 
 #include "compassd/calibrator_options.h"
 #include "sim/handheld_simulator.h"
+#include "counting_allocator.h"
 #include "sources/replay_source.h"
 #include "sources/sim_source.h"
-
-// ---- counting allocator: every operator new in the process is counted ----
-namespace {
-std::atomic<bool> g_counting{false};
-std::atomic<uint64_t> g_allocations{0};
-void* CountedAlloc(std::size_t size) {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1);
-  void* p = std::malloc(size == 0 ? 1 : size);
-  if (p == nullptr) throw std::bad_alloc();
-  return p;
-}
-void* CountedAlignedAlloc(std::size_t size, std::align_val_t align) {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1);
-  const std::size_t a = static_cast<std::size_t>(align);
-  void* p = std::aligned_alloc(a, (size + a - 1) / a * a);
-  if (p == nullptr) throw std::bad_alloc();
-  return p;
-}
-}  // namespace
-void* operator new(std::size_t size) { return CountedAlloc(size); }
-void* operator new[](std::size_t size) { return CountedAlloc(size); }
-void* operator new(std::size_t size, std::align_val_t a) { return CountedAlignedAlloc(size, a); }
-void* operator new[](std::size_t size, std::align_val_t a) { return CountedAlignedAlloc(size, a); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
-void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
 
 namespace compassd {
 namespace {
@@ -351,8 +321,7 @@ TEST_F(RealtimeLoopTest, PerSamplePathDoesNotAllocate) {
         loop.Step();
         drain();
       }
-      g_allocations = 0;
-      g_counting = true;
+      const uint64_t allocations_before = testing::HeapAllocationCount();
       for (int i = 0; i < 1200; ++i) {
         loop.Step();
         drain();
@@ -362,8 +331,7 @@ TEST_F(RealtimeLoopTest, PerSamplePathDoesNotAllocate) {
       source->Close();  // the fault path
       loop.Step();
       loop.Step();
-      g_counting = false;
-      EXPECT_EQ(g_allocations.load(), 0u)
+      EXPECT_EQ(testing::HeapAllocationCount() - allocations_before, 0u)
           << "mode " << static_cast<int>(mode) << ", source " << source->identity().source;
       ASSERT_TRUE(source->Open(&error)) << error;
     }

@@ -12,7 +12,7 @@ compassd_add_test(chip_driver_test SOURCES chip_driver_test.cc
 compassd_add_test(i2c_source_test SOURCES i2c_source_test.cc
                   LIBS compassd_hardware_fake GTest::gmock)
 compassd_add_test(i2c_allocation_test SOURCES i2c_allocation_test.cc
-                  LIBS compassd_hardware_fake)
+                  LIBS compassd_hardware_fake compassd_counting_allocator)
 compassd_add_test(data_ready_test SOURCES data_ready_test.cc
                   LIBS compassd_hardware GTest::gmock)
 get_target_property(_gpiod_version compassd_hardware COMPASSD_GPIOD_VERSION)
@@ -24,12 +24,10 @@ add_executable(i2c_stub_preload i2c_stub_preload.cc)
 target_link_libraries(i2c_stub_preload PRIVATE compassd_hardware)
 
 # --- IIO (owner: iio): fake sysfs trees (iio_fake_sysfs.h), FIFOs for the
-# character device. iio_allocation_test replaces operator new, so it is its
-# own binary.
+# character device.
 foreach(_iio_test iio_sysfs_test iio_mount_matrix_test iio_scan_test iio_source_test
-        iio_buffered_test iio_allocation_test iio_config_test)
+        iio_buffered_test iio_config_test)
   compassd_add_test(${_iio_test} SOURCES ${_iio_test}.cc LIBS compassd_hardware_iio)
 endforeach()
-# GCC flags free() in the replaced operator delete as mismatched once inlined
-# (a false positive for replaced global allocation functions).
-target_compile_options(iio_allocation_test PRIVATE -Wno-mismatched-new-delete)
+compassd_add_test(iio_allocation_test SOURCES iio_allocation_test.cc
+                  LIBS compassd_hardware_iio compassd_counting_allocator)

@@ -1,31 +1,15 @@
 // Proves that I2cSource::Read() — every path: ok, not ready, rejected, I/O
 // error — performs no heap allocation: a counting global operator new (this
 // test binary only) counts allocations while reading through the fake bus.
-#include <atomic>
 #include <cerrno>
 #include <cstdlib>
-#include <new>
 
 #include <gtest/gtest.h>
 
+#include "counting_allocator.h"
 #include "fake_smbus_bus.h"
 #include "hardware/chip_registry.h"
 #include "hardware/i2c_source.h"
-
-namespace {
-std::atomic<long> g_allocations{0};
-}  // namespace
-
-void* operator new(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t size) { return ::operator new(size); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 
 namespace compassd {
 namespace {
@@ -33,10 +17,10 @@ namespace {
 using testing::FakeSmbusBus;
 
 TEST(I2cAllocationTest, CounterWorks) {
-  const long before = g_allocations.load();
+  const uint64_t before = testing::HeapAllocationCount();
   void* p = ::operator new(16);  // an explicit call: not elided
   ::operator delete(p);
-  EXPECT_EQ(g_allocations.load() - before, 1);
+  EXPECT_EQ(testing::HeapAllocationCount() - before, 1u);
 }
 
 TEST(I2cAllocationTest, ReadNeverAllocates) {
@@ -56,7 +40,7 @@ TEST(I2cAllocationTest, ReadNeverAllocates) {
     ASSERT_TRUE(source->Open(&error)) << error;
     ImuSample sample;
     int counts[5] = {};
-    const long before = g_allocations.load();
+    const uint64_t before = testing::HeapAllocationCount();
     for (int i = 0; i < 1000; ++i) {
       mag_chip.registers[mag_spec.status_register] = (i % 3 == 1) ? 0x00 : mag_spec.ready_mask;
       mag_chip.fail_errno = (i % 7 == 3) ? EIO : 0;
@@ -68,7 +52,7 @@ TEST(I2cAllocationTest, ReadNeverAllocates) {
       x[1] = saturate ? (big_endian ? 0xff : 0x7f) : 0x00;
       ++counts[static_cast<int>(source->Read(&sample).status)];
     }
-    EXPECT_EQ(g_allocations.load() - before, 0) << mag << " + " << accel;
+    EXPECT_EQ(testing::HeapAllocationCount() - before, 0u) << mag << " + " << accel;
     EXPECT_GT(counts[static_cast<int>(ReadStatus::kOk)], 0) << mag;
     EXPECT_GT(counts[static_cast<int>(ReadStatus::kNotReady)], 0) << mag;
     EXPECT_GT(counts[static_cast<int>(ReadStatus::kError)], 0) << mag;
