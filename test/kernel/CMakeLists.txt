@@ -11,13 +11,18 @@ set(COMPASSD_KERNEL_CACHE "/work/kernel-cache" CACHE PATH
 # Plays a whole motion into the i2c-stub chips from one process (vm_i2c_player.cc).
 add_executable(vm_i2c_player vm_i2c_player.cc)
 
-# compassd_add_vm_test(SCENARIO [BINARIES target...] [FILES dest=src...])
-# Registers test kernel.SCENARIO for scenarios/SCENARIO.sh; every BINARIES
+# compassd_add_vm_test(SCENARIO [BINARIES target...] [FILES dest=src...]
+#                      [LABELS label...])
+# Registers test kernel.SCENARIO for scenarios/SCENARIO.sh with CTest label
+# LABELS (default "kernel"); every BINARIES
 # target is packed as /usr/bin/<target>. The CTest timeout is the scenario's
 # own "# timeout:" plus a margin for building the initramfs (and, once per
 # build tree, gpio-sim.ko and the unpacked vmlinux).
 function(compassd_add_vm_test scenario)
-  cmake_parse_arguments(ARG "" "DISABLED_REASON" "BINARIES;FILES" ${ARGN})
+  cmake_parse_arguments(ARG "" "DISABLED_REASON" "BINARIES;FILES;LABELS" ${ARGN})
+  if(NOT ARG_LABELS)
+    set(ARG_LABELS kernel)
+  endif()
   set(script ${CMAKE_CURRENT_SOURCE_DIR}/scenarios/${scenario}.sh)
   file(STRINGS ${script} timeout_line REGEX "^# timeout: *[0-9]+")
   string(REGEX MATCH "[0-9]+" vm_timeout "${timeout_line}")
@@ -40,7 +45,7 @@ function(compassd_add_vm_test scenario)
                    --shared-dir ${CMAKE_SOURCE_DIR}/../shared
                    ${args})
   set_tests_properties(kernel.${scenario} PROPERTIES
-    LABELS kernel TIMEOUT ${ctest_timeout} SKIP_RETURN_CODE 77
+    LABELS "${ARG_LABELS}" TIMEOUT ${ctest_timeout} SKIP_RETURN_CODE 77
     # One VM at a time: each uses both cores under TCG.
     RESOURCE_LOCK compassd_vm)
   if(ARG_DISABLED_REASON)
@@ -106,5 +111,14 @@ else()
                      iio_buffered_mag3110 i2c_raw_qmc5883l gpio_data_ready iio_rebind)
       compassd_add_vm_test(${scenario} BINARIES compassd compassctl vm_i2c_player)
     endforeach()
+    # Benchmark (CPU numbers reported, not asserted), label kernel-bench.
+    # `ctest -L` takes a regex and "kernel" matches "kernel-bench", so it is
+    # registered only on request, keeping it out of CI's `ctest -L kernel`:
+    #   cmake -DCOMPASSD_KERNEL_BENCH=ON ... && ctest -L kernel-bench
+    option(COMPASSD_KERNEL_BENCH "Register the kernel-bench VM scenarios" OFF)
+    if(COMPASSD_KERNEL_BENCH)
+      compassd_add_vm_test(iio_cpu_polled_vs_buffered
+                           BINARIES compassd compassctl vm_i2c_player LABELS kernel-bench)
+    endif()
   endif()
 endif()
