@@ -48,14 +48,8 @@ std::string Format(const char* format, ...) {
   return buffer;
 }
 
-std::string StateName(CalibrationState state) {
-  static constexpr const char* kNames[] = {"uncalibrated", "converging", "calibrated", "disturbed"};
-  const auto i = static_cast<unsigned>(state);
-  return i < 4 ? kNames[i] : "unknown";
-}
-std::string ModeName(CalibratorMode mode) {
-  return mode == CalibratorMode::kRls ? "rls" : "buffered";
-}
+std::string StateName(CalibrationState state) { return std::string(ToString(state)); }
+std::string ModeName(CalibratorMode mode) { return std::string(ToString(mode)); }
 
 bool AnyKeyWithPrefix(const std::vector<std::string>& keys, const std::string& prefix) {
   for (const auto& key : keys) {

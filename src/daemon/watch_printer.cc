@@ -1,7 +1,5 @@
 #include "daemon/watch_printer.h"
 
-#include <time.h>
-
 #include <cassert>
 #include <cstdio>
 #include <string>
@@ -9,26 +7,10 @@
 
 #include <Eigen/Core>
 
+#include "compassd/calibration.h"
+#include "daemon/realtime_loop.h"
+
 namespace compassd {
-namespace {
-
-int64_t NowMonotonicMicros() {
-  timespec ts{};
-  ::clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1'000'000 + ts.tv_nsec / 1000;
-}
-
-const char* CalibrationStateText(CalibrationState state) {
-  switch (state) {
-    case CalibrationState::kUncalibrated: return "uncalibrated";
-    case CalibrationState::kConverging: return "converging";
-    case CalibrationState::kCalibrated: return "calibrated";
-    case CalibrationState::kDisturbed: return "disturbed";
-  }
-  return "unknown";
-}
-
-}  // namespace
 
 WatchPrinter::WatchPrinter(std::unique_ptr<TelemetrySink> inner, std::FILE* out,
                            double period_s)
@@ -58,7 +40,7 @@ std::string WatchPrinter::FormatLine(const HeadingRecord& record) {
   n = std::snprintf(buffer, sizeof buffer,
                     "  field %5.1f \u00b5T  %s  offset (%.1f, %.1f, %.1f) \u00b5T  conf %.2f%s",
                     record.mag_cal_device_uT.norm(),
-                    CalibrationStateText(record.calibration_state), offset_uT.x(), offset_uT.y(),
+                    std::string(ToString(record.calibration_state)).c_str(), offset_uT.x(), offset_uT.y(),
                     offset_uT.z(), record.confidence, record.disturbed ? "  DISTURBED" : "");
   if (n > 0) line.append(buffer, static_cast<std::size_t>(n));
   return line;
@@ -66,7 +48,7 @@ std::string WatchPrinter::FormatLine(const HeadingRecord& record) {
 
 void WatchPrinter::PublishHeading(const HeadingRecord& record) {
   inner_->PublishHeading(record);
-  const int64_t now_us = NowMonotonicMicros();
+  const int64_t now_us = MonotonicMicros();
   if (printed_ && now_us - last_print_us_ < period_us_) return;
   printed_ = true;
   last_print_us_ = now_us;
