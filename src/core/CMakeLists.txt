@@ -7,6 +7,7 @@ add_library(compassd_core
   buffered_calibrator.cc
   calibrator_options.cc     # CalibratorOptions::Validate, MakeCalibrator
   heading_solver.cc
+  heading_filter.cc         # HeadingFilter: Kalman smoothing of the heading
 )
 target_include_directories(compassd_core PUBLIC
   $<BUILD_INTERFACE:${COMPASSD_INCLUDE_DIR}>)
