@@ -93,7 +93,7 @@ namespace compassd {
 // The filter_* keys of the [heading] table of the config file.
 struct HeadingFilterOptions {
   bool enabled = true;               // false = the raw per-sample heading is published
-  double angular_accel_dps2 = 15.0;  // σ_α: rate random walk, °/s per √s, (0, 100000]
+  double angular_accel_dps2 = 45.0;  // σ_α: rate random walk, °/s per √s, (0, 100000]
   double mag_noise_uT = 0.4;         // σ_m of the magnetometer per axis (datasheet), (0, 100]
   double accel_noise_mps2 = 0.02;    // σ_a of the accelerometer per axis, [0, 20]
   double gate_sigma = 4.0;           // manoeuvre gate on |ν|/√S, [2, 100]

@@ -35,6 +35,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "compassd/calibrator_options.h"
+#include "compassd/heading_filter.h"
 #include "compassd/heading_solver.h"
 #include "io/replay_reader.h"
 #include "sim/scenario_simulator.h"
@@ -376,13 +377,71 @@ std::vector<SimSample> Concatenate(std::vector<SimSample> a, const std::vector<S
   return a;
 }
 
+// Fast motion through the heading filter: flat turns at 90 and 180 deg/s
+// (mean rate; smooth-step profile, peak 1.5x) and the paper's figure eight,
+// with the TRUE offset so that only the filter is judged. Error = heading
+// minus the truth; lag = that error along the direction of rotation (mean
+// over moving samples, deg; positive = behind). Moving = the truth heading
+// changes by more than 5 deg/s.
+void RunFastTurns(const BenchOptions& options) {
+  const HeadingOptions heading_options;
+  const HeadingFilterOptions filter_options;
+  std::printf("fast motion through the heading filter (true offset, %d seeds; error vs truth "
+              "while moving):\n", options.seeds);
+  std::printf("  %-28s %12s %12s %12s %12s %12s\n", "motion", "raw_rms_deg", "filt_rms_deg",
+              "raw_max_deg", "filt_max_deg", "filt_lag_deg");
+  struct Case {
+    const char* name;
+    SimScenario scenario;
+    double turn_period_s;
+  };
+  const Case cases[] = {{"flat turns 90 deg/s (4 s)", SimScenario::kFlatTurns, 4.0},
+                        {"flat turns 180 deg/s (2 s)", SimScenario::kFlatTurns, 2.0},
+                        {"figure eight (paper_a x3)", SimScenario::kPaperA, 20.0}};
+  for (const Case& c : cases) {
+    double raw2 = 0, filt2 = 0, raw_max = 0, filt_max = 0, lag = 0;
+    int64_t n = 0;
+    std::mt19937_64 rng(88);
+    for (int seed = 0; seed < options.seeds; ++seed) {
+      SimScenarioOptions o = Scenario(c.scenario, c.scenario == SimScenario::kPaperA ? 3 : 6,
+                                      700 + seed, RandomOffset(&rng));
+      o.turn_period_s = c.turn_period_s;
+      o.coil_rest_s = 0.0;
+      ScenarioSimulator sim(o);
+      HeadingFilter filter(filter_options);
+      double previous_truth = NAN, previous_t = NAN;
+      for (const SimSample& s : sim.GenerateAll()) {
+        const Eigen::Vector3d mag = s.imu.mag_device_uT - s.truth.offset_uT;
+        const HeadingSolution raw = SolveHeading(mag, s.imu.accel_device_mps2, heading_options);
+        const FilteredHeading f = filter.Update(s.time_s, raw, mag, s.imu.accel_device_mps2);
+        const double rate = std::isnan(previous_truth)
+                                ? 0.0
+                                : WrapDeg(s.truth.heading_deg - previous_truth) / (s.time_s - previous_t);
+        previous_truth = s.truth.heading_deg, previous_t = s.time_s;
+        if (!raw.valid() || std::abs(rate) < 5.0 || std::abs(s.truth.y_up) > 0.8) continue;
+        const double er = WrapDeg(raw.magnetic_heading_deg - s.truth.heading_deg);
+        const double ef = WrapDeg(f.magnetic_heading_deg - s.truth.heading_deg);
+        raw2 += er * er, filt2 += ef * ef;
+        raw_max = std::max(raw_max, std::abs(er)), filt_max = std::max(filt_max, std::abs(ef));
+        lag += rate > 0 ? -ef : ef;
+        ++n;
+      }
+    }
+    std::printf("  %-28s %12.3f %12.3f %12.3f %12.3f %12.3f\n", c.name,
+                std::sqrt(raw2 / std::max<int64_t>(n, 1)), std::sqrt(filt2 / std::max<int64_t>(n, 1)),
+                raw_max, filt_max, lag / std::max<int64_t>(n, 1));
+  }
+}
+
 void RunExtra(const BenchOptions& options) {
   std::printf("\n== Extra scenarios (defaults unchanged, %d seeds, offsets 0-300 uT) ==\n",
               options.seeds);
   const HeadingOptions heading_options;
+  const HeadingFilterOptions filter_options;  // the daemon's defaults ([heading] filter_*)
   for (CalibratorMode mode : {CalibratorMode::kRls, CalibratorMode::kBuffered}) {
     Stats coil_degrade, coil_final, magnet_shift, magnet_final, step_time, step_err_15,
-        step_final, heading_rms, heading_truth_rms, flat_drift, flat_err;
+        step_final, heading_rms, heading_truth_rms, heading_raw_rms, heading_truth_raw_rms,
+        flat_drift, flat_err;
     std::mt19937_64 rng(77);
     for (int seed = 0; seed < options.seeds; ++seed) {
       const Eigen::Vector3d offset = RandomOffset(&rng);
@@ -437,6 +496,9 @@ void RunExtra(const BenchOptions& options) {
         step_final.Add(ErrorOf(*cal, truth));
       }
       {  // One figure eight, then a slow tilted 360° turn: heading RMS.
+        // The estimate and the true-offset reference each go through their
+        // own HeadingFilter with the daemon's defaults (the same pipeline);
+        // the raw per-sample headings are reported beside them.
         SimScenarioOptions a = Scenario(SimScenario::kPaperA, 1, 500 + seed, offset);
         a.coil_rest_s = 0.0;
         ScenarioSimulator sim_a(a);
@@ -445,21 +507,28 @@ void RunExtra(const BenchOptions& options) {
         const std::vector<SimSample> samples = Concatenate(first, sim_t.GenerateAll());
         const double turn_start = first.back().time_s + 2.0 + 1.0;  // after the tilt-up
         auto cal = Make(mode);
-        double sum = 0, sum_truth = 0;
+        HeadingFilter est_filter(filter_options), tru_filter(filter_options);
+        double sum = 0, sum_truth = 0, sum_raw = 0, sum_truth_raw = 0;
         int n = 0;
         RunSamples(cal.get(), samples, [&](const SimSample& s, const SampleVerdict&) {
+          const Eigen::Vector3d est_mag = cal->estimate().Correct(s.imu.mag_device_uT);
+          const Eigen::Vector3d tru_mag = s.imu.mag_device_uT - s.truth.offset_uT;
+          const HeadingSolution est = SolveHeading(est_mag, s.imu.accel_device_mps2, heading_options);
+          const HeadingSolution tru = SolveHeading(tru_mag, s.imu.accel_device_mps2, heading_options);
+          const FilteredHeading est_f = est_filter.Update(s.time_s, est, est_mag, s.imu.accel_device_mps2);
+          const FilteredHeading tru_f = tru_filter.Update(s.time_s, tru, tru_mag, s.imu.accel_device_mps2);
           if (s.time_s < turn_start) return;
-          const HeadingSolution est = SolveHeading(cal->estimate().Correct(s.imu.mag_device_uT),
-                                                   s.imu.accel_device_mps2, heading_options);
-          const HeadingSolution tru = SolveHeading(s.imu.mag_device_uT - s.truth.offset_uT,
-                                                   s.imu.accel_device_mps2, heading_options);
           if (!est.valid() || !tru.valid()) return;
-          const double e = WrapDeg(est.magnetic_heading_deg - s.truth.heading_deg);
-          const double et = WrapDeg(tru.magnetic_heading_deg - s.truth.heading_deg);
-          sum += e * e, sum_truth += et * et, ++n;
+          const double e = WrapDeg(est_f.magnetic_heading_deg - s.truth.heading_deg);
+          const double et = WrapDeg(tru_f.magnetic_heading_deg - s.truth.heading_deg);
+          const double er = WrapDeg(est.magnetic_heading_deg - s.truth.heading_deg);
+          const double etr = WrapDeg(tru.magnetic_heading_deg - s.truth.heading_deg);
+          sum += e * e, sum_truth += et * et, sum_raw += er * er, sum_truth_raw += etr * etr, ++n;
         });
         heading_rms.Add(n ? std::sqrt(sum / n) : NAN);
         heading_truth_rms.Add(n ? std::sqrt(sum_truth / n) : NAN);
+        heading_raw_rms.Add(n ? std::sqrt(sum_raw / n) : NAN);
+        heading_truth_raw_rms.Add(n ? std::sqrt(sum_truth_raw / n) : NAN);
       }
       {  // One figure eight, then 20 slow flat turns (~7 min): anti-windup.
         SimScenarioOptions a = Scenario(SimScenario::kPaperA, 1, 600 + seed, offset);
@@ -489,14 +558,17 @@ void RunExtra(const BenchOptions& options) {
                 "error 1.5 turns after the step mean %.3f max %.3f uT; final max %.3f uT\n",
                 step_time.Mean(), step_time.Max(), step_err_15.Mean(), step_err_15.Max(),
                 step_final.Max());
-    std::printf("  slow tilted 360 deg turn after 1 figure eight: heading RMS mean %.3f max %.3f "
-                "deg (true offset: mean %.3f max %.3f deg)\n",
+    std::printf("  slow tilted 360 deg turn after 1 figure eight: heading RMS (filtered) mean %.3f "
+                "max %.3f deg (true offset, same filter: mean %.3f max %.3f deg); raw per-sample "
+                "heading: mean %.3f max %.3f deg (true offset: mean %.3f max %.3f deg)\n",
                 heading_rms.Mean(), heading_rms.Max(), heading_truth_rms.Mean(),
-                heading_truth_rms.Max());
+                heading_truth_rms.Max(), heading_raw_rms.Mean(), heading_raw_rms.Max(),
+                heading_truth_raw_rms.Mean(), heading_truth_raw_rms.Max());
     std::printf("  20 slow flat turns after 1 figure eight: max drift mean %.3f max %.3f uT; "
                 "final error max %.3f uT\n",
                 flat_drift.Mean(), flat_drift.Max(), flat_err.Max());
   }
+  RunFastTurns(options);
 }
 
 // ---------------------------------------------------------------- BROAD

@@ -117,7 +117,7 @@ TEST(HeadingFilterTest, ReducesNoiseOnAConstantHeading) {
   Sampler sampler;
   const Errors e = RunTruth(&filter, &sampler, [](double) { return 123.0; }, 30.0, 2.0);
   EXPECT_GT(e.RawRms(), 0.9);                // the raw heading is as noisy as the physics says
-  EXPECT_LT(e.Rms(), 0.45 * e.RawRms());     // the filter removes most of it
+  EXPECT_LT(e.Rms(), 0.5 * e.RawRms());      // the filter removes most of it
   EXPECT_LT(std::abs(e.Mean()), 0.15);       // and adds no bias
   std::printf("constant heading: raw RMS %.3f deg, filtered %.3f deg\n", e.RawRms(), e.Rms());
 }
@@ -141,7 +141,7 @@ TEST(HeadingFilterTest, WrapsAroundNorth) {
     Sampler sampler;
     const Errors e = RunTruth(&filter, &sampler, [](double) { return 359.9; }, 20.0, 2.0);
     EXPECT_LT(e.max_abs, 2.0);
-    EXPECT_LT(e.Rms(), 0.45 * e.RawRms());
+    EXPECT_LT(e.Rms(), 0.5 * e.RawRms());
   }
   // Turning through north both ways.
   for (double rate_dps : {30.0, -30.0}) {
@@ -209,32 +209,50 @@ double SmoothTurn(double t, double start_s, double turn_s) {
   return std::fmod(30.0 + 180.0 * u * u * (3.0 - 2.0 * u), 360.0);
 }
 
-TEST(HeadingFilterTest, FollowsAFastTurn) {
-  for (double turn_s : {1.0, 2.0}) {  // peak 270 °/s and 135 °/s
-    HeadingFilter filter;
-    Sampler sampler;
-    double max_error_turn = 0, max_error_after = 0;
-    bool manoeuvre = false;
-    for (int i = 0; i < 600; ++i) {
-      const double t = i / kRateHz;
-      const double truth = SmoothTurn(t, 2.0, turn_s);
-      const Sampler::Sample s = sampler.At(truth);
-      const FilteredHeading f = filter.Update(t, s.raw, s.mag_uT, s.accel_mps2);
-      manoeuvre |= f.event == HeadingFilterEvent::kManoeuvre;
-      const double e = std::abs(AngleDiffDeg(f.magnetic_heading_deg, truth));
-      if (t >= 2.0 && t < 2.0 + turn_s) max_error_turn = std::max(max_error_turn, e);
-      if (t >= 2.0 + turn_s + 0.3) max_error_after = std::max(max_error_after, e);
-    }
-    // The 1 s turn needs the gate; the 2 s one (135 °/s peak) is tracked.
-    if (turn_s == 1.0) {
-      EXPECT_TRUE(manoeuvre);
-    }
-    std::printf("turn %.1f s: max error during %.2f deg, after %.2f deg\n", turn_s,
-                max_error_turn, max_error_after);
-    // Without the gate the lag would be tens of degrees.
-    EXPECT_LT(max_error_turn, 8.0) << turn_s;
-    EXPECT_LT(max_error_after, 2.5) << turn_s;
+struct TurnErrors {
+  double max_during = 0, max_after = 0;
+  bool manoeuvre = false;
+};
+
+TurnErrors FastTurn(const HeadingFilterOptions& options, double turn_s) {
+  HeadingFilter filter(options);
+  Sampler sampler;
+  TurnErrors out;
+  for (int i = 0; i < 600; ++i) {
+    const double t = i / kRateHz;
+    const double truth = SmoothTurn(t, 2.0, turn_s);
+    const Sampler::Sample s = sampler.At(truth);
+    const FilteredHeading f = filter.Update(t, s.raw, s.mag_uT, s.accel_mps2);
+    out.manoeuvre |= f.event == HeadingFilterEvent::kManoeuvre;
+    const double e = std::abs(AngleDiffDeg(f.magnetic_heading_deg, truth));
+    if (t >= 2.0 && t < 2.0 + turn_s) out.max_during = std::max(out.max_during, e);
+    if (t >= 2.0 + turn_s + 0.3) out.max_after = std::max(out.max_after, e);
   }
+  std::printf("180 deg in %.1f s (gate %.0f sigma): max error during %.2f deg, after %.2f deg%s\n",
+              turn_s, options.gate_sigma, out.max_during, out.max_after,
+              out.manoeuvre ? ", manoeuvre gate opened" : "");
+  return out;
+}
+
+TEST(HeadingFilterTest, FollowsAFastTurn) {
+  // 180° in 2 s and 1 s (peak 135 and 270 °/s): tracked by the model.
+  for (double turn_s : {2.0, 1.0}) {
+    const TurnErrors e = FastTurn(HeadingFilterOptions{}, turn_s);
+    EXPECT_LT(e.max_during, 5.0) << turn_s;
+    EXPECT_LT(e.max_after, 2.5) << turn_s;
+  }
+  // A flick, 180° in 0.3 s (peak 900 °/s, 6000 °/s²): far outside the
+  // model; the manoeuvre gate re-initialises the filter. Without the gate
+  // (gate_sigma at its maximum) the lag is several times larger.
+  const TurnErrors gated = FastTurn(HeadingFilterOptions{}, 0.3);
+  HeadingFilterOptions no_gate;
+  no_gate.gate_sigma = 100.0;
+  const TurnErrors ungated = FastTurn(no_gate, 0.3);
+  EXPECT_TRUE(gated.manoeuvre);
+  EXPECT_FALSE(ungated.manoeuvre);
+  EXPECT_LT(gated.max_during, 15.0);
+  EXPECT_GT(ungated.max_during, 2.0 * gated.max_during);
+  EXPECT_LT(gated.max_after, 2.5);
 }
 
 TEST(HeadingFilterTest, DisabledPassesTheRawHeadingThrough) {
