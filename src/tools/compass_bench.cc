@@ -579,9 +579,11 @@ void RunBroad(const BenchOptions& options) {
                          "21_undisturbed_fast_combined.csv",
                          "29_disturbed_stationary_magnet_B.csv",
                          "34_disturbed_attached_magnet_3cm.csv"};
-  std::printf("%-6s %-9s %12s %12s %12s %14s %12s %12s %9s\n", "trial", "mode", "t_2uT_s",
-              "final_uT", "max_after15", "max_after_conv", "head_rms", "truth_rms", "n_still");
+  std::printf("%-6s %-9s %12s %12s %12s %14s %12s %12s %10s %10s %9s\n", "trial", "mode",
+              "t_2uT_s", "final_uT", "max_after15", "max_after_conv", "head_rms", "truth_rms",
+              "head_raw", "truth_raw", "n_still");
   const HeadingOptions heading_options;
+  const HeadingFilterOptions filter_options;  // the daemon's defaults
   for (const char* file : files) {
     ReplayRecording rec;
     std::string error;
@@ -612,7 +614,8 @@ void RunBroad(const BenchOptions& options) {
                     {}};
       series.markers = false;
       double last_bad = NAN, max_after15 = 0, final_err = NAN;
-      std::vector<double> heading_diff, heading_truth_diff;
+      std::vector<double> heading_diff, heading_truth_diff, heading_raw_diff, heading_truth_raw_diff;
+      HeadingFilter est_filter(filter_options), tru_filter(filter_options);
       std::vector<double> error_trace, time_trace;
       int k = 0;
       for (const ReplayRow& row : rec.rows) {
@@ -624,15 +627,24 @@ void RunBroad(const BenchOptions& options) {
         if (row.time_s >= first_motion + 15.0) max_after15 = std::max(max_after15, e);
         final_err = e;
         if (k++ % 10 == 0) series.points.emplace_back(row.time_s, e);
+        // Estimate and true-offset reference through the same pipeline:
+        // SolveHeading, then each its own HeadingFilter (daemon defaults)
+        // fed with every row, so both see the same history.
+        const Eigen::Vector3d est_mag = cal->estimate().Correct(row.sample.mag_device_uT);
+        const Eigen::Vector3d tru_mag = row.sample.mag_device_uT - row.truth.offset_uT;
+        const HeadingSolution est = SolveHeading(est_mag, row.sample.accel_device_mps2, heading_options);
+        const HeadingSolution tru = SolveHeading(tru_mag, row.sample.accel_device_mps2, heading_options);
+        const FilteredHeading est_f =
+            est_filter.Update(row.time_s, est, est_mag, row.sample.accel_device_mps2);
+        const FilteredHeading tru_f =
+            tru_filter.Update(row.time_s, tru, tru_mag, row.sample.accel_device_mps2);
         if (row.truth.still == 1.0 && row.truth.has_heading() &&
             std::abs(row.truth.y_up) < 0.8 && row.time_s >= first_motion + 15.0) {
-          const HeadingSolution est = SolveHeading(cal->estimate().Correct(row.sample.mag_device_uT),
-                                                   row.sample.accel_device_mps2, heading_options);
-          const HeadingSolution tru = SolveHeading(row.sample.mag_device_uT - row.truth.offset_uT,
-                                                   row.sample.accel_device_mps2, heading_options);
           if (est.valid() && tru.valid()) {
-            heading_diff.push_back(WrapDeg(est.magnetic_heading_deg - row.truth.heading_deg));
-            heading_truth_diff.push_back(WrapDeg(tru.magnetic_heading_deg - row.truth.heading_deg));
+            heading_diff.push_back(WrapDeg(est_f.magnetic_heading_deg - row.truth.heading_deg));
+            heading_truth_diff.push_back(WrapDeg(tru_f.magnetic_heading_deg - row.truth.heading_deg));
+            heading_raw_diff.push_back(WrapDeg(est.magnetic_heading_deg - row.truth.heading_deg));
+            heading_truth_raw_diff.push_back(WrapDeg(tru.magnetic_heading_deg - row.truth.heading_deg));
           }
         }
       }
@@ -658,10 +670,13 @@ void RunBroad(const BenchOptions& options) {
         return std::sqrt(s / d.size());
       };
       const double t_conv = std::isnan(last_bad) ? 0.0 : last_bad - first_motion;
-      std::printf("%-6s %-9s %12.2f %12.3f %12.3f %14.3f %12.3f %12.3f %9zu\n", trial.c_str(),
-                  ModeName(mode), t_conv, final_err, max_after15, max_after_conv,
+      std::printf("%-6s %-9s %12.2f %12.3f %12.3f %14.3f %12.3f %12.3f %10.3f %10.3f %9zu\n",
+                  trial.c_str(), ModeName(mode), t_conv, final_err, max_after15, max_after_conv,
                   rms_about_mean(heading_diff, heading_truth_diff),
-                  rms_about_mean(heading_truth_diff, heading_truth_diff), heading_diff.size());
+                  rms_about_mean(heading_truth_diff, heading_truth_diff),
+                  rms_about_mean(heading_raw_diff, heading_truth_raw_diff),
+                  rms_about_mean(heading_truth_raw_diff, heading_truth_raw_diff),
+                  heading_diff.size());
       plot.series.push_back(series);
     }
     SavePlot(plot, options, "broad_" + trial + ".png");
