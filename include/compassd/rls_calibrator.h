@@ -168,6 +168,7 @@
 #ifndef COMPASSD_RLS_CALIBRATOR_H_
 #define COMPASSD_RLS_CALIBRATOR_H_
 
+#include <cmath>
 #include <cstdint>
 #include <string>
 
@@ -242,9 +243,18 @@ class RlsCalibrator final : public Calibrator {
     uint64_t accepted = 0;
     double residual_ms_uT2 = 0.0;  // EWMA of squared a-priori residuals
     double residual_weight = 0.0;  // EWMA normaliser (bias correction)
+    // Cache of R² = b·R0 + |a|² and R = √R² (0 when R² ≤ 0), refreshed by
+    // RefreshField() whenever theta changes: the gate, the Huber weight and
+    // Publish() read R on every sample, theta changes at most once.
+    double field_squared_uT2 = 0.0;
+    double field_uT = 0.0;
 
     Eigen::Vector3d Offset() const { return reference_uT + theta.head<3>(); }
     double FieldSquared(double r0) const { return theta(3) * r0 + theta.head<3>().squaredNorm(); }
+    void RefreshField(double r0) {
+      field_squared_uT2 = FieldSquared(r0);
+      field_uT = field_squared_uT2 > 0.0 ? std::sqrt(field_squared_uT2) : 0.0;
+    }
   };
 
   void InitFilter(Filter* filter, const Eigen::Vector3d& offset_uT, double field_uT) const noexcept;
@@ -257,7 +267,9 @@ class RlsCalibrator final : public Calibrator {
   // Residual |m − c| − R of a filter; NaN-free (R² ≤ 0 gives R = 0).
   double Residual(const Filter& filter, const Eigen::Vector3d& m) const noexcept;
   double ResidualRms(const Filter& filter) const noexcept;
-  double OffsetSigmaMax(const Filter& filter, Eigen::Vector3d* sigma) const noexcept;
+  // σ of the offset components from P and `residual_rms` (= ResidualRms(filter)).
+  double OffsetSigmaMax(const Filter& filter, double residual_rms,
+                        Eigen::Vector3d* sigma) const noexcept;
   bool Plausible(double field_squared) const noexcept;
   void FeedChallenger(double time_s, const Eigen::Vector3d& m) noexcept;
   // Huber weight, residual statistics and Update() of the primary.

@@ -94,6 +94,7 @@ void RlsCalibrator::InitFilter(Filter* filter, const Eigen::Vector3d& offset_uT,
   filter->accepted = 0;
   filter->residual_ms_uT2 = 0.0;
   filter->residual_weight = 0.0;
+  filter->RefreshField(r0_uT_);
 }
 
 void RlsCalibrator::Reset() noexcept {
@@ -132,13 +133,15 @@ void RlsCalibrator::Recentre(Filter* filter) const noexcept {
   filter->theta.head<3>().setZero();
   const Eigen::Matrix4d p = jacobian * filter->P * jacobian.transpose();
   filter->P = 0.5 * (p + p.transpose());
+  filter->RefreshField(r0_uT_);
 }
 
 void RlsCalibrator::Update(Filter* filter, const Eigen::Vector3d& m, double weight,
                            bool compensate) const noexcept {
   const Eigen::Vector3d u = m - filter->reference_uT;
-  Eigen::Vector4d z;
-  z << 2.0 * u / r0_uT_, 1.0;
+  // (Built from scalars: a comma initialiser goes through dynamic-size blocks
+  // and a non-inlined copy loop.)
+  const Eigen::Vector4d z(2.0 * u(0) / r0_uT_, 2.0 * u(1) / r0_uT_, 2.0 * u(2) / r0_uT_, 1.0);
   const double y = u.squaredNorm() / r0_uT_;
   const double e = y - z.dot(filter->theta);
   const Eigen::Vector4d pz = filter->P * z;
@@ -149,27 +152,30 @@ void RlsCalibrator::Update(Filter* filter, const Eigen::Vector3d& m, double weig
   const double w = weight * (1.0 - (1.0 - rho) / r);
   const double denominator = 1.0 + w * r;  // = ρ + r for q = 1; > 0 always
   // Errors-in-variables correction (header, "noise bias"): the estimating
-  // equation gains −k·(m − c, 0), k = 4σ²/R0².
-  Eigen::Vector4d bias;
-  bias << u - filter->theta.head<3>(), 0.0;
+  // equation gains −k·(m − c, 0), k = 4σ²/R0², with m − c taken before the
+  // update.
+  const bool compensate_bias =
+      compensate && options_.noise_bias_compensation && noise_weight_ > 0.0;
+  Eigen::Vector4d bias = Eigen::Vector4d::Zero();
+  if (compensate_bias) bias.head<3>() = u - filter->theta.head<3>();
   filter->theta += (weight * e / denominator) * pz;
-  // pz·pzᵀ is exactly symmetric in floating point, so P stays exactly
-  // symmetric (it is re-symmetrised only after re-centring).
   filter->P.noalias() -= (w / denominator) * (pz * pz.transpose());
-  if (compensate && options_.noise_bias_compensation && noise_weight_ > 0.0) {
+  if (compensate_bias) {
     const double k = 4.0 * (noise_ms_uT2_ / noise_weight_) / (r0_uT_ * r0_uT_);
     filter->theta.noalias() -= (weight * k) * (filter->P * bias);
   }
   filter->last_accepted_uT = lowpass_uT_;
   filter->has_last_accepted = true;
   ++filter->accepted;
-  if (filter->theta.head<3>().squaredNorm() > 0.0625 * r0_uT_ * r0_uT_) Recentre(filter);
+  if (filter->theta.head<3>().squaredNorm() > 0.0625 * r0_uT_ * r0_uT_) {
+    Recentre(filter);  // refreshes the field cache
+  } else {
+    filter->RefreshField(r0_uT_);
+  }
 }
 
 double RlsCalibrator::Residual(const Filter& filter, const Eigen::Vector3d& m) const noexcept {
-  const double field_squared = filter.FieldSquared(r0_uT_);
-  const double field = field_squared > 0.0 ? std::sqrt(field_squared) : 0.0;
-  return (m - filter.Offset()).norm() - field;
+  return (m - filter.Offset()).norm() - filter.field_uT;
 }
 
 double RlsCalibrator::noise_sigma_uT() const noexcept {
@@ -181,10 +187,10 @@ double RlsCalibrator::ResidualRms(const Filter& filter) const noexcept {
   return std::sqrt(filter.residual_ms_uT2 / filter.residual_weight);
 }
 
-double RlsCalibrator::OffsetSigmaMax(const Filter& filter, Eigen::Vector3d* sigma) const noexcept {
-  const double rms = std::max(ResidualRms(filter), kResidualFloorUt);
-  const double field_squared = filter.FieldSquared(r0_uT_);
-  const double field = field_squared > 0.0 ? std::sqrt(field_squared) : r0_uT_;
+double RlsCalibrator::OffsetSigmaMax(const Filter& filter, double residual_rms,
+                                     Eigen::Vector3d* sigma) const noexcept {
+  const double rms = std::max(residual_rms, kResidualFloorUt);
+  const double field = filter.field_squared_uT2 > 0.0 ? filter.field_uT : r0_uT_;
   const double sigma_y = 2.0 * field * rms / r0_uT_;
   const Eigen::Vector3d s = filter.P.diagonal().head<3>().cwiseMax(0.0).cwiseSqrt() * sigma_y;
   if (sigma != nullptr) *sigma = s;
@@ -219,14 +225,11 @@ void RlsCalibrator::FeedChallenger(double time_s, const Eigen::Vector3d& m) noex
   if (time_s - challenger_start_s_ < options_.relearn_after_s) return;
   if (primary_rejected_fraction_ < 0.5) return;
   if (ch.accepted < static_cast<uint64_t>(options_.relearn_min_samples)) return;
-  const double field_squared = ch.FieldSquared(r0_uT_);
-  if (!Plausible(field_squared)) return;
-  const double primary_field_squared = primary_.FieldSquared(r0_uT_);
-  const double primary_field = primary_field_squared > 0.0 ? std::sqrt(primary_field_squared) : 0.0;
-  if (std::abs(std::sqrt(field_squared) - primary_field) > options_.relearn_field_tolerance_uT)
-    return;
-  if (ResidualRms(ch) > 0.5 * options_.disturbance_gate_uT) return;
-  if (OffsetSigmaMax(ch, nullptr) > options_.calibrated_sigma_uT) return;
+  if (!Plausible(ch.field_squared_uT2)) return;
+  if (std::abs(ch.field_uT - primary_.field_uT) > options_.relearn_field_tolerance_uT) return;
+  const double rms = ResidualRms(ch);
+  if (rms > 0.5 * options_.disturbance_gate_uT) return;
+  if (OffsetSigmaMax(ch, rms, nullptr) > options_.calibrated_sigma_uT) return;
 
   const uint64_t accepted_total = primary_.accepted;
   pending_count_ = 0;  // consistent with the old estimate, not the new one
@@ -250,16 +253,17 @@ void RlsCalibrator::UpdateState(double time_s) noexcept {
 }
 
 void RlsCalibrator::Publish(double time_s) noexcept {
-  const double field_squared = primary_.FieldSquared(r0_uT_);
-  const bool plausible = Plausible(field_squared) && primary_.accepted >= kMinSamplesToAdopt;
+  const bool plausible =
+      Plausible(primary_.field_squared_uT2) && primary_.accepted >= kMinSamplesToAdopt;
   CalibrationState base = CalibrationState::kUncalibrated;
   if (plausible) {
+    const double rms = ResidualRms(primary_);
     Eigen::Vector3d sigma;
-    const double sigma_max = OffsetSigmaMax(primary_, &sigma);
+    const double sigma_max = OffsetSigmaMax(primary_, rms, &sigma);
     estimate_.offset_uT = primary_.Offset();
-    estimate_.field_uT = std::sqrt(field_squared);
+    estimate_.field_uT = primary_.field_uT;  // R² is plausible, so > 0
     estimate_.offset_sigma_uT = sigma;
-    estimate_.residual_rms_uT = ResidualRms(primary_);
+    estimate_.residual_rms_uT = rms;
     published_ = true;
     if (sigma_max <= options_.calibrated_sigma_uT ||
         (calibrated_ && sigma_max <= 2.0 * options_.calibrated_sigma_uT)) {
@@ -329,8 +333,8 @@ SampleVerdict RlsCalibrator::AddSample(double time_s,
     last_disturbed_s_ = now;
     ++estimate_.rejected_samples;
     if (!challenger_active_) {
-      const double f2 = primary_.FieldSquared(r0_uT_);
-      InitFilter(&challenger_, primary_.Offset(), f2 > 0.0 ? std::sqrt(f2) : r0_uT_);
+      InitFilter(&challenger_, primary_.Offset(),
+                 primary_.field_squared_uT2 > 0.0 ? primary_.field_uT : r0_uT_);
       challenger_active_ = true;
       challenger_start_s_ = now;
       primary_rejected_fraction_ = 1.0;
@@ -420,8 +424,7 @@ CalibrationSnapshot RlsCalibrator::Snapshot() const noexcept {
   snapshot.residual_rms_uT = estimate_.residual_rms_uT;
   snapshot.confidence = estimate_.confidence;
   snapshot.state = estimate_.state;
-  const double field_squared = primary_.FieldSquared(r0_uT_);
-  if (published_ && Plausible(field_squared)) {
+  if (published_ && Plausible(primary_.field_squared_uT2)) {
     Filter centred = primary_;
     Recentre(&centred);
     snapshot.offset_uT = centred.reference_uT;
