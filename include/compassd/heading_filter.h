@@ -90,7 +90,7 @@
 
 namespace compassd {
 
-// The filter_* keys of the [heading] table of the config file.
+// The [heading.filter] table of the config file.
 struct HeadingFilterOptions {
   bool enabled = true;               // false = the raw per-sample heading is published
   double angular_accel_dps2 = 45.0;  // σ_α: rate random walk, °/s per √s, (0, 100000]
@@ -99,7 +99,7 @@ struct HeadingFilterOptions {
   double gate_sigma = 4.0;           // manoeuvre gate on |ν|/√S, [2, 100]
   double max_gap_s = 0.5;            // dt above this re-initialises the filter, (0, 3600]
 
-  // Returns false and explains in *error ("heading.filter_<key>: must be in
+  // Returns false and explains in *error ("heading.filter.<key>: must be in
   // ..., got ...") if a value is out of range or non-finite.
   bool Validate(std::string* error) const;
 };

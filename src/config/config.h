@@ -35,6 +35,7 @@
 #include <Eigen/Core>
 
 #include "compassd/calibrator_options.h"
+#include "compassd/heading_filter.h"
 #include "compassd/heading_solver.h"
 #include "sim/handheld_simulator.h"
 #include "sim/sim_types.h"
@@ -241,6 +242,7 @@ struct DaemonConfig {
   LoopConfig loop;                   // [loop]
   CalibratorOptions calibration;     // [calibration] mode, [calibration.rls], [calibration.buffered]
   HeadingOptions heading;            // [heading]
+  HeadingFilterOptions heading_filter;  // [heading.filter] (compassd/heading_filter.h)
   FramesConfig frames;               // [frames]
   LcmConfig lcm;                     // [lcm]
   PersistenceConfig persistence;     // [persistence]

@@ -191,6 +191,10 @@ class Reader {
     if (!config_->calibration.Validate(&message)) AddValidatorMessage("calibration", message);
     message.clear();
     if (!config_->heading.Validate(&message)) AddValidatorMessage("heading", message);
+    message.clear();
+    if (!config_->heading_filter.Validate(&message)) {
+      AddValidatorMessage("heading.filter", message);
+    }
   }
 
  private:

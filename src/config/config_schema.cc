@@ -288,6 +288,26 @@ KeySpec Bool(std::string key, Access access) {
           [access](const DaemonConfig& c) { return std::string(access(c) ? "true" : "false"); }};
 }
 
+// An on/off key that also takes 0 and 1 (`enabled = 0` disables, as users
+// write it in other daemons' files).
+template <typename Access>
+KeySpec Switch(std::string key, Access access) {
+  return {std::move(key),
+          [access](const toml::node& node, DaemonConfig& c) {
+            if (const auto* boolean = node.as_boolean()) {
+              access(c) = boolean->get();
+              return std::string();
+            }
+            if (const auto* integer = node.as_integer();
+                integer != nullptr && (integer->get() == 0 || integer->get() == 1)) {
+              access(c) = integer->get() == 1;
+              return std::string();
+            }
+            return "must be true or false (or 1 or 0), got " + DescribeNode(node);
+          },
+          [access](const DaemonConfig& c) { return std::string(access(c) ? "true" : "false"); }};
+}
+
 // A string rule returns "" or what is wrong with the (already type-checked) text.
 using StringRule = std::function<std::string(std::string_view text)>;
 
@@ -676,6 +696,15 @@ const std::vector<KeySpec>& Schema() {
       Number(KEY(heading.accel_tolerance_mps2), OpenClosed(0, 20)),
       Number(KEY(heading.gravity_mps2), Closed(9.7, 9.9)),
       Number(KEY(heading.min_horizontal_field_uT), Closed(0, 50)),
+      // [heading.filter]: HeadingFilterOptions (DaemonConfig::heading_filter)
+      Switch(KEY_AS(heading.filter.enabled, heading_filter.enabled)),
+      Number(KEY_AS(heading.filter.angular_accel_dps2, heading_filter.angular_accel_dps2),
+             OpenClosed(0, 100000)),
+      Number(KEY_AS(heading.filter.mag_noise_uT, heading_filter.mag_noise_uT), OpenClosed(0, 100)),
+      Number(KEY_AS(heading.filter.accel_noise_mps2, heading_filter.accel_noise_mps2),
+             Closed(0, 20)),
+      Number(KEY_AS(heading.filter.gate_sigma, heading_filter.gate_sigma), Closed(2, 100)),
+      Number(KEY_AS(heading.filter.max_gap_s, heading_filter.max_gap_s), OpenClosed(0, 3600)),
       // [frames]
       Bool(KEY(frames.use_kernel_mount_matrix)),
       Matrix3(KEY(frames.mag_mount_matrix), Closed(-1, 1), Orthonormal),

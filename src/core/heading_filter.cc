@@ -22,7 +22,7 @@ bool CheckRange(std::string_view key, double value, double lo, double hi, bool l
   const bool ok = std::isfinite(value) && (lo_open ? value > lo : value >= lo) && value <= hi;
   if (!ok && error != nullptr) {
     std::ostringstream message;
-    message << "heading.filter_" << key << ": must be in " << (lo_open ? "(" : "[") << lo
+    message << "heading.filter." << key << ": must be in " << (lo_open ? "(" : "[") << lo
             << ", " << hi << "], got " << value;
     *error = message.str();
   }

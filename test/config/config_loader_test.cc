@@ -86,6 +86,27 @@ TEST(LoadConfigFile, ReadsValues) {
   EXPECT_EQ(config.heading.declination_deg, 2.5);
 }
 
+TEST(ParseConfigString, HeadingFilterKeys) {
+  // Default on, with the tuning of compassd/heading_filter.h.
+  EXPECT_TRUE(DaemonConfig{}.heading_filter.enabled);
+  DaemonConfig config = Parse("[heading.filter]\nangular_accel_dps2 = 90\nmax_gap_s = 2\n");
+  EXPECT_TRUE(config.heading_filter.enabled);
+  EXPECT_EQ(config.heading_filter.angular_accel_dps2, 90.0);
+  EXPECT_EQ(config.heading_filter.max_gap_s, 2.0);
+  // false and 0 disable it, true and 1 enable it.
+  EXPECT_FALSE(Parse("[heading.filter]\nenabled = false\n").heading_filter.enabled);
+  EXPECT_FALSE(Parse("[heading.filter]\nenabled = 0\n").heading_filter.enabled);
+  EXPECT_TRUE(Parse("[heading.filter]\nenabled = 1\n").heading_filter.enabled);
+  EXPECT_TRUE(Parse("[heading.filter]\nenabled = true\n").heading_filter.enabled);
+  EXPECT_EQ(ErrorOf("[heading.filter]\nenabled = 2\n"),
+            "t.toml:2: heading.filter.enabled: must be true or false (or 1 or 0), got integer 2");
+  EXPECT_EQ(ErrorOf("[heading.filter]\nenabled = \"no\"\n"),
+            "t.toml:2: heading.filter.enabled: must be true or false (or 1 or 0), got string \"no\"");
+  EXPECT_EQ(ErrorOf("[heading.filter]\ngate_sigma = 1\n"),
+            "t.toml:2: heading.filter.gate_sigma: must be in [2, 100], got 1.0");
+  EXPECT_THAT(ErrorOf("[heading.filter]\nsmoothing = 1\n"), HasSubstr("heading.filter.smoothing"));
+}
+
 TEST(ParseConfigString, EmptyFileGivesAllDefaults) {
   for (const std::string text : {"", "\n\n", "# only a comment\n", "[sensor]\n[calibration.rls]\n"}) {
     const DaemonConfig config = Parse(text);

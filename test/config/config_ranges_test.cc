@@ -140,6 +140,16 @@ const std::vector<BadValue>& BadValues() {
       {"heading.gravity_mps2", "10", "must be in [9.7, 9.9], got 10.0"},
       {"heading.min_horizontal_field_uT", "-1", "must be in [0, 50], got -1.0"},
       {"heading.min_horizontal_field_uT", "51", "must be in [0, 50], got 51.0"},
+      {"heading.filter.angular_accel_dps2", "0", "must be in (0, 100000], got 0.0"},
+      {"heading.filter.angular_accel_dps2", "100001", "must be in (0, 100000], got 100001.0"},
+      {"heading.filter.mag_noise_uT", "0", "must be in (0, 100], got 0.0"},
+      {"heading.filter.mag_noise_uT", "101", "must be in (0, 100], got 101.0"},
+      {"heading.filter.accel_noise_mps2", "-0.1", "must be in [0, 20], got -0.1"},
+      {"heading.filter.accel_noise_mps2", "21", "must be in [0, 20], got 21.0"},
+      {"heading.filter.gate_sigma", "1.5", "must be in [2, 100], got 1.5"},
+      {"heading.filter.gate_sigma", "101", "must be in [2, 100], got 101.0"},
+      {"heading.filter.max_gap_s", "0", "must be in (0, 3600], got 0.0"},
+      {"heading.filter.max_gap_s", "3601", "must be in (0, 3600], got 3601.0"},
       {"lcm.heading_rate_hz", "-1", "must be in [0, 1000] (0 = every sample), got -1.0"},
       {"lcm.heading_rate_hz", "1001", "must be in [0, 1000] (0 = every sample), got 1001.0"},
       {"lcm.calibration_rate_hz", "0", "must be in (0, 100], got 0.0"},
@@ -221,6 +231,7 @@ TEST(OutOfRangeTable, BoundsAreAccepted) {
       {"sensor.i2c.magnetometer_address", "0x03"}, {"sensor.i2c.magnetometer_address", "0x77"},
       {"sensor.i2c.accelerometer_address", "0"},  {"heading.declination_deg", "-180"},
       {"persistence.save_interval_s", "1"},
+      {"heading.filter.accel_noise_mps2", "0"}, {"heading.filter.gate_sigma", "2"},
   };
   for (const auto& [key, value] : good) {
     DaemonConfig config;

@@ -97,6 +97,8 @@ TEST(Schema, CoversEveryMemberOfTheCoreOptionStructs) {
       << "BufferedCalibratorOptions has a member without a [calibration.buffered] key";
   EXPECT_EQ(KeysUnder("heading."), CountMembers<HeadingOptions>())
       << "HeadingOptions has a member without a [heading] key";
+  EXPECT_EQ(KeysUnder("heading.filter."), CountMembers<HeadingFilterOptions>())
+      << "HeadingFilterOptions has a member without a [heading.filter] key";
   // calibration: mode + the two tables.
   EXPECT_EQ(CountMembers<CalibratorOptions>(), 3u);
 }

@@ -304,15 +304,15 @@ TEST(HeadingFilterTest, ValidateNamesTheKey) {
   };
   const Case cases[] = {
       {[](HeadingFilterOptions* o) { o->angular_accel_dps2 = 0.0; },
-       "heading.filter_angular_accel_dps2: must be in (0, 100000], got 0"},
+       "heading.filter.angular_accel_dps2: must be in (0, 100000], got 0"},
       {[](HeadingFilterOptions* o) { o->mag_noise_uT = std::nan(""); },
-       "heading.filter_mag_noise_uT: must be in (0, 100], got nan"},
+       "heading.filter.mag_noise_uT: must be in (0, 100], got nan"},
       {[](HeadingFilterOptions* o) { o->accel_noise_mps2 = -1.0; },
-       "heading.filter_accel_noise_mps2: must be in [0, 20], got -1"},
+       "heading.filter.accel_noise_mps2: must be in [0, 20], got -1"},
       {[](HeadingFilterOptions* o) { o->gate_sigma = 1.0; },
-       "heading.filter_gate_sigma: must be in [2, 100], got 1"},
+       "heading.filter.gate_sigma: must be in [2, 100], got 1"},
       {[](HeadingFilterOptions* o) { o->max_gap_s = 0.0; },
-       "heading.filter_max_gap_s: must be in (0, 3600], got 0"},
+       "heading.filter.max_gap_s: must be in (0, 3600], got 0"},
   };
   for (const Case& c : cases) {
     HeadingFilterOptions options;
