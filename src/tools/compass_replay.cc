@@ -10,15 +10,22 @@
 //   offset_{x,y,z}_uT, field_uT     the calibrator's estimate after consuming the row
 //   mag_cal_{x,y,z}_uT              the row's magnetometer corrected by that estimate
 //   heading_deg                     true heading (magnetic + [heading]
-//                                   declination_deg), [0, 360); empty when invalid
+//                                   declination_deg) after the heading filter
+//                                   ([heading.filter], compassd/heading_filter.h;
+//                                   on by default, as in the daemon), [0, 360);
+//                                   empty when invalid
 //   pitch_deg, roll_deg             eq. 3 of the paper (compassd/heading_solver.h)
 //   state                           uncalibrated / converging / calibrated / disturbed
 //   confidence                      [0, 1]
 //   disturbed                       1 if the calibrator found the row inconsistent
 //   heading_valid                   1 if heading_deg is present
 //   accepted                        1 if the row updated the estimate
+//   heading_raw_deg                 the per-sample true heading before the filter
+//                                   (= heading_deg when the filter is disabled);
+//                                   empty when invalid
 // Options come from the same TOML file and defaults as the daemon
-// ([calibration], [heading]); --mode overrides calibration.mode.
+// ([calibration], [heading], [heading.filter]); --mode overrides
+// calibration.mode.
 //
 // Exit status: 0 success; 2 the command line, config file or input is wrong
 // (usage, unreadable input, a malformed row without --skip-bad); 1 the output
@@ -40,6 +47,7 @@
 #include "compassd/calibration.h"
 #include "compassd/calibrator.h"
 #include "compassd/calibrator_options.h"
+#include "compassd/heading_filter.h"
 #include "compassd/heading_solver.h"
 #include "io/csv_writer.h"
 #include "io/replay_reader.h"
@@ -62,7 +70,8 @@ constexpr const char kHelp[] =
     "that row, the corrected field, heading, pitch, roll, calibration state.\n"
     "\n"
     "  --mode rls|buffered  calibrator (default: calibration.mode of the config, rls)\n"
-    "  --config FILE        the daemon's TOML config ([calibration], [heading] are used)\n"
+    "  --config FILE        the daemon's TOML config ([calibration], [heading],\n"
+    "                       [heading.filter] are used)\n"
     "  -o, --output FILE    output CSV (required; - = stdout)\n"
     "  --skip-bad           skip malformed rows (reported on stderr) instead of failing\n"
     "  --quiet              no summary on stderr\n"
@@ -84,7 +93,7 @@ const std::vector<std::string> kOutputColumns = {
     "time_s",        "offset_x_uT",  "offset_y_uT",   "offset_z_uT", "field_uT",
     "mag_cal_x_uT",  "mag_cal_y_uT", "mag_cal_z_uT",  "heading_deg", "pitch_deg",
     "roll_deg",      "state",        "confidence",    "disturbed",   "heading_valid",
-    "accepted"};
+    "accepted",      "heading_raw_deg"};
 
 struct Arguments {
   std::string input;
@@ -157,6 +166,7 @@ int ParseArguments(int argc, char** argv, Arguments* args) {
 int Run(const Arguments& args) {
   CalibratorOptions calibrator_options;
   HeadingOptions heading_options;
+  HeadingFilterOptions filter_options;
   if (!args.config_path.empty()) {
 #ifdef COMPASSD_REPLAY_HAS_CONFIG
     DaemonConfig config;
@@ -167,6 +177,7 @@ int Run(const Arguments& args) {
     }
     calibrator_options = config.calibration;
     heading_options = config.heading;
+    filter_options = config.heading_filter;
 #else
     std::cerr << "compass-replay: built without the config module; --config is unavailable\n";
     return kExitBadInput;
@@ -174,7 +185,8 @@ int Run(const Arguments& args) {
   }
   if (args.mode_given) calibrator_options.mode = args.mode;
   std::string error;
-  if (!calibrator_options.Validate(&error) || !heading_options.Validate(&error)) {
+  if (!calibrator_options.Validate(&error) || !heading_options.Validate(&error) ||
+      !filter_options.Validate(&error)) {
     std::cerr << "compass-replay: invalid options: " << error << "\n";
     return kExitBadInput;
   }
@@ -232,6 +244,7 @@ int Run(const Arguments& args) {
     return kExitWriteFailed;
   }
 
+  HeadingFilter heading_filter(filter_options);
   int64_t rows = 0, bad_rows = 0, valid_headings = 0;
   ReplayRow row;
   while (true) {
@@ -261,15 +274,16 @@ int Run(const Arguments& args) {
     const Eigen::Vector3d mag_cal_uT = estimate.Correct(row.sample.mag_device_uT);
     const HeadingSolution heading =
         SolveHeading(mag_cal_uT, row.sample.accel_device_mps2, heading_options);
+    const FilteredHeading filtered = heading_filter.Update(row.time_s, heading, mag_cal_uT,
+                                                           row.sample.accel_device_mps2);
     valid_headings += heading.valid();
+    constexpr double kEmpty = std::numeric_limits<double>::quiet_NaN();
 
     writer.AddNumber(row.time_s, 6);
     for (int i = 0; i < 3; ++i) writer.AddNumber(estimate.offset_uT[i], 4);
     writer.AddNumber(estimate.field_uT, 4);
     for (int i = 0; i < 3; ++i) writer.AddNumber(mag_cal_uT[i], 4);
-    writer.AddNumber(heading.valid() ? heading.true_heading_deg
-                                     : std::numeric_limits<double>::quiet_NaN(),
-                     3);
+    writer.AddNumber(filtered.valid ? filtered.true_heading_deg : kEmpty, 3);
     writer.AddNumber(heading.pitch_deg, 3);
     writer.AddNumber(heading.roll_deg, 3);
     writer.AddText(ToString(estimate.state));
@@ -277,6 +291,7 @@ int Run(const Arguments& args) {
     writer.AddInteger(verdict.disturbed ? 1 : 0);
     writer.AddInteger(heading.valid() ? 1 : 0);
     writer.AddInteger(verdict.accepted ? 1 : 0);
+    writer.AddNumber(heading.valid() ? heading.true_heading_deg : kEmpty, 3);
     if (!writer.EndRow(&error)) {
       std::cerr << "compass-replay: " << error << "\n";
       discard_output();
@@ -308,7 +323,8 @@ int Run(const Arguments& args) {
     summary << "; mode " << ToString(calibrator->mode()) << ", final offset ("
             << estimate.offset_uT.x() << ", " << estimate.offset_uT.y() << ", "
             << estimate.offset_uT.z() << ") uT, field " << estimate.field_uT << " uT, state "
-            << ToString(estimate.state) << ", " << valid_headings << " valid headings";
+            << ToString(estimate.state) << ", " << valid_headings << " valid headings"
+            << (filter_options.enabled ? " (filtered)" : " (heading filter off)");
     if (cost.fits > 0) {
       summary << ", " << cost.fits << " fits, " << cost.total_fit_cpu_ns / 1e6 << " ms fit CPU";
     }

@@ -123,7 +123,8 @@ TEST_F(ToolsTest, ReplayOfASimulatedPaperExperimentConverges) {
   const std::vector<std::string> required = {
       "time_s",       "offset_x_uT",  "offset_y_uT", "offset_z_uT", "field_uT",
       "mag_cal_x_uT", "mag_cal_y_uT", "mag_cal_z_uT", "heading_deg", "pitch_deg",
-      "roll_deg",     "state",        "confidence",  "disturbed",   "heading_valid"};
+      "roll_deg",     "state",        "confidence",  "disturbed",   "heading_valid",
+      "heading_raw_deg"};
   for (const std::string& column : required) output.Column(column);
   // During the coil rest (the paper's check) the estimate is the offset.
   const size_t last = output.rows.size() - 1;
@@ -257,6 +258,57 @@ TEST_F(ToolsTest, ReplayUsesTheConfigFile) {
   EXPECT_NE(mode.err.find("mode rls"), std::string::npos) << mode.err;
   const Result file_mode = Run(Replay() + " --config buffered.toml in.csv -o m.csv");
   EXPECT_NE(file_mode.err.find("mode buffered"), std::string::npos) << file_mode.err;
+}
+
+// heading_deg is the filtered heading (default on, as in the daemon),
+// heading_raw_deg the per-sample one; [heading.filter] enabled = false makes
+// them equal.
+TEST_F(ToolsTest, ReplayFiltersTheHeading) {
+  // Lying still for 20 s with no offset (so the start estimate is right):
+  // 0.4 µT noise on the 20 µT horizontal field, about 1.1° per sample.
+  ASSERT_EQ(Run(Sim() + " --scenario rest --rest-s 20 --offset-uT 0,0,0 -o in.csv").exit_status,
+            0);
+  ReplayRecording input;
+  std::string error;
+  ASSERT_TRUE(ReadReplayFile(Path("in.csv").string(), &input, &error)) << error;
+  const Result result = Run(Replay() + " in.csv -o out.csv");
+  ASSERT_EQ(result.exit_status, 0) << result.err;
+  EXPECT_NE(result.err.find("(filtered)"), std::string::npos) << result.err;
+  const Output out = ParseOutput(ReadAll(Path("out.csv")));
+  ASSERT_EQ(out.rows.size(), input.rows.size());
+  double filtered2 = 0, raw2 = 0;
+  int n = 0;
+  for (size_t i = 0; i < out.rows.size(); ++i) {
+    if (input.rows[i].time_s < 2.0) continue;
+    ASSERT_EQ(out.Number(i, "heading_valid"), 1.0);
+    const double truth = input.rows[i].truth.heading_deg;
+    filtered2 += std::pow(AngleDiffDeg(out.Number(i, "heading_deg"), truth), 2);
+    raw2 += std::pow(AngleDiffDeg(out.Number(i, "heading_raw_deg"), truth), 2);
+    ++n;
+  }
+  ASSERT_GT(n, 1000);
+  const double filtered_rms = std::sqrt(filtered2 / n), raw_rms = std::sqrt(raw2 / n);
+  std::cout << "still heading RMS: raw " << raw_rms << " deg, filtered " << filtered_rms << " deg\n";
+  EXPECT_GT(raw_rms, 0.8);
+  EXPECT_LT(filtered_rms, 0.5 * raw_rms);
+
+  Write("off.toml", "[heading.filter]\nenabled = false\n");
+  const Result off = Run(Replay() + " --config off.toml in.csv -o off.csv");
+  ASSERT_EQ(off.exit_status, 0) << off.err;
+  EXPECT_NE(off.err.find("(heading filter off)"), std::string::npos) << off.err;
+  const Output unfiltered = ParseOutput(ReadAll(Path("off.csv")));
+  ASSERT_EQ(unfiltered.rows.size(), out.rows.size());
+  for (size_t i = 0; i < unfiltered.rows.size(); ++i) {
+    EXPECT_EQ(unfiltered.rows[i][static_cast<size_t>(unfiltered.Column("heading_deg"))],
+              unfiltered.rows[i][static_cast<size_t>(unfiltered.Column("heading_raw_deg"))]);
+    EXPECT_EQ(unfiltered.rows[i][static_cast<size_t>(unfiltered.Column("heading_raw_deg"))],
+              out.rows[i][static_cast<size_t>(out.Column("heading_raw_deg"))]);
+  }
+  Write("bad_filter.toml", "[heading.filter]\nmax_gap_s = 0\n");
+  const Result bad = Run(Replay() + " --config bad_filter.toml in.csv -o x.csv");
+  EXPECT_EQ(bad.exit_status, 2);
+  EXPECT_NE(bad.err.find("bad_filter.toml:2: heading.filter.max_gap_s"), std::string::npos)
+      << bad.err;
 }
 
 TEST_F(ToolsTest, SimListAllAndDeterminism) {
