@@ -30,6 +30,7 @@
 #include <string_view>
 #include <vector>
 
+#include <Eigen/Dense>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -572,6 +573,95 @@ void RunExtra(const BenchOptions& options) {
 }
 
 // ---------------------------------------------------------------- BROAD
+// Least-squares sphere |m - c|^2 = R^2 over rows [begin, end) where `use`
+// is true (the linear form of the paper: |m|^2 = 2 m.c + (R^2 - |c|^2)).
+struct SphereFit {
+  Eigen::Vector3d center_uT = Eigen::Vector3d::Constant(NAN);
+  double radius_uT = NAN;
+  double residual_rms_uT = NAN;
+  int64_t rows = 0;
+  bool ok() const { return center_uT.allFinite(); }
+};
+
+template <typename Use>
+SphereFit FitSphere(const std::vector<ReplayRow>& rows, Use use) {
+  Eigen::Matrix4d normal = Eigen::Matrix4d::Zero();
+  Eigen::Vector4d rhs = Eigen::Vector4d::Zero();
+  SphereFit fit;
+  for (size_t i = 0; i < rows.size(); ++i) {
+    if (!use(i)) continue;
+    const Eigen::Vector3d& m = rows[i].sample.mag_device_uT;
+    const Eigen::Vector4d z(2 * m.x(), 2 * m.y(), 2 * m.z(), 1.0);
+    normal += z * z.transpose();
+    rhs += z * m.squaredNorm();
+    ++fit.rows;
+  }
+  if (fit.rows < 20) return fit;
+  Eigen::JacobiSVD<Eigen::Matrix4d> svd(normal, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  if (svd.singularValues()(3) < 1e-9 * svd.singularValues()(0)) return fit;  // no sphere
+  const Eigen::Vector4d theta = svd.solve(rhs);
+  fit.center_uT = theta.head<3>();
+  fit.radius_uT = std::sqrt(std::max(0.0, theta(3) + fit.center_uT.squaredNorm()));
+  double sum = 0;
+  for (size_t i = 0; i < rows.size(); ++i) {
+    if (!use(i)) continue;
+    const double r = (rows[i].sample.mag_device_uT - fit.center_uT).norm() - fit.radius_uT;
+    sum += r * r;
+  }
+  fit.residual_rms_uT = std::sqrt(sum / fit.rows);
+  return fit;
+}
+
+// Offset disturbances (a magnet riding on the device changes the hard-iron
+// offset while it is attached): 1 s windows whose median | |m - c| - R |
+// exceeds kDisturbedWindowUT against a sphere refitted without the
+// windows flagged so far (3 rounds, starting from the whole-trial fit that
+// the README's truth column is). The README puts the recordings' soft-iron
+// residual at 0.8-1.5 uT RMS, so 3 uT is well outside the undisturbed sphere.
+constexpr double kDisturbedWindowUT = 3.0;
+
+struct Span {
+  double start_s, end_s;
+};
+
+std::vector<Span> FindOffsetDisturbances(const std::vector<ReplayRow>& rows,
+                                         std::vector<bool>* disturbed_row) {
+  disturbed_row->assign(rows.size(), false);
+  if (rows.empty()) return {};
+  const double t0 = rows.front().time_s;
+  const size_t windows = static_cast<size_t>((rows.back().time_s - t0) / 1.0) + 1;
+  std::vector<bool> flagged(windows, false);
+  auto window_of = [&](size_t i) { return static_cast<size_t>((rows[i].time_s - t0) / 1.0); };
+  for (int round = 0; round < 3; ++round) {
+    const SphereFit fit = FitSphere(rows, [&](size_t i) { return !flagged[window_of(i)]; });
+    if (!fit.ok()) break;
+    std::vector<std::vector<double>> residuals(windows);
+    for (size_t i = 0; i < rows.size(); ++i)
+      residuals[window_of(i)].push_back(
+          std::abs((rows[i].sample.mag_device_uT - fit.center_uT).norm() - fit.radius_uT));
+    for (size_t w = 0; w < windows; ++w) {
+      std::vector<double>& r = residuals[w];
+      if (r.empty()) continue;
+      std::nth_element(r.begin(), r.begin() + r.size() / 2, r.end());
+      flagged[w] = r[r.size() / 2] > kDisturbedWindowUT;
+    }
+  }
+  std::vector<Span> spans;
+  for (size_t w = 0; w < windows; ++w) {
+    if (!flagged[w]) continue;
+    const double a = t0 + static_cast<double>(w), b = a + 1.0;
+    if (!spans.empty() && a - spans.back().end_s <= 5.0) {
+      spans.back().end_s = b;  // merge flags less than 5 s apart
+    } else {
+      spans.push_back({a, b});
+    }
+  }
+  for (size_t i = 0; i < rows.size(); ++i)
+    for (const Span& span : spans)
+      if (rows[i].time_s >= span.start_s && rows[i].time_s < span.end_s) (*disturbed_row)[i] = true;
+  return spans;
+}
+
 void RunBroad(const BenchOptions& options) {
   std::printf("\n== BROAD recordings (%s) ==\n", options.broad_dir.c_str());
   const char* files[] = {"03_undisturbed_slow_rotation_C.csv",
@@ -584,6 +674,7 @@ void RunBroad(const BenchOptions& options) {
               "head_raw", "truth_raw", "n_still");
   const HeadingOptions heading_options;
   const HeadingFilterOptions filter_options;  // the daemon's defaults
+  std::vector<std::string> notes;
   for (const char* file : files) {
     ReplayRecording rec;
     std::string error;
@@ -599,6 +690,64 @@ void RunBroad(const BenchOptions& options) {
         first_motion = row.time_s;
         break;
       }
+    // Offset disturbances (an attached magnet): the truth column is ONE
+    // sphere fit over the whole trial (README), so where the offset changed
+    // for a while it is a blend of both offsets and wrong everywhere. As a
+    // second reference, the README's definition is applied to each
+    // constant-offset segment between disturbances: a sphere fit over that
+    // segment's rows. The README truth column stays the primary reference.
+    std::vector<bool> disturbed_row;
+    const std::vector<Span> spans = FindOffsetDisturbances(rec.rows, &disturbed_row);
+    std::vector<Eigen::Vector3d> segment_offset(rec.rows.size(), Eigen::Vector3d::Constant(NAN));
+    std::string segment_text;
+    if (!spans.empty()) {
+      const SphereFit whole = FitSphere(rec.rows, [](size_t) { return true; });
+      const SphereFit clean = FitSphere(rec.rows, [&](size_t i) { return !disturbed_row[i]; });
+      char line[512];
+      std::snprintf(line, sizeof line,
+                    "  trial %s: offset disturbance (1 s windows off the undisturbed sphere by "
+                    "more than %.0f uT median):", trial.c_str(), kDisturbedWindowUT);
+      std::string note = line;
+      for (const Span& span : spans) {
+        std::snprintf(line, sizeof line, " %.0f-%.0f s", span.start_s, span.end_s);
+        note += line;
+      }
+      std::snprintf(line, sizeof line,
+                    ".\n    Whole-trial sphere fit (= the truth column, |diff| %.3f uT): residual "
+                    "%.2f uT RMS; without the disturbance: %.2f uT RMS, centre %.2f uT away.",
+                    (whole.center_uT - rec.rows.front().truth.offset_uT).norm(),
+                    whole.residual_rms_uT, clean.residual_rms_uT,
+                    (clean.center_uT - whole.center_uT).norm());
+      note += line;
+      // Segments: [previous span end, next span start).
+      std::vector<double> bounds = {rec.rows.front().time_s};
+      for (const Span& span : spans) bounds.push_back(span.start_s), bounds.push_back(span.end_s);
+      bounds.push_back(rec.rows.back().time_s + 1.0);
+      for (size_t b = 0; b + 1 < bounds.size(); b += 2) {
+        const double a = bounds[b], e = bounds[b + 1];
+        auto in_segment = [&](size_t i) {
+          return rec.rows[i].time_s >= a && rec.rows[i].time_s < e && !disturbed_row[i];
+        };
+        const SphereFit fit = FitSphere(rec.rows, in_segment);
+        // A segment with no motion (the still start) does not determine a
+        // sphere: a resting device sees one point.
+        bool moved = false;
+        for (size_t i = 0; i < rec.rows.size(); ++i) moved |= in_segment(i) && rec.rows[i].truth.still == 0.0;
+        std::snprintf(line, sizeof line, "\n    segment %.0f-%.0f s: ", a, std::min(e, rec.rows.back().time_s));
+        note += line;
+        if (!fit.ok() || !moved) {
+          note += "no motion, no sphere (no reference)";
+          continue;
+        }
+        std::snprintf(line, sizeof line,
+                      "sphere fit residual %.2f uT RMS, centre %.2f uT from the truth column",
+                      fit.residual_rms_uT, (fit.center_uT - rec.rows.front().truth.offset_uT).norm());
+        note += line;
+        for (size_t i = 0; i < rec.rows.size(); ++i)
+          if (in_segment(i)) segment_offset[i] = fit.center_uT;
+      }
+      segment_text = note;
+    }
     // Heading of the true offset on still rows (reference), with the
     // constant optical-north difference removed (circular mean).
     Plot plot;
@@ -615,7 +764,10 @@ void RunBroad(const BenchOptions& options) {
       series.markers = false;
       double last_bad = NAN, max_after15 = 0, final_err = NAN;
       std::vector<double> heading_diff, heading_truth_diff, heading_raw_diff, heading_truth_raw_diff;
-      HeadingFilter est_filter(filter_options), tru_filter(filter_options);
+      HeadingFilter est_filter(filter_options), tru_filter(filter_options),
+          seg_filter(filter_options);
+      std::vector<double> seg_est_diff, seg_ref_diff, seg_offset_error;
+      std::vector<double> scored_times;
       std::vector<double> error_trace, time_trace;
       int k = 0;
       for (const ReplayRow& row : rec.rows) {
@@ -638,6 +790,14 @@ void RunBroad(const BenchOptions& options) {
             est_filter.Update(row.time_s, est, est_mag, row.sample.accel_device_mps2);
         const FilteredHeading tru_f =
             tru_filter.Update(row.time_s, tru, tru_mag, row.sample.accel_device_mps2);
+        const size_t row_index = static_cast<size_t>(&row - rec.rows.data());
+        const Eigen::Vector3d& seg_offset = segment_offset[row_index];
+        const Eigen::Vector3d seg_mag = row.sample.mag_device_uT - seg_offset;
+        const HeadingSolution seg =
+            seg_offset.allFinite() ? SolveHeading(seg_mag, row.sample.accel_device_mps2, heading_options)
+                                   : HeadingSolution{};
+        const FilteredHeading seg_f =
+            seg_filter.Update(row.time_s, seg, seg_mag, row.sample.accel_device_mps2);
         if (row.truth.still == 1.0 && row.truth.has_heading() &&
             std::abs(row.truth.y_up) < 0.8 && row.time_s >= first_motion + 15.0) {
           if (est.valid() && tru.valid()) {
@@ -645,6 +805,12 @@ void RunBroad(const BenchOptions& options) {
             heading_truth_diff.push_back(WrapDeg(tru_f.magnetic_heading_deg - row.truth.heading_deg));
             heading_raw_diff.push_back(WrapDeg(est.magnetic_heading_deg - row.truth.heading_deg));
             heading_truth_raw_diff.push_back(WrapDeg(tru.magnetic_heading_deg - row.truth.heading_deg));
+            scored_times.push_back(row.time_s);
+            if (seg.valid() && seg_f.valid) {
+              seg_est_diff.push_back(heading_diff.back());
+              seg_ref_diff.push_back(WrapDeg(seg_f.magnetic_heading_deg - row.truth.heading_deg));
+              seg_offset_error.push_back((cal->estimate().offset_uT - seg_offset).norm());
+            }
           }
         }
       }
@@ -678,12 +844,52 @@ void RunBroad(const BenchOptions& options) {
                   rms_about_mean(heading_truth_raw_diff, heading_truth_raw_diff),
                   heading_diff.size());
       plot.series.push_back(series);
+      if (mode != CalibratorMode::kRls) continue;
+      // Which rows were scored (RLS pass; the buffered pass scores the same).
+      std::string where;
+      int listed = 0;
+      for (size_t i = 0; i < scored_times.size(); ++i) {
+        const size_t start = i;
+        while (i + 1 < scored_times.size() && scored_times[i + 1] - scored_times[i] < 0.5) ++i;
+        char span_text[64];
+        if (listed++ < 6) {
+          std::snprintf(span_text, sizeof span_text, " %.1f-%.1f", scored_times[start], scored_times[i]);
+          where += span_text;
+        } else if (listed == 7) {
+          where += " ...";
+        }
+      }
+      char line[256];
+      std::snprintf(line, sizeof line, "  trial %s: %zu scored still rows in %d spans (s):%s",
+                    trial.c_str(), scored_times.size(), listed, where.c_str());
+      notes.push_back(line);
+      if (!segment_text.empty()) {
+        double mean_error = 0;
+        for (double v : seg_offset_error) mean_error += v;
+        mean_error = seg_offset_error.empty() ? NAN : mean_error / seg_offset_error.size();
+        char result[512];
+        std::snprintf(result, sizeof result,
+                      "\n    against the segment fits (%zu of the scored rows; same filter "
+                      "pipeline): rls head_rms %.3f vs reference %.3f deg (diff %+.3f; truth "
+                      "column: %+.3f); |rls - segment fit| on those rows %.2f uT",
+                      seg_est_diff.size(), rms_about_mean(seg_est_diff, seg_ref_diff),
+                      rms_about_mean(seg_ref_diff, seg_ref_diff),
+                      rms_about_mean(seg_est_diff, seg_ref_diff) -
+                          rms_about_mean(seg_ref_diff, seg_ref_diff),
+                      rms_about_mean(heading_diff, heading_truth_diff) -
+                          rms_about_mean(heading_truth_diff, heading_truth_diff),
+                      mean_error);
+        notes.push_back(segment_text + result);
+      }
     }
     SavePlot(plot, options, "broad_" + trial + ".png");
   }
   std::printf("  t_2uT_s: seconds from the first motion until the error stays within 2 uT\n"
               "  max_after15: max error from first motion + 15 s on; head_rms/truth_rms: heading\n"
-              "  RMS on still rows (|y_up| < 0.8, from first motion + 15 s), estimated vs true offset\n");
+              "  RMS on still rows (|y_up| < 0.8, from first motion + 15 s), estimated vs true offset,\n"
+              "  both through the heading filter (daemon defaults); head_raw/truth_raw: the same\n"
+              "  rows, per-sample headings (no filter)\n");
+  for (const std::string& note : notes) std::printf("%s\n", note.c_str());
 }
 
 bool ParseArgs(int argc, char** argv, BenchOptions* options) {
