@@ -13,4 +13,5 @@ compassd_add_test(heading_solver_test SOURCES heading_solver_test.cc LIBS compas
 compassd_add_test(rls_broad_test SOURCES rls_broad_test.cc LIBS compassd_core)
 
 # --- heading filter (owner: heading) ---
-compassd_add_test(heading_filter_test SOURCES heading_filter_test.cc LIBS compassd_core)
+compassd_add_test(heading_filter_test SOURCES heading_filter_test.cc
+                  LIBS compassd_core compassd_counting_allocator)

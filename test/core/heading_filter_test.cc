@@ -10,10 +10,12 @@
 #include <limits>
 #include <random>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
 #include "compassd/heading_solver.h"
+#include "counting_allocator.h"
 
 namespace compassd {
 namespace {
@@ -293,6 +295,34 @@ TEST(HeadingFilterTest, KeepsTheDeclinationAndTheTilt) {
   EXPECT_EQ(applied.pitch_deg, raw.pitch_deg);
   EXPECT_EQ(applied.roll_deg, raw.roll_deg);
   EXPECT_EQ(applied.quality, raw.quality);
+}
+
+// The realtime loop calls Update() per sample: no heap allocation on any
+// path (tracking, manoeuvre, gap, invalid, disabled).
+TEST(HeadingFilterTest, UpdateAllocatesNothing) {
+  Sampler sampler;
+  std::vector<Sampler::Sample> samples;
+  std::vector<double> times;
+  for (int i = 0; i < 800; ++i) {
+    samples.push_back(sampler.At(SmoothTurn(i / kRateHz, 2.0, 0.3)));
+    times.push_back(i / kRateHz + (i >= 600 ? 1.0 : 0.0));  // a gap at 6 s
+  }
+  samples[400].raw = HeadingSolution{};  // an invalid sample
+  HeadingFilterOptions off;
+  off.enabled = false;
+  HeadingFilter filter, disabled(off);
+  bool manoeuvre = false, gap = false, invalid = false;
+  const uint64_t before = testing::HeapAllocationCount();
+  for (size_t i = 0; i < samples.size(); ++i) {
+    const FilteredHeading f =
+        filter.Update(times[i], samples[i].raw, samples[i].mag_uT, samples[i].accel_mps2);
+    disabled.Update(times[i], samples[i].raw, samples[i].mag_uT, samples[i].accel_mps2);
+    manoeuvre |= f.event == HeadingFilterEvent::kManoeuvre;
+    gap |= f.event == HeadingFilterEvent::kGapReset;
+    invalid |= f.event == HeadingFilterEvent::kInvalid;
+  }
+  EXPECT_EQ(testing::HeapAllocationCount() - before, 0u);
+  EXPECT_TRUE(manoeuvre && gap && invalid);  // every path ran
 }
 
 TEST(HeadingFilterTest, ValidateNamesTheKey) {
