@@ -78,8 +78,9 @@
 //        level as exponential forgetting (zᵀPz → 1 − ρ, memory ≈ 1/(1−ρ)
 //        samples). For ρ = 1 the two updates coincide.
 //    Invariant: P stays symmetric positive definite (1 + w·zᵀPz = ρ + zᵀPz
-//    > 0); the rank-one update is exactly symmetric in floating point and
-//    P is re-symmetrised after every re-centring.
+//    > 0); the rank-one update forms element (i, j) as (pz_i·pz_j)·factor,
+//    so it is exactly symmetric in floating point (test/core checks it bit
+//    for bit), and P is re-symmetrised after every re-centring.
 // 2. Disturbances. Once the estimate is locked (it has reached the
 //    calibrated state), a sample whose residual r = |m − c| − R exceeds the
 //    gate disturbance_gate_uT is inconsistent with the sphere: a magnet
@@ -281,6 +282,15 @@ class RlsCalibrator final : public Calibrator {
 
   RlsCalibratorOptions options_;
   double r0_uT_;  // scale R0 = initial_field_uT
+  // Constants of the per-sample path, fixed by the options (multiplications
+  // instead of divisions); set in the constructor once they are validated.
+  double inv_r0_ = 0.0;                     // 1/R0
+  double two_over_r0_ = 0.0;                // 2/R0
+  double four_over_r0_squared_ = 0.0;       // 4/R0²
+  double recentre_threshold_uT2_ = 0.0;     // (R0/4)²: re-centre when |a|² exceeds it
+  double one_minus_rho_ = 0.0;              // 1 − ρ
+  double inv_calibrated_sigma_ = 0.0;       // 1/calibrated_sigma_uT
+  double inv_disturbance_gate_ = 0.0;       // 1/disturbance_gate_uT
   Filter primary_;
   Filter challenger_;
   bool challenger_active_ = false;

@@ -81,6 +81,13 @@ RlsCalibrator::RlsCalibrator(const RlsCalibratorOptions& options)
     : options_(options), r0_uT_(options.initial_field_uT) {
   std::string error;
   if (!options_.Validate(&error)) throw std::invalid_argument(error);
+  inv_r0_ = 1.0 / r0_uT_;
+  two_over_r0_ = 2.0 / r0_uT_;
+  four_over_r0_squared_ = 4.0 / (r0_uT_ * r0_uT_);
+  recentre_threshold_uT2_ = 0.0625 * r0_uT_ * r0_uT_;
+  one_minus_rho_ = 1.0 - options_.forgetting_factor;
+  inv_calibrated_sigma_ = 1.0 / options_.calibrated_sigma_uT;
+  inv_disturbance_gate_ = 1.0 / options_.disturbance_gate_uT;
   Reset();
 }
 
@@ -138,43 +145,57 @@ void RlsCalibrator::Recentre(Filter* filter) const noexcept {
 
 void RlsCalibrator::Update(Filter* filter, const Eigen::Vector3d& m, double weight,
                            bool compensate) const noexcept {
+  // Per sample this is one division (and the noise-bias term's one): the
+  // constants 1/R0, 2/R0, 4/R0² are precomputed, and the three quotients of
+  // the textbook form share one reciprocal (below).
   const Eigen::Vector3d u = m - filter->reference_uT;
   // (Built from scalars: a comma initialiser goes through dynamic-size blocks
   // and a non-inlined copy loop.)
-  const Eigen::Vector4d z(2.0 * u(0) / r0_uT_, 2.0 * u(1) / r0_uT_, 2.0 * u(2) / r0_uT_, 1.0);
-  const double y = u.squaredNorm() / r0_uT_;
+  const Eigen::Vector4d z(u(0) * two_over_r0_, u(1) * two_over_r0_, u(2) * two_over_r0_, 1.0);
+  const double y = u.squaredNorm() * inv_r0_;
   const double e = y - z.dot(filter->theta);
   const Eigen::Vector4d pz = filter->P * z;
   const double r = z.dot(pz);
   if (!(r > 0.0) || !std::isfinite(r) || !std::isfinite(e)) return;
-  const double rho = options_.forgetting_factor;
-  // Directional forgetting: info += w·z zᵀ, w = q·(1 − (1−ρ)/r).
-  const double w = weight * (1.0 - (1.0 - rho) / r);
-  const double denominator = 1.0 + w * r;  // = ρ + r for q = 1; > 0 always
+  // Directional forgetting: info += w·z zᵀ, w = q·(1 − (1−ρ)/r). With
+  // wr = w·r = q·(r − (1−ρ)) and d = 1 + wr (= ρ + r for q = 1; > 0 since
+  // wr > −(1−ρ) ≥ −1) the two factors of the update are
+  //   q·e/d = q·e·r/(r·d)   and   w/d = wr/(r·d),
+  // so one reciprocal 1/(r·d) serves both.
+  const double wr = weight * (r - one_minus_rho_);
+  const double denominator = 1.0 + wr;
+  const double inverse = 1.0 / (r * denominator);
   // Errors-in-variables correction (header, "noise bias"): the estimating
   // equation gains −k·(m − c, 0), k = 4σ²/R0², with m − c taken before the
   // update.
   const bool compensate_bias =
       compensate && options_.noise_bias_compensation && noise_weight_ > 0.0;
-  Eigen::Vector4d bias = Eigen::Vector4d::Zero();
-  if (compensate_bias) bias.head<3>() = u - filter->theta.head<3>();
-  filter->theta += (weight * e / denominator) * pz;
-  filter->P.noalias() -= (w / denominator) * (pz * pz.transpose());
+  const Eigen::Vector3d field_vector_uT = u - filter->theta.head<3>();
+  filter->theta += (weight * e * r * inverse) * pz;
+  // P −= (w/d)·pz pzᵀ, element (i, j) formed as (pz_i·pz_j)·(w/d): products
+  // commute exactly, so the update keeps P exactly symmetric (Eigen's own
+  // outer-product kernel would fold the factor into one side and lose that).
+  const double p_factor = wr * inverse;
+  filter->P.col(0) -= (pz * pz(0)) * p_factor;
+  filter->P.col(1) -= (pz * pz(1)) * p_factor;
+  filter->P.col(2) -= (pz * pz(2)) * p_factor;
+  filter->P.col(3) -= (pz * pz(3)) * p_factor;
   if (compensate_bias) {
-    const double k = 4.0 * (noise_ms_uT2_ / noise_weight_) / (r0_uT_ * r0_uT_);
-    filter->theta.noalias() -= (weight * k) * (filter->P * bias);
+    const double k = four_over_r0_squared_ * (noise_ms_uT2_ / noise_weight_);
+    filter->theta.noalias() -= (weight * k) * (filter->P.leftCols<3>() * field_vector_uT);
   }
   filter->last_accepted_uT = lowpass_uT_;
   filter->has_last_accepted = true;
   ++filter->accepted;
-  if (filter->theta.head<3>().squaredNorm() > 0.0625 * r0_uT_ * r0_uT_) {
+  if (filter->theta.head<3>().squaredNorm() > recentre_threshold_uT2_) {
     Recentre(filter);  // refreshes the field cache
   } else {
     filter->RefreshField(r0_uT_);
   }
 }
 
-double RlsCalibrator::Residual(const Filter& filter, const Eigen::Vector3d& m) const noexcept {
+inline double RlsCalibrator::Residual(const Filter& filter,
+                                      const Eigen::Vector3d& m) const noexcept {
   return (m - filter.Offset()).norm() - filter.field_uT;
 }
 
@@ -182,22 +203,22 @@ double RlsCalibrator::noise_sigma_uT() const noexcept {
   return noise_weight_ > 0.0 ? std::sqrt(noise_ms_uT2_ / noise_weight_) : 0.0;
 }
 
-double RlsCalibrator::ResidualRms(const Filter& filter) const noexcept {
+inline double RlsCalibrator::ResidualRms(const Filter& filter) const noexcept {
   if (!(filter.residual_weight > 0.0)) return 0.0;
   return std::sqrt(filter.residual_ms_uT2 / filter.residual_weight);
 }
 
-double RlsCalibrator::OffsetSigmaMax(const Filter& filter, double residual_rms,
-                                     Eigen::Vector3d* sigma) const noexcept {
+inline double RlsCalibrator::OffsetSigmaMax(const Filter& filter, double residual_rms,
+                                            Eigen::Vector3d* sigma) const noexcept {
   const double rms = std::max(residual_rms, kResidualFloorUt);
   const double field = filter.field_squared_uT2 > 0.0 ? filter.field_uT : r0_uT_;
-  const double sigma_y = 2.0 * field * rms / r0_uT_;
+  const double sigma_y = field * rms * two_over_r0_;
   const Eigen::Vector3d s = filter.P.diagonal().head<3>().cwiseMax(0.0).cwiseSqrt() * sigma_y;
   if (sigma != nullptr) *sigma = s;
   return s.maxCoeff();
 }
 
-bool RlsCalibrator::Plausible(double field_squared) const noexcept {
+inline bool RlsCalibrator::Plausible(double field_squared) const noexcept {
   return field_squared >= options_.field_min_uT * options_.field_min_uT &&
          field_squared <= options_.field_max_uT * options_.field_max_uT;
 }
@@ -274,10 +295,9 @@ void RlsCalibrator::Publish(double time_s) noexcept {
       base = CalibrationState::kConverging;
       calibrated_ = false;
     }
-    const double gate = options_.disturbance_gate_uT;
-    const double s = sigma_max / options_.calibrated_sigma_uT;
-    const double q = estimate_.residual_rms_uT / gate;
-    base_confidence_ = std::clamp((1.0 / (1.0 + s * s)) * (1.0 / (1.0 + q * q)), 0.0, 1.0);
+    const double s = sigma_max * inv_calibrated_sigma_;
+    const double q = rms * inv_disturbance_gate_;
+    base_confidence_ = std::clamp(1.0 / ((1.0 + s * s) * (1.0 + q * q)), 0.0, 1.0);
     estimate_.confidence = base_confidence_ * (1.0 - disturbed_level_);
   } else if (published_) {
     base = CalibrationState::kConverging;
@@ -314,7 +334,7 @@ SampleVerdict RlsCalibrator::AddSample(double time_s,
   if (history_ >= 2) {
     const double d2 = std::min(
         (mag_device_uT - 2.0 * previous_uT_[0] + previous_uT_[1]).squaredNorm(), kNoiseD2CapUt2);
-    noise_ms_uT2_ = (1.0 - kNoiseLambda) * noise_ms_uT2_ + kNoiseLambda * d2 / 18.0;
+    noise_ms_uT2_ = (1.0 - kNoiseLambda) * noise_ms_uT2_ + (kNoiseLambda / 18.0) * d2;
     noise_weight_ = (1.0 - kNoiseLambda) * noise_weight_ + kNoiseLambda;
   }
   previous_uT_[1] = previous_uT_[0];

@@ -105,6 +105,34 @@ TEST(RlsCalibratorTest, EqualsBatchLeastSquaresWithPrior) {
   EXPECT_GT((batch_offset - s.offset_uT).norm(), 1e-4);
 }
 
+// Header invariant: P stays exactly symmetric (bit for bit, not just to
+// rounding) and positive definite through updates, noise-bias terms,
+// re-centring, a disturbance and a relearned offset step.
+TEST(RlsCalibratorTest, CovarianceStaysExactlySymmetricPositiveDefinite) {
+  RlsCalibratorOptions options;
+  options.min_sample_spacing_uT = 0.0;  // every sample updates
+  RlsCalibrator cal(options);
+  Stream s;
+  s.offset_uT = Eigen::Vector3d(152.0, -87.0, 231.0);  // far: re-centres several times
+  s.noise_uT = 0.4;
+  int asymmetric = 0;
+  int not_positive_definite = 0;
+  for (int i = 0; i < 6000; ++i) {
+    const double t = 0.01 * i;
+    if (i == 3000) s.offset_uT += Eigen::Vector3d(60.0, 0.0, 0.0);  // relearned
+    Eigen::Vector3d extra = Eigen::Vector3d::Zero();
+    if (i >= 1500 && i < 1700) extra.x() = 80.0 * std::sin(M_PI * (i - 1500) / 200.0);
+    cal.AddSample(t, s.Sample(TumbleOrientation(t, 4.0), extra));
+    const Eigen::Matrix4d& p = cal.covariance();
+    asymmetric += p != p.transpose();
+    not_positive_definite += p.llt().info() != Eigen::Success;
+  }
+  EXPECT_EQ(asymmetric, 0);
+  EXPECT_EQ(not_positive_definite, 0);
+  EXPECT_GE(cal.relearn_count(), 1u);
+  EXPECT_LT(OffsetError(cal, s), 1.0);
+}
+
 TEST(RlsCalibratorTest, RestForTenMinutesNeitherWindsUpNorMoves) {
   RlsCalibrator cal({});  // ρ = 0.995
   Stream s;
