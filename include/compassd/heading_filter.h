@@ -37,11 +37,15 @@
 //   x⁻ = F x,  F = | 1  dt |     P⁻ = F P Fᵀ + q · | dt³/3  dt²/2 |
 //                  | 0   1 |                       | dt²/2  dt    |
 //
-// with q = σ_α² · (1 s), σ_α = angular_accel_dps2: the heading rate changes
-// by about σ_α °/s RMS within one second. A constant-rate turn is the
-// model's own noise-free trajectory, so the tracker has no steady-state lag
-// on it (a type-2 loop); only angular acceleration lags, by roughly
-// α / ω_n² with ω_n = (q / (r·dt))^¼ the tracking bandwidth.
+// where the angular acceleration is white noise of spectral density
+// q = σ_α² · (1 s): σ_α = angular_accel_dps2 is the RMS of the angular
+// acceleration averaged over one second, i.e. the heading rate changes by
+// about σ_α °/s RMS within one second; larger = less lag, more noise. A
+// constant-rate turn is the model's own noise-free trajectory, so the
+// tracker has no steady-state lag on it (a type-2 loop); only angular
+// acceleration α lags, by roughly α / ω_n² with ω_n = (q / (r·dt))^¼ the
+// tracking bandwidth (≈ 20 rad/s at the defaults, 100 Hz, r = (1.15°)²:
+// 540 °/s² lags by ≈ 1.4°).
 //
 // Measurement z_n = heading of SolveHeading, H = (1, 0). The innovation is
 // taken on the circle, ν = wrap₁₈₀(z_n − ψ⁻) ∈ [−180, 180), and ψ is wrapped
@@ -51,7 +55,7 @@
 // P = (I − K H) P⁻, symmetrised after every update (P stays positive
 // definite because r_n > 0).
 //
-// Manoeuvre gate. A quick turn by hand (hundreds of °/s², far outside the
+// Manoeuvre gate. A flick of the hand (thousands of °/s², far outside the
 // random-walk model) shows up as innovations far beyond √S. When
 // ν² > gate_sigma² · S on kManoeuvreSamples = 2 consecutive samples, the
 // filter re-initialises from the measurement: ψ = z_n, ω keeps its estimate,
@@ -68,6 +72,14 @@
 //   * non-finite time, time going backwards or not advancing, or a gap
 //     dt > max_gap_s since the previous valid sample;
 //   * the first sample after construction or Reset().
+//
+// Measured (compass-bench --scenario extra, simulated σ_m 0.4 µT, 10 seeds,
+// defaults): slow tilted 360° turn after one figure eight, heading RMS
+// 0.81° max (raw per-sample 1.31°; the true offset through the same filter
+// 0.53°); flat turns at 90 °/s mean (135 °/s peak) 0.55° RMS while turning
+// (raw 1.15°), at 180 °/s (270 °/s peak, 540 °/s²) 1.0° RMS, 2.9° max,
+// mean lag 0.03°. The unit tests add a 180° flick in 0.3 s (900 °/s peak):
+// 5.4° max error with the gate, 14° without.
 //
 // The tracker smooths only the heading. Pitch, roll and the inclination are
 // copied from the raw solution; the declination is re-applied to the
@@ -93,7 +105,7 @@ namespace compassd {
 // The [heading.filter] table of the config file.
 struct HeadingFilterOptions {
   bool enabled = true;               // false = the raw per-sample heading is published
-  double angular_accel_dps2 = 45.0;  // σ_α: rate random walk, °/s per √s, (0, 100000]
+  double angular_accel_dps2 = 45.0;  // σ_α: RMS angular acceleration over 1 s, (0, 100000]
   double mag_noise_uT = 0.4;         // σ_m of the magnetometer per axis (datasheet), (0, 100]
   double accel_noise_mps2 = 0.02;    // σ_a of the accelerometer per axis, [0, 20]
   double gate_sigma = 4.0;           // manoeuvre gate on |ν|/√S, [2, 100]
