@@ -383,7 +383,10 @@ std::vector<SimSample> Concatenate(std::vector<SimSample> a, const std::vector<S
 // with the TRUE offset so that only the filter is judged. Error = heading
 // minus the truth; lag = that error along the direction of rotation (mean
 // over moving samples, deg; positive = behind). Moving = the truth heading
-// changes by more than 5 deg/s.
+// changes by more than 5 deg/s. (In the figure eight the per-sample heading
+// itself is off by tens of degrees: the accelerometer sees the hand's linear
+// acceleration, so the tilt is wrong; the row shows that the filter adds
+// little on top, not a heading accuracy.)
 void RunFastTurns(const BenchOptions& options) {
   const HeadingOptions heading_options;
   const HeadingFilterOptions filter_options;
