@@ -6,6 +6,7 @@
 #   sd_notify.*, log.*                  systemd notification, log lines
 #   daemon.*                            threads, signals, reload, shutdown
 #   watch_printer.*                     --watch: live heading lines on stdout
+#   wakeup.*                            eventfd wake-ups for the idle threads
 add_library(compassd_daemon STATIC
   crc32.cc
   persistence.cc
@@ -14,6 +15,7 @@ add_library(compassd_daemon STATIC
   log.cc
   daemon.cc
   watch_printer.cc
+  wakeup.cc
 )
 target_include_directories(compassd_daemon PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src>)

@@ -10,6 +10,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdarg>
 #include <cmath>
@@ -61,7 +62,10 @@ bool AnyKeyWithPrefix(const std::vector<std::string>& keys, const std::string& p
 }  // namespace
 
 Daemon::Daemon(std::string config_path, const DaemonConfig& config)
-    : config_path_(std::move(config_path)), config_(config) {}
+    : config_path_(std::move(config_path)), config_(config) {
+  control_.supervisor_wake = &supervisor_wake_;
+  control_.maintenance_wake = &maintenance_wake_;
+}
 
 Daemon::~Daemon() {
   control_.stop = true;
@@ -213,19 +217,42 @@ bool Daemon::SaveNow(const CalibrationSnapshot& snapshot, const char* why) {
   return false;
 }
 
-std::unique_ptr<TelemetrySink> Daemon::MakeSink() {
+std::unique_ptr<TelemetrySink> Daemon::MakeSink(bool* lcm_ok) {
+  *lcm_ok = false;
 #ifdef COMPASSD_HAVE_LCM
   std::string error;
   std::unique_ptr<TelemetrySink> sink = MakeLcmSink(config_.lcm, &error);
   if (!sink) {
     LogWarning("LCM publishing disabled: " + error);
     sink = std::make_unique<NullTelemetrySink>();
+  } else {
+    *lcm_ok = true;
   }
 #else
   std::unique_ptr<TelemetrySink> sink = std::make_unique<NullTelemetrySink>();
 #endif
   if (watch_) sink = std::make_unique<WatchPrinter>(std::move(sink), stdout);
   return sink;
+}
+
+// Headings from the loop itself when the transport allows a non-blocking
+// send; otherwise (and with --watch, whose printer sits on the publisher
+// thread) they go through the publisher thread.
+std::unique_ptr<RealtimeHeadingSink> Daemon::MakeHeadingSink() {
+#ifdef COMPASSD_HAVE_LCM
+  if (watch_) return nullptr;
+  std::string why_not;
+  std::unique_ptr<RealtimeHeadingSink> sink = MakeLcmRealtimeHeadingSink(config_.lcm, &why_not);
+  if (sink) {
+    LogDebug("headings are published from the realtime loop (non-blocking send on " +
+             config_.lcm.url + ")");
+  } else {
+    LogDebug("headings are published by the publisher thread: " + why_not);
+  }
+  return sink;
+#else
+  return nullptr;
+#endif
 }
 
 void Daemon::StartCommands() {
@@ -241,10 +268,11 @@ void Daemon::StartCommands() {
               break;
             case DaemonCommandKind::kSave:
               force_save_ = true;
-              control_.snapshot_requested = true;
+              control_.snapshot_requested = true;  // the loop's snapshot wakes the saver
               break;
             case DaemonCommandKind::kMode:
               mode_request_ = static_cast<int>(command.mode);
+              supervisor_wake_.Notify();
               break;
           }
         });
@@ -302,7 +330,10 @@ void Daemon::LoopThreadMain() {
 // ---- publisher thread -------------------------------------------------------
 
 void Daemon::StartPublisher() {
-  sink_ = MakeSink();
+  bool lcm_ok = false;
+  sink_ = MakeSink(&lcm_ok);
+  heading_sink_ = lcm_ok ? MakeHeadingSink() : nullptr;
+  loop_->set_heading_sink(heading_sink_.get());  // the loop is not running here
   publisher_stop_ = false;
   publisher_thread_ = std::thread([this] { PublisherMain(); });
 }
@@ -313,6 +344,8 @@ void Daemon::StopPublisher() {
   outputs_->publisher_wake.fetch_add(1);
   outputs_->publisher_wake.notify_all();
   publisher_thread_.join();
+  loop_->set_heading_sink(nullptr);  // the loop is stopped whenever the publisher is
+  heading_sink_.reset();
 }
 
 void Daemon::PublisherMain() {
@@ -323,8 +356,7 @@ void Daemon::PublisherMain() {
   double cost_sum_ns = 0.0;
   int cost_periods = 0;
   CalibrationState last_state = calibrator_->estimate().state;
-  HeadingRecord heading;
-  bool have_heading = false;
+  uint64_t loop_send_errors_logged = 0;
   for (;;) {
     const uint32_t seen = outputs_->publisher_wake.load(std::memory_order_acquire);
     LoopEvent event;
@@ -375,9 +407,7 @@ void Daemon::PublisherMain() {
     }
     HeadingRecord record;
     while (outputs_->headings.TryPop(&record)) {
-      sink_->PublishHeading(record);
-      heading = record;
-      have_heading = true;
+      if (!record.published_in_loop) sink_->PublishHeading(record);
       if (!first_heading_logged && record.sensor_ok) {
         first_heading_logged = true;
         const Eigen::Vector3d offset = record.raw.mag_device_uT - record.mag_cal_device_uT;
@@ -429,17 +459,27 @@ void Daemon::PublisherMain() {
     StatusRecord status;
     while (outputs_->statuses.TryPop(&status)) {
       sink_->PublishStatus(status);
+      const uint64_t send_errors = status.heading_publish.errors;
+      if (status.headings_published_in_loop && send_errors > loop_send_errors_logged) {
+        LogWarning(Format("LCM: %llu heading messages could not be sent on %s so far (the "
+                          "socket buffer was full or the network is down); they were dropped "
+                          "so the loop never waits",
+                          static_cast<unsigned long long>(send_errors),
+                          config_.lcm.url.c_str()));
+        // Next warning after ten times as many (a flapping link cannot flood the log).
+        loop_send_errors_logged = send_errors * 10;
+      }
       std::string text;
       if (!status.sensor_ok) {
         text = "STATUS=sensor " + device + " failing; heading invalid";
-      } else if (have_heading && heading.heading.valid()) {
+      } else if (status.have_heading && status.heading.valid()) {
         text = Format("STATUS=heading %.1f deg, calibration %s, %.0f Hz, jitter p99 %.0f us",
-                      heading.heading.magnetic_heading_deg,
-                      StateName(heading.calibration_state).c_str(), status.loop_rate_hz,
+                      status.heading.magnetic_heading_deg,
+                      StateName(status.calibration_state).c_str(), status.loop_rate_hz,
                       status.loop_jitter_p99_us);
       } else {
         text = Format("STATUS=heading invalid, calibration %s, %.0f Hz",
-                      StateName(heading.calibration_state).c_str(), status.loop_rate_hz);
+                      StateName(status.calibration_state).c_str(), status.loop_rate_hz);
       }
       notifier_.Notify(text);
     }
@@ -460,6 +500,7 @@ void Daemon::StartMaintenance() {
 
 void Daemon::StopMaintenance() {
   maintenance_stop_ = true;
+  maintenance_wake_.Notify();
   if (maintenance_thread_.joinable()) maintenance_thread_.join();
 }
 
@@ -468,7 +509,6 @@ void Daemon::MaintenanceMain() {
   CalibrationSnapshot latest;
   bool have_latest = false;
   int open_failures = initial_open_failures_.exchange(0);
-  const timespec tick{0, 20'000'000};
   while (!maintenance_stop_.load(std::memory_order_acquire)) {
     CalibrationSnapshot snapshot;
     while (outputs_->snapshots.TryPop(&snapshot)) {
@@ -501,6 +541,7 @@ void Daemon::MaintenanceMain() {
         open_failures = 0;
         if (state_pending_.load()) {
           opened_pending_ = true;  // the control thread loads the state, then resumes
+          supervisor_wake_.Notify();
         } else {
           control_.source_state.store(static_cast<int>(SourceState::kOk),
                                       std::memory_order_release);
@@ -518,7 +559,17 @@ void Daemon::MaintenanceMain() {
         control_.reopen_not_before_us = MonotonicMicros() + backoff_ms * 1000;
       }
     }
-    clock_nanosleep(CLOCK_MONOTONIC, 0, &tick, nullptr);
+    // Sleep until notified (a snapshot, a save request, a source to re-open,
+    // stop) or the re-open back-off ends; at most 1 s, so a save the
+    // interval held back is retried even without news.
+    int64_t timeout_ms = 1000;
+    if (control_.source_state.load(std::memory_order_acquire) ==
+            static_cast<int>(SourceState::kReopenRequested) &&
+        !opened_pending_.load()) {
+      const int64_t wait_us = control_.reopen_not_before_us.load() - MonotonicMicros();
+      timeout_ms = std::clamp<int64_t>((wait_us + 999) / 1000, 0, timeout_ms);
+    }
+    maintenance_wake_.Wait(static_cast<int>(timeout_ms));
   }
 }
 
@@ -564,9 +615,17 @@ void Daemon::ControlLoop(int signal_fd) {
                    1e-6 * static_cast<double>(pet_interval_us)));
   }
   for (;;) {
-    pollfd pfd{signal_fd, POLLIN, 0};
-    const int rc = ::poll(&pfd, 1, 20);
-    if (rc > 0) {
+    // Sleep until a signal, news from another thread (supervisor_wake_) or
+    // the next watchdog check.
+    int timeout_ms = -1;
+    if (pet_interval_us > 0) {
+      const int64_t wait_us = next_pet_us - MonotonicMicros();
+      timeout_ms = static_cast<int>(std::clamp<int64_t>((wait_us + 999) / 1000, 0, 60'000));
+    }
+    pollfd fds[2] = {{signal_fd, POLLIN, 0}, {supervisor_wake_.fd(), POLLIN, 0}};
+    const int rc = ::poll(fds, 2, timeout_ms);
+    if (rc > 0 && (fds[1].revents & POLLIN) != 0) supervisor_wake_.Consume();
+    if (rc > 0 && (fds[0].revents & POLLIN) != 0) {
       signalfd_siginfo info{};
       bool terminate = false;
       while (::read(signal_fd, &info, sizeof info) == static_cast<ssize_t>(sizeof info)) {
@@ -595,11 +654,15 @@ void Daemon::ControlLoop(int signal_fd) {
         cycles_at_last_pet = cycles;
         next_pet_us = MonotonicMicros() + pet_interval_us;
         stall_logged = false;
-      } else if (!stall_logged) {
-        stall_logged = true;
-        LogError("the realtime loop made no progress for " +
-                 Format("%.1f s", 1e-6 * static_cast<double>(pet_interval_us)) +
-                 " (sensor " + DeviceName() + " read blocked?); not petting the watchdog");
+      } else {
+        // No progress: no pet; look again soon (systemd restarts us if it lasts).
+        next_pet_us = MonotonicMicros() + pet_interval_us / 10;
+        if (!stall_logged) {
+          stall_logged = true;
+          LogError("the realtime loop made no progress for " +
+                   Format("%.1f s", 1e-6 * static_cast<double>(pet_interval_us)) +
+                   " (sensor " + DeviceName() + " read blocked?); not petting the watchdog");
+        }
       }
     }
   }

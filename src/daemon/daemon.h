@@ -1,16 +1,27 @@
 // compassd — the process: threads, start-up, signals, reload, shutdown.
 //
 // Threads (only the first is realtime):
-//   loop         RealtimeLoop::Run(), optionally SCHED_FIFO / pinned.
-//   publisher    drains the loop's queues into the TelemetrySink (LCM),
-//                turns LoopEvents into log lines, sends STATUS= lines,
-//                logs the calibrator's CPU cost every [log] cpu_cost_interval_s.
+//   loop         RealtimeLoop::Run(), optionally SCHED_FIFO / pinned. Over
+//                udpm:// it also publishes the headings itself, through a
+//                non-blocking send (RealtimeHeadingSink, lcm_sink.h).
+//   publisher    drains the loop's queues into the TelemetrySink (LCM):
+//                calibration and status (and headings when the loop does not
+//                publish them: other transports, --watch), turns LoopEvents
+//                into log lines, sends STATUS= lines, logs the calibrator's
+//                CPU cost every [log] cpu_cost_interval_s.
 //   maintenance  saves the calibration (SavePolicy: meaningful change, not
 //                more often than save_interval_s) and re-opens a failing
 //                source with exponential backoff.
 //   control      (the main thread) signalfd for SIGTERM/SIGINT/SIGHUP,
 //                READY=1 after the first sample, WATCHDOG=1 only while the
 //                loop's cycle counter advances, reload, shutdown.
+//
+// Idle threads sleep until they have something to do (daemon/wakeup.h): the
+// publisher on a futex the loop bumps when it queues a record, maintenance
+// and control on eventfds with a timeout taken from their next deadline
+// (a re-open back-off, the watchdog pet). At 100 Hz the daemon's threads wake
+// about 100 times a second in total (the loop) plus a few times for the
+// 1 Hz records, instead of ~300.
 //
 // Start-up: source built and opened, calibrator built, saved calibration
 // loaded (if it belongs to this sensor and validates) BEFORE the loop runs,
@@ -40,6 +51,7 @@
 #include "daemon/realtime_loop.h"
 #include "daemon/sd_notify.h"
 #include "daemon/telemetry_sink.h"
+#include "daemon/wakeup.h"
 #include "sources/sensor_source.h"
 
 namespace compassd {
@@ -79,7 +91,8 @@ class Daemon {
   void LoadState();
   bool SaveNow(const CalibrationSnapshot& snapshot, const char* why);  // true: saved
   void Shutdown();
-  std::unique_ptr<TelemetrySink> MakeSink();
+  std::unique_ptr<TelemetrySink> MakeSink(bool* lcm_ok);
+  std::unique_ptr<RealtimeHeadingSink> MakeHeadingSink();
   void StartCommands();
   std::string DeviceName() const;
 
@@ -101,6 +114,9 @@ class Daemon {
   LoopControl control_;
   std::unique_ptr<RealtimeLoop> loop_;
   std::unique_ptr<TelemetrySink> sink_;
+  std::unique_ptr<RealtimeHeadingSink> heading_sink_;  // null: headings via the publisher
+  Wakeup supervisor_wake_;   // control thread
+  Wakeup maintenance_wake_;  // maintenance thread
   std::unique_ptr<CommandListener> commands_;
   SdNotifier notifier_;
 

@@ -27,7 +27,44 @@ class LcmTelemetrySink final : public TelemetrySink {
   LcmPublisher publisher_;
 };
 
+class LcmRealtimeHeadingSink final : public RealtimeHeadingSink {
+ public:
+  LcmRealtimeHeadingSink(const LcmConfig& config, std::unique_ptr<LcmPublisher> publisher)
+      : raw_enabled_(config.raw_enabled), publisher_(std::move(publisher)) {}
+
+  void PublishHeading(const HeadingRecord& record) noexcept override {
+    publisher_->Publish(record);
+    if (raw_enabled_ && record.sensor_ok) publisher_->PublishRaw(record.raw);
+  }
+
+  HeadingPublishStatistics statistics() const noexcept override {
+    const LatencyHistogram& latency = publisher_->publish_latency();
+    HeadingPublishStatistics out;
+    out.latency_max_us = static_cast<double>(latency.max_us());
+    out.latency_p99_us = latency.Percentile(0.99);
+    out.published = publisher_->published_messages();
+    out.errors = publisher_->publish_errors();
+    return out;
+  }
+
+ private:
+  bool raw_enabled_;
+  std::unique_ptr<LcmPublisher> publisher_;
+};
+
 }  // namespace
+
+std::unique_ptr<RealtimeHeadingSink> MakeLcmRealtimeHeadingSink(const LcmConfig& config,
+                                                                std::string* why_not) {
+  try {
+    std::unique_ptr<LcmPublisher> publisher = LcmPublisher::MakeRealtime(config, why_not);
+    if (!publisher) return nullptr;
+    return std::make_unique<LcmRealtimeHeadingSink>(config, std::move(publisher));
+  } catch (const std::exception& e) {
+    *why_not = e.what();
+    return nullptr;
+  }
+}
 
 std::unique_ptr<TelemetrySink> MakeLcmSink(const LcmConfig& config, std::string* error) {
   try {

@@ -1,5 +1,6 @@
 // compassd — the TelemetrySink that publishes over LCM (compassd_lcm's
-// LcmPublisher: heading_t, calibration_t, status_t, raw_t when enabled).
+// LcmPublisher: heading_t, calibration_t, status_t, raw_t when enabled), and
+// the RealtimeHeadingSink that publishes headings from the loop itself.
 // Built only when the lcm module is part of the build.
 #ifndef COMPASSD_DAEMON_LCM_SINK_H_
 #define COMPASSD_DAEMON_LCM_SINK_H_
@@ -15,6 +16,14 @@ namespace compassd {
 // Returns nullptr with *error (naming the URL and the fix) if LCM cannot be
 // set up, e.g. no multicast route.
 std::unique_ptr<TelemetrySink> MakeLcmSink(const LcmConfig& config, std::string* error);
+
+// The loop's own heading publisher (telemetry_sink.h: RealtimeHeadingSink):
+// heading_t (and raw_t when enabled) on a udpm:// handle whose send socket
+// is non-blocking. Returns nullptr and explains in *why_not when the [lcm]
+// url's transport cannot do that (then headings go through the publisher
+// thread) or cannot be opened.
+std::unique_ptr<RealtimeHeadingSink> MakeLcmRealtimeHeadingSink(const LcmConfig& config,
+                                                                std::string* why_not);
 
 }  // namespace compassd
 

@@ -85,6 +85,7 @@ void RealtimeLoop::Reconfigure(const LoopSettings& settings, SensorSource* sourc
 
 void RealtimeLoop::Run() noexcept {
   deadline_valid_ = false;
+  first_heading_queued_ = false;
   while (!control_->stop.load(std::memory_order_acquire)) {
     Wait();
     if (control_->stop.load(std::memory_order_acquire)) break;
@@ -196,6 +197,7 @@ void RealtimeLoop::Step() noexcept {
   }
   ImuSample sample;
   const ReadResult result = source_->Read(&sample);
+  const int64_t read_us = MonotonicMicros();
   switch (result.status) {
     case ReadStatus::kOk: {
       const char* why = nullptr;
@@ -203,7 +205,7 @@ void RealtimeLoop::Step() noexcept {
         OnRejected(why, now_us);
         break;
       }
-      Process(sample, now_us);
+      Process(sample, now_us, read_us);
       break;
     }
     case ReadStatus::kNotReady:
@@ -213,6 +215,7 @@ void RealtimeLoop::Step() noexcept {
       PushSnapshot();
       control_->end_of_stream.store(true, std::memory_order_release);
       control_->stop.store(true, std::memory_order_release);
+      Notify(control_->supervisor_wake);
       break;
     case ReadStatus::kError:
       OnReadError(result, now_us);
@@ -240,6 +243,7 @@ void RealtimeLoop::OnReadError(const ReadResult& result, int64_t now_us) noexcep
   control_->reopen_not_before_us.store(now_us + backoff_ms * 1000, std::memory_order_relaxed);
   control_->source_state.store(static_cast<int>(SourceState::kReopenRequested),
                                std::memory_order_release);
+  Notify(control_->maintenance_wake);
   PublishInvalid(now_us);
 }
 
@@ -253,7 +257,8 @@ void RealtimeLoop::OnRejected(const char* what, int64_t now_us) noexcept {
   PublishInvalid(now_us);
 }
 
-void RealtimeLoop::Process(const ImuSample& sensor_sample, int64_t now_us) noexcept {
+void RealtimeLoop::Process(const ImuSample& sensor_sample, int64_t now_us,
+                           int64_t read_us) noexcept {
   if (in_fault_) {
     PushEvent(LoopEventKind::kSensorRecovered, now_us, 0, nullptr, fault_reads_);
     in_fault_ = false;
@@ -269,6 +274,7 @@ void RealtimeLoop::Process(const ImuSample& sensor_sample, int64_t now_us) noexc
 
   HeadingRecord record;
   record.utime = sensor_sample.utime;
+  record.read_monotonic_us = read_us;
   record.raw.utime = sensor_sample.utime;
   record.raw.mag_device_uT.noalias() = settings_.mag_mount * sensor_sample.mag_device_uT;
   record.raw.accel_device_mps2.noalias() = settings_.accel_mount * sensor_sample.accel_device_mps2;
@@ -291,11 +297,14 @@ void RealtimeLoop::Process(const ImuSample& sensor_sample, int64_t now_us) noexc
   record.disturbed = verdict.disturbed;
   record.sensor_ok = true;
   record.confidence = estimate.confidence;
+  have_heading_ = true;
+  last_heading_ = record.heading;
   ++samples_;
   control_->samples.store(samples_, std::memory_order_release);
   if (!first_sample_reported_) {
     first_sample_reported_ = true;
     PushEvent(LoopEventKind::kFirstSample, now_us, 0, nullptr, 0);
+    Notify(control_->supervisor_wake);
   }
   PushHeading(record);
   if (estimate.state != last_state_) {
@@ -312,12 +321,25 @@ void RealtimeLoop::PublishInvalid(int64_t now_us) noexcept {
   record.calibration_state = calibrator_->estimate().state;
   record.confidence = calibrator_->estimate().confidence;
   record.sensor_ok = false;
+  have_heading_ = false;
   PushHeading(record);
 }
 
 void RealtimeLoop::PushHeading(const HeadingRecord& record) noexcept {
-  HeadingRecord stamped = record;
-  stamped.publish_deadline_utime = MonotonicMicros();
+  if (heading_sink_ != nullptr) {
+    heading_sink_->PublishHeading(record);
+    if (!first_heading_queued_ && record.sensor_ok) {
+      // Only for the publisher's "first heading" log line.
+      HeadingRecord copy = record;
+      copy.published_in_loop = true;
+      if (out_->headings.TryPush(copy)) {
+        first_heading_queued_ = true;
+        WakePublisher();
+      }
+    }
+    return;
+  }
+  const HeadingRecord& stamped = record;
   if (!out_->headings.TryPush(stamped)) {
     if (source_->free_running()) {
       // Replay as fast as possible: wait for the publisher, drop nothing.
@@ -352,6 +374,7 @@ void RealtimeLoop::PushEvent(LoopEventKind kind, int64_t now_us, int errno_value
 
 void RealtimeLoop::PushSnapshot() noexcept {
   (void)out_->snapshots.TryPush(calibrator_->Snapshot());
+  Notify(control_->maintenance_wake);
 }
 
 void RealtimeLoop::WakePublisher() noexcept {
@@ -395,6 +418,13 @@ void RealtimeLoop::Periodic(int64_t now_us) noexcept {
     status.uptime_s = 1e-6 * static_cast<double>(now_us - start_us_);
     status.cpu_percent =
         dt_s > 0 ? 100.0 * 1e-9 * static_cast<double>(cpu_ns - cpu_ns_at_last_status_) / dt_s : 0.0;
+    status.have_heading = have_heading_;
+    status.heading = last_heading_;
+    status.calibration_state = calibrator_->estimate().state;
+    if (heading_sink_ != nullptr) {
+      status.headings_published_in_loop = true;
+      status.heading_publish = heading_sink_->statistics();
+    }
     (void)out_->statuses.TryPush(status);
     jitter_period_.Clear();
     last_status_us_ = now_us;

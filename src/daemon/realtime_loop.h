@@ -13,10 +13,19 @@
 //   4. maps it to the device frame (v_device = M · v_sensor, [frames]);
 //   5. Calibrator::AddSample (timed with CLOCK_MONOTONIC: the per-sample
 //      cost), estimate().Correct(), SolveHeading();
-//   6. pushes a HeadingRecord into a bounded lock-free SPSC queue and wakes
-//      the publisher (a futex via std::atomic::notify_one); calibration and
-//      status records and calibration snapshots (for the saver) at their
-//      rates.
+//   6. publishes the HeadingRecord: through the RealtimeHeadingSink when
+//      the daemon attached one (set_heading_sink: a non-blocking LCM send
+//      on this thread, no hand-off), otherwise by pushing it into a bounded
+//      lock-free SPSC queue and waking the publisher thread (a futex via
+//      std::atomic::notify_one); calibration and status records and
+//      calibration snapshots (for the saver) at their rates, through queues.
+//
+// Sample-to-publish latency starts when Read() returns
+// (HeadingRecord::read_monotonic_us). Other threads are woken only for what
+// concerns them: the publisher for queued records, the maintenance thread
+// (LoopControl::maintenance_wake) for a snapshot or a source to re-open, the
+// supervisor (LoopControl::supervisor_wake) for the first sample and the end
+// of a replay.
 //
 // Realtime rules (tested with a counting allocator): after construction no
 // step allocates, throws, logs or encodes; every report to the outside world
@@ -43,6 +52,8 @@
 #include "daemon/latency_histogram.h"
 #include "daemon/spsc_queue.h"
 #include "daemon/telemetry.h"
+#include "daemon/telemetry_sink.h"
+#include "daemon/wakeup.h"
 #include "sources/sensor_source.h"
 
 namespace compassd {
@@ -109,6 +120,9 @@ struct LoopControl {
   // Progress, read by the watchdog supervisor.
   std::atomic<uint64_t> cycles{0};
   std::atomic<uint64_t> samples{0};
+  // Woken (if set) when the loop has news for them; see the header comment.
+  Wakeup* supervisor_wake = nullptr;
+  Wakeup* maintenance_wake = nullptr;
 };
 
 int64_t MonotonicMicros() noexcept;
@@ -121,6 +135,12 @@ class RealtimeLoop {
 
   // Swaps parts while the loop is not running (reload).
   void Reconfigure(const LoopSettings& settings, SensorSource* source, Calibrator* calibrator);
+
+  // Headings go to sink on the loop thread instead of the queue (null: the
+  // queue). Not owned; set only while the loop is not running. The first
+  // heading of each Run() is also queued (published_in_loop = true) so the
+  // publisher thread can log it.
+  void set_heading_sink(RealtimeHeadingSink* sink) noexcept { heading_sink_ = sink; }
 
   // Runs cycles until control->stop. Call from the realtime thread.
   void Run() noexcept;
@@ -144,7 +164,7 @@ class RealtimeLoop {
   void WaitTimer() noexcept;
   void WaitEvent() noexcept;
   bool Screen(const ImuSample& sample, const char** why) noexcept;
-  void Process(const ImuSample& sensor_sample, int64_t now_us) noexcept;
+  void Process(const ImuSample& sensor_sample, int64_t now_us, int64_t read_us) noexcept;
   void PublishInvalid(int64_t now_us) noexcept;
   void PushHeading(const HeadingRecord& record) noexcept;
   void PushEvent(LoopEventKind kind, int64_t now_us, int errno_value, const char* what,
@@ -153,12 +173,19 @@ class RealtimeLoop {
   void OnRejected(const char* what, int64_t now_us) noexcept;
   void Periodic(int64_t now_us) noexcept;
   void WakePublisher() noexcept;
+  static void Notify(Wakeup* wakeup) noexcept {
+    if (wakeup != nullptr) wakeup->Notify();
+  }
 
   LoopSettings settings_;
   SensorSource* source_;
   Calibrator* calibrator_;
   LoopOutputs* out_;
   LoopControl* control_;
+  RealtimeHeadingSink* heading_sink_ = nullptr;
+  bool first_heading_queued_ = false;  // this Run(), when publishing in the loop
+  bool have_heading_ = false;
+  HeadingSolution last_heading_;
 
   int64_t period_ns_ = 10'000'000;
   timespec deadline_{};

@@ -1,9 +1,10 @@
 // compassd — what the realtime loop hands to the publishing side.
 //
 // Plain, trivially copyable records: the loop fills them without allocating
-// and pushes them through a bounded lock-free queue; the publisher thread
-// turns them into LCM messages (src/lcm). The loop knows nothing of LCM;
-// the LCM code knows nothing of the loop.
+// and pushes them through bounded lock-free queues; the publisher thread
+// turns them into LCM messages (src/lcm). Headings may instead be handed to
+// a RealtimeHeadingSink on the loop thread itself (telemetry_sink.h). The
+// loop knows nothing of LCM; the LCM code knows nothing of the loop.
 #ifndef COMPASSD_DAEMON_TELEMETRY_H_
 #define COMPASSD_DAEMON_TELEMETRY_H_
 
@@ -27,7 +28,21 @@ struct HeadingRecord {
   bool disturbed = false;             // this sample did not fit the sphere
   bool sensor_ok = true;              // false while the sensor is failing (heading invalid)
   double confidence = 0.0;            // calibration confidence [0, 1]
-  int64_t publish_deadline_utime = 0; // CLOCK_MONOTONIC µs when the loop queued it (latency)
+  // CLOCK_MONOTONIC µs when the sensor read returned: the start of the
+  // sample-to-publish latency (0 = not measured).
+  int64_t read_monotonic_us = 0;
+  // Already published from the loop (RealtimeHeadingSink); the publisher
+  // thread only logs it (the first heading of a run).
+  bool published_in_loop = false;
+};
+
+// What a RealtimeHeadingSink reports about its own publishing (read by the
+// loop, which owns the sink, and carried to the publisher in StatusRecord).
+struct HeadingPublishStatistics {
+  double latency_p99_us = 0.0;  // sample read → message sent, since start
+  double latency_max_us = 0.0;
+  uint64_t published = 0;       // heading (and raw) messages sent
+  uint64_t errors = 0;          // sends that failed (e.g. EAGAIN: dropped)
 };
 
 // Calibration snapshot, at the calibration publish rate.
@@ -51,6 +66,14 @@ struct StatusRecord {
   bool sensor_ok = true;
   double uptime_s = 0.0;
   double cpu_percent = 0.0;           // process CPU over the last period, % of one core
+  // The latest heading (for systemd's STATUS= line).
+  bool have_heading = false;
+  HeadingSolution heading;
+  CalibrationState calibration_state = CalibrationState::kUncalibrated;
+  // Set when headings are published from the loop: the publisher thread did
+  // not see them, so their statistics travel here.
+  bool headings_published_in_loop = false;
+  HeadingPublishStatistics heading_publish;
 };
 
 }  // namespace compassd

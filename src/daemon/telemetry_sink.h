@@ -20,6 +20,28 @@ class TelemetrySink {
   virtual void PublishStatus(const StatusRecord& record) = 0;
 };
 
+// Publishing headings from the realtime loop itself.
+//
+// Handing every heading to the publisher thread costs a thread wake-up per
+// sample: at 100 Hz on an idle multi-core machine that wake-up (an IPI to a
+// sleeping core) dominated both the daemon's CPU and the sample-to-publish
+// latency (p99 910 µs over udpm; README, "Measured"). A sink whose send can
+// be made non-blocking removes the hand-off: the loop calls PublishHeading()
+// right after solving the heading, and only calibration, status and log
+// events still go through the publisher thread.
+//
+// Contract, because it runs on the realtime thread: PublishHeading() never
+// blocks (a full socket buffer drops the message and counts an error), never
+// allocates, never throws, never logs. statistics() is called by the same
+// thread. The LCM implementation (lcm_sink.h) exists only for transports
+// that can meet this (udpm, with its send socket set O_NONBLOCK).
+class RealtimeHeadingSink {
+ public:
+  virtual ~RealtimeHeadingSink() = default;
+  virtual void PublishHeading(const HeadingRecord& record) noexcept = 0;
+  virtual HeadingPublishStatistics statistics() const noexcept = 0;
+};
+
 class NullTelemetrySink final : public TelemetrySink {
  public:
   void PublishHeading(const HeadingRecord&) override {}

@@ -133,6 +133,7 @@ endif()
 # ---- the library ------------------------------------------------------------
 add_library(compassd_lcm
   lcm_handle.cc           # RAII lcm_t with an explained creation error
+  lcm_sockets.cc          # LCM's sockets: non-blocking send, channel filter (BPF)
   lcm_messages.cc         # record → message conversion
   rate_limiter.cc         # per-channel rate limiting
   lcm_publisher.cc        # LcmPublisher

@@ -1,13 +1,20 @@
 #include "lcm/command_listener.h"
 
+#include <poll.h>
+#include <sys/eventfd.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
 #include <iostream>
 #include <stdexcept>
+#include <system_error>
 #include <utility>
 
 #include "compassd/command_t.hpp"
+#include "lcm/lcm_sockets.h"
 
 namespace compassd {
 namespace {
@@ -172,8 +179,25 @@ CommandListener::CommandListener(const std::string& url, const std::string& chan
   std::string error;
   if (!ValidateChannelName(channel, &error)) throw std::runtime_error("[lcm] command_channel: " + error);
   lcm_ = LcmHandle::Open(url);
+  const std::vector<int> before = OpenDescriptors();
   if (lcm_subscribe(lcm_->get(), channel_.c_str(), &CommandListener::OnMessage, this) == nullptr) {
     throw std::runtime_error("LCM: cannot subscribe to \"" + channel_ + "\" on \"" + url + "\"");
+  }
+  // udpm:// opens its receive socket (and runs its self-test) in the first
+  // subscribe. Let the kernel drop every other channel's packets, so the
+  // daemon's own 100 Hz headings do not wake this thread (lcm_sockets.h).
+  // Without the filter (another transport, or it cannot be attached) the
+  // listener works the same, only wakes more.
+  if (url.rfind("udpm://", 0) == 0) {
+    const std::vector<int> sockets = NewInetDatagramSockets(before);
+    std::string filter_error;
+    if (sockets.size() == 1 && AttachLcmChannelFilter(sockets.front(), channel_, &filter_error)) {
+      filtered_ = true;
+    } else {
+      Log("LCM: no kernel filter on the command socket (" +
+          (sockets.size() == 1 ? filter_error : std::to_string(sockets.size()) + " new sockets") +
+          "); every packet on " + url + " wakes the command listener");
+    }
   }
 }
 
@@ -185,18 +209,36 @@ CommandListener::~CommandListener() { Stop(); }
 void CommandListener::Start() {
   if (!lcm_ || thread_.joinable()) return;
   stop_ = false;
+  if (stop_fd_ < 0) {
+    stop_fd_ = ::eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
+    if (stop_fd_ < 0) throw std::system_error(errno, std::generic_category(), "eventfd");
+  }
   thread_ = std::thread([this] { Run(); });
 }
 
 void CommandListener::Stop() {
   stop_ = true;
+  if (stop_fd_ >= 0) {
+    const uint64_t one = 1;
+    (void)!::write(stop_fd_, &one, sizeof one);
+  }
   if (thread_.joinable()) thread_.join();
+  if (stop_fd_ >= 0) {
+    ::close(stop_fd_);
+    stop_fd_ = -1;
+  }
 }
 
+// Sleeps in poll() until a message or Stop(): no periodic wake-ups.
 void CommandListener::Run() {
   int consecutive_errors = 0;
+  const int lcm_fd = lcm_get_fileno(lcm_->get());
   while (!stop_.load()) {
-    const int status = lcm_handle_timeout(lcm_->get(), 100);
+    pollfd fds[2] = {{lcm_fd, POLLIN, 0}, {stop_fd_, POLLIN, 0}};
+    const int ready = ::poll(fds, 2, -1);
+    if (ready < 0 && errno == EINTR) continue;
+    if (stop_.load() || (ready > 0 && (fds[1].revents & POLLIN) != 0)) break;
+    const int status = ready > 0 && (fds[0].revents & POLLIN) != 0 ? lcm_handle(lcm_->get()) : -1;
     if (status < 0) {
       if (++consecutive_errors == 1) Log("LCM: receiving on \"" + channel_ + "\" failed; retrying");
       std::this_thread::sleep_for(std::chrono::milliseconds(100));

@@ -35,7 +35,7 @@
 //     command, e.g. to wake a thread that saves the state file.
 //
 // Threads: the constructor opens its own lcm_t (separate from the
-// publisher's) and subscribes; Start() runs lcm_handle_timeout() on a
+// publisher's) and subscribes; Start() runs lcm_handle() on a
 // private thread until Stop() or destruction. HandleMessage() is public so
 // tests can feed bytes without a network; it may run on any single thread.
 #ifndef COMPASSD_LCM_COMMAND_LISTENER_H_
@@ -121,6 +121,10 @@ class CommandListener {
   void HandleMessage(const void* data, size_t size);
 
   // Realtime-safe (lock-free, noexcept): true once per pending request.
+  // True when a kernel filter passes only the command channel to this
+  // listener's socket (udpm://; see lcm/lcm_sockets.h).
+  bool kernel_filtered() const noexcept { return filtered_; }
+
   bool TakeReset() noexcept { return reset_requested_.exchange(false); }
   bool TakeSave() noexcept { return save_requested_.exchange(false); }
   bool TakeMode(CalibratorMode* mode) noexcept;
@@ -144,6 +148,8 @@ class CommandListener {
   Handler handler_;
   std::thread thread_;
   std::atomic<bool> stop_{false};
+  int stop_fd_ = -1;  // eventfd: Stop() wakes Run()'s poll()
+  bool filtered_ = false;  // a kernel filter passes only channel_ (lcm_sockets.h)
 
   std::atomic<bool> reset_requested_{false};
   std::atomic<bool> save_requested_{false};

@@ -1,7 +1,12 @@
 #include "lcm/lcm_handle.h"
 
+#include <fcntl.h>
+
 #include <stdexcept>
 #include <utility>
+#include <vector>
+
+#include "lcm/lcm_sockets.h"
 
 namespace compassd {
 namespace {
@@ -49,6 +54,29 @@ LcmHandle LcmHandle::Open(const std::string& url) {
   lcm_t* lcm = lcm_create(url.c_str());
   if (lcm == nullptr) throw std::runtime_error(ExplainOpenFailure(url));
   return LcmHandle(lcm, url);
+}
+
+LcmHandle LcmHandle::OpenNonBlockingPublisher(const std::string& url, std::string* why_not) {
+  if (ProviderOf(url) != "udpm") {
+    *why_not = "the " + std::string(ProviderOf(url)) +
+               ":// transport cannot be made non-blocking (only udpm:// can)";
+    return LcmHandle();
+  }
+  const std::vector<int> before = OpenDescriptors();
+  LcmHandle handle = Open(url);
+  const std::vector<int> created = NewInetDatagramSockets(before);
+  if (created.size() != 1) {
+    *why_not = "cannot identify LCM's send socket (" + std::to_string(created.size()) +
+               " new datagram sockets)";
+    return LcmHandle();
+  }
+  const int send_fd = created.front();
+  const int flags = ::fcntl(send_fd, F_GETFL);
+  if (flags < 0 || ::fcntl(send_fd, F_SETFL, flags | O_NONBLOCK) != 0) {
+    *why_not = "cannot set LCM's send socket non-blocking";
+    return LcmHandle();
+  }
+  return handle;
 }
 
 LcmHandle& LcmHandle::operator=(LcmHandle&& other) noexcept {

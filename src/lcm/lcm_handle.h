@@ -29,6 +29,23 @@ class LcmHandle {
   // lcm_create() fails.
   static LcmHandle Open(const std::string& url);
 
+  // Like Open(), for a handle that only publishes, from a thread that must
+  // never block (the realtime loop): the transport's send socket is set
+  // O_NONBLOCK, so a full socket buffer makes lcm_publish() fail at once
+  // (the message is dropped and counted) instead of waiting for space.
+  //
+  // LCM has no API for its sockets, so the socket is found by what LCM
+  // creates: udpm:// opens exactly one AF_INET datagram socket for sending
+  // in lcm_create() (and, until something subscribes, nothing to receive);
+  // the descriptors open before and after are compared. Only udpm:// is
+  // supported. For any other provider, or if not exactly one new datagram
+  // socket appeared (another thread opened one at the same moment), the
+  // returned handle is empty (get() == nullptr) and *why_not says why.
+  // Open failures throw as Open() does.
+  static LcmHandle OpenNonBlockingPublisher(const std::string& url, std::string* why_not);
+
+  // An empty handle (get() == nullptr).
+  LcmHandle() = default;
   LcmHandle(LcmHandle&& other) noexcept : lcm_(other.lcm_), url_(std::move(other.url_)) {
     other.lcm_ = nullptr;
   }

@@ -37,49 +37,75 @@ int64_t LcmPublisher::MonotonicNowUs() noexcept {
 }
 
 LcmPublisher::LcmPublisher(const LcmConfig& config, std::string version, Logger logger)
-    : config_(Checked(config)),
+    : LcmPublisher(Checked(config), LcmHandle::Open(config.url), std::move(version),
+                   std::move(logger), true) {}
+
+LcmPublisher::LcmPublisher(const LcmConfig& config, LcmHandle handle, std::string version,
+                           Logger logger, bool log_errors)
+    : config_(config),
       version_(std::move(version)),
       logger_(std::move(logger)),
-      lcm_(LcmHandle::Open(config.url)),
+      lcm_(std::move(handle)),
       heading_limit_(config.heading_rate_hz),
       calibration_limit_(config.calibration_rate_hz),
-      status_limit_(config.status_rate_hz) {
-  buffer_.resize(1024);
+      status_limit_(config.status_rate_hz),
+      log_errors_(log_errors) {
+  // Large enough for every fixed-size message, so Send() never grows it for
+  // heading_t or raw_t (the realtime path); status_t's version string may.
+  const size_t largest = static_cast<size_t>(
+      std::max({heading_t().getEncodedSize(), raw_t().getEncodedSize(),
+                calibration_t().getEncodedSize()}));
+  buffer_.resize(std::max<size_t>(1024, largest));
+}
+
+std::unique_ptr<LcmPublisher> LcmPublisher::MakeRealtime(const LcmConfig& config,
+                                                         std::string* why_not) {
+  LcmHandle handle = LcmHandle::OpenNonBlockingPublisher(Checked(config).url, why_not);
+  if (handle.get() == nullptr) return nullptr;
+  return std::unique_ptr<LcmPublisher>(
+      new LcmPublisher(config, std::move(handle), DefaultVersion(), Logger(), false));
 }
 
 template <typename Message>
 bool LcmPublisher::Send(const std::string& channel, const Message& message) {
   const int size = message.getEncodedSize();
-  if (static_cast<size_t>(size) > buffer_.size()) buffer_.resize(static_cast<size_t>(size));
-  const int encoded = message.encode(buffer_.data(), 0, size);
-  if (encoded != size ||
-      lcm_publish(lcm_.get(), channel.c_str(), buffer_.data(), static_cast<unsigned>(size)) != 0) {
+  bool ok = false;
+  if (static_cast<size_t>(size) <= buffer_.size() || log_errors_) {
+    // Only the non-realtime publisher grows the buffer (status_t's string).
+    if (static_cast<size_t>(size) > buffer_.size()) buffer_.resize(static_cast<size_t>(size));
+    const int encoded = message.encode(buffer_.data(), 0, size);
+    ok = encoded == size && lcm_publish(lcm_.get(), channel.c_str(), buffer_.data(),
+                                        static_cast<unsigned>(size)) == 0;
+  }
+  if (!ok) {
     ++errors_;
-    if (errors_ <= 10 || errors_ % 1000 == 0) {
-      const std::string line = "LCM: publishing on \"" + channel + "\" via \"" + config_.url +
-                               "\" failed (" + std::to_string(errors_) +
-                               " failures so far); is the network up and is there a multicast "
-                               "route (ip route add 239.0.0.0/8 dev lo)?";
-      if (logger_) {
-        logger_(line);
-      } else {
-        std::cerr << "compassd: " << line << '\n';
-      }
-    }
+    if (log_errors_ && (errors_ <= 10 || errors_ % 1000 == 0)) LogFailure(channel);
     return false;
   }
   ++published_;
   return true;
 }
 
+void LcmPublisher::LogFailure(const std::string& channel) {
+  const std::string line = "LCM: publishing on \"" + channel + "\" via \"" + config_.url +
+                           "\" failed (" + std::to_string(errors_) +
+                           " failures so far); is the network up and is there a multicast "
+                           "route (ip route add 239.0.0.0/8 dev lo)?";
+  if (logger_) {
+    logger_(line);
+  } else {
+    std::cerr << "compassd: " << line << '\n';
+  }
+}
+
 bool LcmPublisher::Publish(const HeadingRecord& record) {
   if (!heading_limit_.Admit(record.utime)) return false;
-  const int64_t entered_us = record.publish_deadline_utime > 0 ? MonotonicNowUs() : 0;
+  const int64_t entered_us = record.read_monotonic_us > 0 ? MonotonicNowUs() : 0;
   const bool ok = Send(config_.heading_channel, ToHeadingMessage(record));
-  if (ok && record.publish_deadline_utime > 0) {
+  if (ok && record.read_monotonic_us > 0) {
     const int64_t done_us = MonotonicNowUs();
-    latency_.Record(done_us - record.publish_deadline_utime);
-    queue_wait_.Record(entered_us - record.publish_deadline_utime);
+    latency_.Record(done_us - record.read_monotonic_us);
+    queue_wait_.Record(entered_us - record.read_monotonic_us);
     send_.Record(done_us - entered_us);
   }
   return ok;
@@ -92,7 +118,16 @@ bool LcmPublisher::Publish(const CalibrationRecord& record) {
 
 bool LcmPublisher::Publish(const StatusRecord& record) {
   if (!status_limit_.Admit(record.utime)) return false;
-  return Send(config_.status_channel, ToStatusMessage(record, statistics(), version_));
+  PublisherStatistics stats = statistics();
+  if (record.headings_published_in_loop) {
+    // Headings went out from the loop's own publisher: its numbers.
+    const HeadingPublishStatistics& loop = record.heading_publish;
+    stats.publish_latency_p99_us = std::min(loop.latency_p99_us, loop.latency_max_us);
+    stats.publish_latency_max_us = loop.latency_max_us;
+    stats.published_messages += loop.published;
+    stats.publish_errors += loop.errors;
+  }
+  return Send(config_.status_channel, ToStatusMessage(record, stats, version_));
 }
 
 bool LcmPublisher::PublishRaw(const ImuSample& sample) {

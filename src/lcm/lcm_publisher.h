@@ -11,23 +11,32 @@
 //      logged rate-limited, never thrown: a missing network must not stop
 //      the daemon.
 //
-// Sample-to-publish latency. HeadingRecord::publish_deadline_utime is the
+// Sample-to-publish latency. HeadingRecord::read_monotonic_us is the
 // CLOCK_MONOTONIC time (µs) at which the loop queued the record; right after
 // lcm_publish() returns the publisher reads CLOCK_MONOTONIC again and records
 // the difference in a LatencyHistogram (daemon/latency_histogram.h: 1 µs
 // buckets below 100 µs, 10 µs to 1 ms). Its p99 and max since start go out
 // in every status_t (publish_latency_p99_us, publish_latency_max_us) and are
 // available from publish_latency(). The target is p99 <= 200 µs at 100 Hz.
-// Records with publish_deadline_utime == 0 are not measured.
+// Records with read_monotonic_us == 0 are not measured.
 //
 // Construction (at start-up, outside the loop) opens the URL and validates
 // the channel names: it throws std::runtime_error naming the URL and the fix
 // (see lcm/lcm_handle.h). Not thread-safe: one thread calls Publish*().
+//
+// Realtime use (MakeRealtime): a publisher for the loop's headings only, on
+// its own udpm:// handle whose send socket is non-blocking. Publish of a
+// HeadingRecord and PublishRaw() then never block, allocate (the buffer is
+// sized at construction for the largest heading/raw message), throw or log:
+// a failed send is only counted. The daemon publishes calibration and status
+// through a second, ordinary publisher on its publisher thread, and passes
+// the realtime one's statistics along in StatusRecord.
 #ifndef COMPASSD_LCM_LCM_PUBLISHER_H_
 #define COMPASSD_LCM_LCM_PUBLISHER_H_
 
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -50,6 +59,12 @@ class LcmPublisher {
   // into status_t.version. logger: publish errors; default stderr.
   explicit LcmPublisher(const LcmConfig& config, std::string version = DefaultVersion(),
                         Logger logger = {});
+
+  // See the header comment. Returns nullptr and explains in *why_not when
+  // the URL's transport cannot publish without blocking (not udpm://).
+  // Throws like the constructor when the URL cannot be opened at all.
+  static std::unique_ptr<LcmPublisher> MakeRealtime(const LcmConfig& config,
+                                                    std::string* why_not);
   LcmPublisher(const LcmPublisher&) = delete;
   LcmPublisher& operator=(const LcmPublisher&) = delete;
 
@@ -82,12 +97,16 @@ class LcmPublisher {
   PublisherStatistics statistics() const;
 
   static std::string DefaultVersion();
-  // CLOCK_MONOTONIC in µs (the time base of publish_deadline_utime).
+  // CLOCK_MONOTONIC in µs (the time base of read_monotonic_us).
   static int64_t MonotonicNowUs() noexcept;
 
  private:
+  LcmPublisher(const LcmConfig& config, LcmHandle handle, std::string version, Logger logger,
+               bool log_errors);
+
   template <typename Message>
   bool Send(const std::string& channel, const Message& message);
+  void LogFailure(const std::string& channel);
 
   LcmConfig config_;
   std::string version_;
@@ -102,6 +121,7 @@ class LcmPublisher {
   LatencyHistogram send_;
   uint64_t published_ = 0;
   uint64_t errors_ = 0;
+  bool log_errors_ = true;
   const CommandListener* commands_ = nullptr;
 };
 

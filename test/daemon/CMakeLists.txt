@@ -4,7 +4,12 @@ compassd_add_test(daemon_persistence_test SOURCES persistence_test.cc
                   LIBS compassd_daemon compassd_sim)
 compassd_add_test(daemon_realtime_loop_test SOURCES realtime_loop_test.cc
                   LIBS compassd_daemon compassd_sources compassd_sim compassd_counting_allocator)
+if(TARGET compassd_lcm)
+  # The loop with the real LCM heading sink (daemon/lcm_sink.h).
+  target_compile_definitions(daemon_realtime_loop_test PRIVATE COMPASSD_HAVE_LCM=1)
+endif()
 compassd_add_test(daemon_watch_printer_test SOURCES watch_printer_test.cc LIBS compassd_daemon)
+compassd_add_test(daemon_wakeup_test SOURCES wakeup_test.cc LIBS compassd_daemon)
 
 # The systemd unit, checked by systemd-analyze (verify + security exposure),
 # and its sysusers.d file and udev rules (systemd-sysusers --root).

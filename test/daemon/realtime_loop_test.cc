@@ -21,6 +21,11 @@
 #include "sources/replay_source.h"
 #include "sources/sim_source.h"
 
+#ifdef COMPASSD_HAVE_LCM
+#include "config/config.h"
+#include "daemon/lcm_sink.h"
+#endif
+
 namespace compassd {
 namespace {
 
@@ -339,6 +344,126 @@ TEST_F(RealtimeLoopTest, PerSamplePathDoesNotAllocate) {
     ASSERT_TRUE(replay.Open(&error));
   }
 }
+
+// A RealtimeHeadingSink that keeps what it is given (the loop's side of the
+// contract; the LCM implementation is exercised below and end to end by the
+// integration tests).
+class RecordingHeadingSink final : public RealtimeHeadingSink {
+ public:
+  void PublishHeading(const HeadingRecord& record) noexcept override {
+    if (records.size() < records.capacity()) records.push_back(record);
+    ++count;
+  }
+  HeadingPublishStatistics statistics() const noexcept override {
+    HeadingPublishStatistics s;
+    s.published = count;
+    s.latency_p99_us = 12.0;
+    s.latency_max_us = 34.0;
+    s.errors = 5;
+    return s;
+  }
+  std::vector<HeadingRecord> records;
+  uint64_t count = 0;
+};
+
+TEST_F(RealtimeLoopTest, HeadingsGoToTheRealtimeSinkInsteadOfTheQueue) {
+  WriteRecording(csv_, 500);
+  ReplaySensorConfig config;
+  config.file = csv_;
+  config.pace = ReplayPace::kFast;
+  ReplaySource source(config);
+  std::string error;
+  ASSERT_TRUE(source.Open(&error)) << error;
+  auto calibrator = MakeCalibrator(CalibratorOptions{});
+  LoopSettings settings;
+  settings.status_rate_hz = 1e5;  // a status record every cycle
+  RealtimeLoop loop(settings, &source, calibrator.get(), &outputs_, &control_);
+  RecordingHeadingSink sink;
+  sink.records.reserve(1000);
+  loop.set_heading_sink(&sink);
+  Wakeup maintenance;
+  control_.maintenance_wake = &maintenance;
+  for (int i = 0; i < 600 && !control_.stop.load(); ++i) {
+    loop.Step();
+    Drain();
+  }
+  EXPECT_EQ(sink.count, 500u) << "every sample published from the loop";
+  for (std::size_t i = 0; i < sink.records.size(); ++i) {
+    EXPECT_GT(sink.records[i].read_monotonic_us, 0) << "latency measured from the read";
+    EXPECT_EQ(sink.records[i].utime, static_cast<int64_t>(std::llround(i * 0.01 * 1e6)));
+  }
+  // The queue saw only the first heading, flagged so it is not published twice.
+  ASSERT_EQ(headings_.size(), 1u);
+  EXPECT_TRUE(headings_[0].published_in_loop);
+  EXPECT_EQ(headings_[0].utime, sink.records[0].utime);
+  // Status records carry the latest heading and the sink's statistics.
+  ASSERT_FALSE(statuses_.empty());
+  const StatusRecord& last = statuses_.back();
+  EXPECT_TRUE(last.headings_published_in_loop);
+  EXPECT_TRUE(last.have_heading);
+  bool recent = false;  // statuses come at most every 10 µs: one of the last few headings
+  for (std::size_t i = sink.records.size() - 10; i < sink.records.size(); ++i) {
+    recent = recent ||
+             last.heading.magnetic_heading_deg == sink.records[i].heading.magnetic_heading_deg;
+  }
+  EXPECT_TRUE(recent);
+  EXPECT_EQ(last.heading_publish.errors, 5u);
+  EXPECT_EQ(last.heading_publish.latency_max_us, 34.0);
+  EXPECT_TRUE(maintenance.Consume()) << "snapshots for the saver wake the maintenance thread";
+  // Back to the queue when the sink is detached.
+  loop.set_heading_sink(nullptr);
+  headings_.clear();
+  source.Close();
+  loop.Step();  // the fault path publishes an invalid heading
+  Drain();
+  ASSERT_EQ(headings_.size(), 1u);
+  EXPECT_FALSE(headings_[0].sensor_ok);
+  EXPECT_FALSE(headings_[0].published_in_loop);
+}
+
+#ifdef COMPASSD_HAVE_LCM
+// The real LCM sink on the loop thread: heading_t over udpm:// through the
+// non-blocking socket, without a heap allocation per sample.
+TEST_F(RealtimeLoopTest, LcmHeadingSinkPathDoesNotAllocate) {
+  LcmConfig lcm;
+  lcm.url = "udpm://239.255.76.67:7699?ttl=0";  // not the default port: no listener
+  lcm.raw_enabled = true;
+  std::string why_not;
+  std::unique_ptr<RealtimeHeadingSink> sink = MakeLcmRealtimeHeadingSink(lcm, &why_not);
+  if (!sink) GTEST_SKIP() << "udpm:// unavailable on this host: " << why_not;
+  SimSensorConfig sim_config;
+  SimSource sim(sim_config);
+  std::string error;
+  ASSERT_TRUE(sim.Open(&error)) << error;
+  auto calibrator = MakeCalibrator(CalibratorOptions{});
+  LoopSettings settings;
+  settings.status_rate_hz = 1e5;
+  RealtimeLoop loop(settings, &sim, calibrator.get(), &outputs_, &control_);
+  loop.set_heading_sink(sink.get());
+  for (int i = 0; i < 50; ++i) {
+    loop.Step();
+    Drain();
+  }
+  statuses_.clear();
+  const uint64_t allocations_before = testing::HeapAllocationCount();
+  for (int i = 0; i < 1000; ++i) loop.Step();
+  const uint64_t allocations = testing::HeapAllocationCount() - allocations_before;
+  EXPECT_EQ(allocations, 0u);
+  Drain();
+  statuses_.clear();
+  while (statuses_.empty()) {  // a status with the statistics up to now
+    loop.Step();
+    Drain();
+  }
+  ASSERT_FALSE(statuses_.empty());
+  const HeadingPublishStatistics& stats = statuses_.back().heading_publish;
+  EXPECT_EQ(stats.published + stats.errors, 2u * control_.samples.load())
+      << "heading_t and raw_t per sample";
+  EXPECT_GT(control_.samples.load(), 0u);
+  EXPECT_GT(stats.published, 0u);
+  EXPECT_GT(stats.latency_max_us, 0.0);
+}
+#endif
 
 TEST_F(RealtimeLoopTest, RunPacesOnTheTimerAndStops) {
   SimSensorConfig sim_config;

@@ -4,6 +4,7 @@ compassd_add_test(lcm_messages_test SOURCES lcm_messages_test.cc LIBS compassd_l
 compassd_add_test(lcm_rate_limiter_test SOURCES rate_limiter_test.cc LIBS compassd_lcm)
 compassd_add_test(lcm_command_listener_test SOURCES command_listener_test.cc LIBS compassd_lcm)
 compassd_add_test(lcm_publisher_test SOURCES lcm_publisher_test.cc LIBS compassd_lcm)
+compassd_add_test(lcm_sockets_test SOURCES lcm_sockets_test.cc LIBS compassd_lcm)
 
 # ---- LCM over real UDP multicast, in a network namespace (label integration:
 # needs root and iproute2, like the daemon tests; no daemon involved) --------

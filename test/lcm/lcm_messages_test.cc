@@ -27,7 +27,7 @@ HeadingRecord MakeHeadingRecord() {
   r.disturbed = true;
   r.sensor_ok = true;
   r.confidence = 0.875;
-  r.publish_deadline_utime = 99;
+  r.read_monotonic_us = 99;
   return r;
 }
 

@@ -67,7 +67,7 @@ HeadingRecord Heading(int64_t utime) {
   r.heading.quality = HeadingQuality::kGood;
   r.heading.magnetic_heading_deg = static_cast<double>(utime % 360000) / 1000.0;
   r.mag_cal_device_uT = {20.0, 0.0, -40.0};
-  r.publish_deadline_utime = LcmPublisher::MonotonicNowUs();
+  r.read_monotonic_us = LcmPublisher::MonotonicNowUs();
   return r;
 }
 
@@ -146,7 +146,7 @@ TEST_F(LcmPublisherTest, HeadingRateZeroPublishesEverySample) {
 TEST_F(LcmPublisherTest, UnmeasuredRecordsAreNotInTheLatencyHistogram) {
   LcmPublisher publisher(config_);
   HeadingRecord r = Heading(0);
-  r.publish_deadline_utime = 0;
+  r.read_monotonic_us = 0;
   EXPECT_TRUE(publisher.Publish(r));
   EXPECT_EQ(publisher.publish_latency().total(), 0u);
 }
@@ -171,6 +171,35 @@ TEST_F(LcmPublisherTest, StatusEchoesTheCommandListener) {
   EXPECT_EQ(m.commands_accepted, 1);
   EXPECT_EQ(m.commands_rejected, 1);
   EXPECT_EQ(m.last_command_nonce, 4242);
+}
+
+TEST_F(LcmPublisherTest, StatusCarriesTheLoopPublishersNumbers) {
+  {
+    LcmPublisher publisher(config_);
+    ASSERT_TRUE(publisher.Publish(Heading(1'000'000)));  // one of its own
+    StatusRecord status;
+    status.headings_published_in_loop = true;
+    status.heading_publish.published = 900;
+    status.heading_publish.errors = 3;
+    status.heading_publish.latency_p99_us = 41.0;
+    status.heading_publish.latency_max_us = 77.0;
+    EXPECT_TRUE(publisher.Publish(status));
+  }
+  const auto events = ReadLog(path_);
+  ASSERT_EQ(events.size(), 2u);
+  const auto m = DecodeOrFail<status_t>(events[1]);
+  EXPECT_EQ(m.publish_latency_p99_us, 41.0) << "the loop's latency, not the publisher thread's";
+  EXPECT_EQ(m.publish_latency_max_us, 77.0);
+  EXPECT_EQ(m.published_messages, 901);
+  EXPECT_EQ(m.publish_errors, 3);
+}
+
+TEST(LcmPublisherRealtime, OnlyUdpmCanPublishFromTheLoop) {
+  LcmConfig config;
+  config.url = "memq://";
+  std::string why_not;
+  EXPECT_EQ(LcmPublisher::MakeRealtime(config, &why_not), nullptr);
+  EXPECT_NE(why_not.find("only udpm"), std::string::npos) << why_not;
 }
 
 TEST(LcmPublisherErrors, BadUrlNamesTheUrl) {

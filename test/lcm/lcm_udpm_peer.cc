@@ -3,7 +3,7 @@
 //
 //   producer thread ("loop")  every 1/rate s (absolute-deadline
 //                             clock_nanosleep): fills a HeadingRecord with
-//                             known values, stamps publish_deadline_utime
+//                             known values, stamps read_monotonic_us
 //                             (CLOCK_MONOTONIC), pushes it into an SpscQueue
 //                             and wakes the consumer (atomic notify), like
 //                             daemon/realtime_loop.cc;
@@ -128,7 +128,7 @@ int Run(int argc, char** argv) {
       }
       clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, nullptr);
       HeadingRecord r = KnownHeading(i);
-      r.publish_deadline_utime = LcmPublisher::MonotonicNowUs();
+      r.read_monotonic_us = LcmPublisher::MonotonicNowUs();
       if (!queue.TryPush(r)) ++dropped;
       wake.fetch_add(1, std::memory_order_release);
       wake.notify_one();
