@@ -263,7 +263,9 @@ class RlsCalibrator final : public Calibrator {
   // One RLS step with Huber weight q ∈ (0, 1]; `compensate` applies the
   // noise-bias correction (only to a locked estimate: far from the truth,
   // m − c is not the field vector and the correction would destabilise).
-  void Update(Filter* filter, const Eigen::Vector3d& m, double weight,
+  // Returns false (and changes nothing) if the sample cannot be used
+  // (non-positive or non-finite zᵀPz, non-finite error).
+  bool Update(Filter* filter, const Eigen::Vector3d& m, double weight,
               bool compensate) const noexcept;
   // Residual |m − c| − R of a filter; NaN-free (R² ≤ 0 gives R = 0).
   double Residual(const Filter& filter, const Eigen::Vector3d& m) const noexcept;
@@ -305,7 +307,9 @@ class RlsCalibrator final : public Calibrator {
   Eigen::Vector3d previous_uT_[2] = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
   int history_ = 0;             // valid entries of previous_uT_
   // Quarantine ring (see header, item 2).
-  static constexpr int kQuarantineCapacity = 64;
+  static constexpr int kQuarantineCapacity = 64;  // a power of two: index & kQuarantineMask
+  static constexpr int kQuarantineMask = kQuarantineCapacity - 1;
+  static_assert((kQuarantineCapacity & kQuarantineMask) == 0);
   Eigen::Vector3d pending_uT_[kQuarantineCapacity];
   double pending_time_s_[kQuarantineCapacity] = {};
   int pending_head_ = 0;

@@ -143,7 +143,7 @@ void RlsCalibrator::Recentre(Filter* filter) const noexcept {
   filter->RefreshField(r0_uT_);
 }
 
-void RlsCalibrator::Update(Filter* filter, const Eigen::Vector3d& m, double weight,
+bool RlsCalibrator::Update(Filter* filter, const Eigen::Vector3d& m, double weight,
                            bool compensate) const noexcept {
   // Per sample this is one division (and the noise-bias term's one): the
   // constants 1/R0, 2/R0, 4/R0² are precomputed, and the three quotients of
@@ -156,7 +156,7 @@ void RlsCalibrator::Update(Filter* filter, const Eigen::Vector3d& m, double weig
   const double e = y - z.dot(filter->theta);
   const Eigen::Vector4d pz = filter->P * z;
   const double r = z.dot(pz);
-  if (!(r > 0.0) || !std::isfinite(r) || !std::isfinite(e)) return;
+  if (!(r > 0.0) || !std::isfinite(r) || !std::isfinite(e)) return false;
   // Directional forgetting: info += w·z zᵀ, w = q·(1 − (1−ρ)/r). With
   // wr = w·r = q·(r − (1−ρ)) and d = 1 + wr (= ρ + r for q = 1; > 0 since
   // wr > −(1−ρ) ≥ −1) the two factors of the update are
@@ -184,14 +184,13 @@ void RlsCalibrator::Update(Filter* filter, const Eigen::Vector3d& m, double weig
     const double k = four_over_r0_squared_ * (noise_ms_uT2_ / noise_weight_);
     filter->theta.noalias() -= (weight * k) * (filter->P.leftCols<3>() * field_vector_uT);
   }
-  filter->last_accepted_uT = lowpass_uT_;
-  filter->has_last_accepted = true;
   ++filter->accepted;
   if (filter->theta.head<3>().squaredNorm() > recentre_threshold_uT2_) {
     Recentre(filter);  // refreshes the field cache
   } else {
     filter->RefreshField(r0_uT_);
   }
+  return true;
 }
 
 inline double RlsCalibrator::Residual(const Filter& filter,
@@ -240,7 +239,10 @@ void RlsCalibrator::FeedChallenger(double time_s, const Eigen::Vector3d& m) noex
   }
   AddResidual(Residual(ch, m), 2.0 * options_.disturbance_gate_uT, &ch.residual_ms_uT2,
               &ch.residual_weight);
-  Update(&ch, m, 1.0, /*compensate=*/false);
+  if (Update(&ch, m, 1.0, /*compensate=*/false)) {
+    ch.last_accepted_uT = lowpass_uT_;
+    ch.has_last_accepted = true;
+  }
 
   // Adoption test (header, item 3).
   if (time_s - challenger_start_s_ < options_.relearn_after_s) return;
@@ -317,8 +319,10 @@ void RlsCalibrator::Publish(double time_s) noexcept {
 SampleVerdict RlsCalibrator::AddSample(double time_s,
                                        const Eigen::Vector3d& mag_device_uT) noexcept {
   SampleVerdict verdict;
-  if (!mag_device_uT.allFinite() || !std::isfinite(time_s) ||
-      mag_device_uT.squaredNorm() > kMaxPlausibleMagnitudeUt * kMaxPlausibleMagnitudeUt) {
+  // One comparison rejects NaN, ±inf (|m|² is then NaN or inf) and absurd
+  // magnitudes alike.
+  if (!(mag_device_uT.squaredNorm() <= kMaxPlausibleMagnitudeUt * kMaxPlausibleMagnitudeUt) ||
+      !std::isfinite(time_s)) {
     ++estimate_.rejected_samples;
     return verdict;
   }
@@ -399,10 +403,10 @@ SampleVerdict RlsCalibrator::AddSample(double time_s,
       }
       if (pending_count_ == kQuarantineCapacity) {
         ApplyToPrimary(pending_uT_[static_cast<size_t>(pending_head_)]);
-        pending_head_ = (pending_head_ + 1) % kQuarantineCapacity;
+        pending_head_ = (pending_head_ + 1) & kQuarantineMask;
         --pending_count_;
       }
-      const int tail = (pending_head_ + pending_count_) % kQuarantineCapacity;
+      const int tail = (pending_head_ + pending_count_) & kQuarantineMask;
       pending_uT_[static_cast<size_t>(tail)] = mag_device_uT;
       pending_time_s_[static_cast<size_t>(tail)] = now;
       ++pending_count_;
@@ -412,7 +416,7 @@ SampleVerdict RlsCalibrator::AddSample(double time_s,
   while (pending_count_ > 0 &&
          now - pending_time_s_[static_cast<size_t>(pending_head_)] >= options_.quarantine_s) {
     ApplyToPrimary(pending_uT_[static_cast<size_t>(pending_head_)]);
-    pending_head_ = (pending_head_ + 1) % kQuarantineCapacity;
+    pending_head_ = (pending_head_ + 1) & kQuarantineMask;
     --pending_count_;
     applied = true;
   }
@@ -430,9 +434,8 @@ void RlsCalibrator::ApplyToPrimary(const Eigen::Vector3d& m) noexcept {
   double weight = 1.0;
   if (locked_ && std::abs(residual) > 0.5 * gate) weight = 0.5 * gate / std::abs(residual);
   AddResidual(residual, 2.0 * gate, &primary_.residual_ms_uT2, &primary_.residual_weight);
-  const Eigen::Vector3d novelty_reference = primary_.last_accepted_uT;
+  // (The primary's novelty reference was set when the sample was queued.)
   Update(&primary_, m, weight, /*compensate=*/locked_);
-  primary_.last_accepted_uT = novelty_reference;  // set when the sample was queued
   ++estimate_.accepted_samples;
 }
 
