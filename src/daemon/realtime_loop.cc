@@ -57,6 +57,7 @@ LoopSettings LoopSettingsFromConfig(const DaemonConfig& config) {
   s.mag_mount = config.frames.mag_mount_matrix;
   s.accel_mount = config.frames.accel_mount_matrix;
   s.heading = config.heading;
+  s.heading_filter = config.heading_filter;
   return s;
 }
 
@@ -74,6 +75,7 @@ void RealtimeLoop::Reconfigure(const LoopSettings& settings, SensorSource* sourc
   settings_ = settings;
   source_ = source;
   calibrator_ = calibrator;
+  heading_filter_ = HeadingFilter(settings_.heading_filter);
   period_ns_ = static_cast<int64_t>(1e9 / settings_.rate_hz);
   deadline_valid_ = false;
   have_previous_ = false;
@@ -291,8 +293,12 @@ void RealtimeLoop::Process(const ImuSample& sensor_sample, int64_t now_us,
 
   const CalibrationEstimate& estimate = calibrator_->estimate();
   record.mag_cal_device_uT = estimate.Correct(record.raw.mag_device_uT);
-  record.heading = SolveHeading(record.mag_cal_device_uT, record.raw.accel_device_mps2,
-                                settings_.heading);
+  const HeadingSolution raw_heading =
+      SolveHeading(record.mag_cal_device_uT, record.raw.accel_device_mps2, settings_.heading);
+  const FilteredHeading filtered =
+      heading_filter_.Update(1e-6 * static_cast<double>(sensor_sample.utime), raw_heading,
+                             record.mag_cal_device_uT, record.raw.accel_device_mps2);
+  record.heading = WithFilteredHeading(raw_heading, filtered);
   record.calibration_state = estimate.state;
   record.disturbed = verdict.disturbed;
   record.sensor_ok = true;
@@ -322,6 +328,7 @@ void RealtimeLoop::PublishInvalid(int64_t now_us) noexcept {
   record.confidence = calibrator_->estimate().confidence;
   record.sensor_ok = false;
   have_heading_ = false;
+  heading_filter_.Reset();  // the next good sample starts afresh
   PushHeading(record);
 }
 

@@ -12,7 +12,9 @@
 //      (bit-identical readings for stuck_after_s) samples are rejected;
 //   4. maps it to the device frame (v_device = M · v_sensor, [frames]);
 //   5. Calibrator::AddSample (timed with CLOCK_MONOTONIC: the per-sample
-//      cost), estimate().Correct(), SolveHeading();
+//      cost), estimate().Correct(), SolveHeading(), then the heading filter
+//      ([heading.filter], compassd/heading_filter.h: the published heading
+//      is the filtered one; reset whenever a sample is missing or invalid);
 //   6. publishes the HeadingRecord: through the RealtimeHeadingSink when
 //      the daemon attached one (set_heading_sink: a non-blocking LCM send
 //      on this thread, no hand-off), otherwise by pushing it into a bounded
@@ -48,6 +50,7 @@
 #include <Eigen/Core>
 
 #include "compassd/calibrator.h"
+#include "compassd/heading_filter.h"
 #include "compassd/heading_solver.h"
 #include "daemon/latency_histogram.h"
 #include "daemon/spsc_queue.h"
@@ -72,6 +75,7 @@ struct LoopSettings {
   Eigen::Matrix3d mag_mount = Eigen::Matrix3d::Identity();    // v_device = M · v_sensor
   Eigen::Matrix3d accel_mount = Eigen::Matrix3d::Identity();
   HeadingOptions heading;
+  HeadingFilterOptions heading_filter;
 };
 
 LoopSettings LoopSettingsFromConfig(const DaemonConfig& config);
@@ -186,6 +190,7 @@ class RealtimeLoop {
   bool first_heading_queued_ = false;  // this Run(), when publishing in the loop
   bool have_heading_ = false;
   HeadingSolution last_heading_;
+  HeadingFilter heading_filter_;
 
   int64_t period_ns_ = 10'000'000;
   timespec deadline_{};
