@@ -1,5 +1,8 @@
 // lcm_udpm_peer — a stand-in daemon for the LCM transport tests and the
-// publish-latency benchmark. It reproduces the daemon's hand-off exactly:
+// publish-latency benchmark of the thread hand-off (the path the daemon takes
+// for transports other than udpm:// and with --watch; over udpm:// the daemon
+// publishes from its loop instead: test/bench/daemon_footprint.py --url udpm
+// measures that). It reproduces the hand-off exactly:
 //
 //   producer thread ("loop")  every 1/rate s (absolute-deadline
 //                             clock_nanosleep): fills a HeadingRecord with

@@ -1,9 +1,11 @@
 """Sample-to-publish latency benchmark of the LCM publisher (not a test:
 it reports, never asserts).
 
-Runs lcm_udpm_peer (the daemon's hand-off: 100 Hz producer thread ->
-SpscQueue + futex wake -> publisher thread -> LcmPublisher -> lcm_publish on
-udpm) in a fresh network namespace with one Python subscriber on the heading
+Runs lcm_udpm_peer (the daemon's thread hand-off, used for transports other
+than udpm:// and with --watch: 100 Hz producer thread -> SpscQueue + futex
+wake -> publisher thread -> LcmPublisher -> lcm_publish on udpm; the daemon
+itself publishes from its loop over udpm://, measured by
+test/bench/daemon_footprint.py --url udpm) in a fresh network namespace with one Python subscriber on the heading
 channel (as in the field: lcm_publish on loopback also delivers to every
 local subscriber), and prints the latency histogram the publisher kept.
 
