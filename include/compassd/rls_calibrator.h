@@ -271,8 +271,7 @@ class RlsCalibrator final : public Calibrator {
   double Residual(const Filter& filter, const Eigen::Vector3d& m) const noexcept;
   double ResidualRms(const Filter& filter) const noexcept;
   // σ of the offset components from P and `residual_rms` (= ResidualRms(filter)).
-  double OffsetSigmaMax(const Filter& filter, double residual_rms,
-                        Eigen::Vector3d* sigma) const noexcept;
+  Eigen::Vector3d OffsetSigma(const Filter& filter, double residual_rms) const noexcept;
   bool Plausible(double field_squared) const noexcept;
   void FeedChallenger(double time_s, const Eigen::Vector3d& m) noexcept;
   // Huber weight, residual statistics and Update() of the primary.

@@ -207,14 +207,12 @@ inline double RlsCalibrator::ResidualRms(const Filter& filter) const noexcept {
   return std::sqrt(filter.residual_ms_uT2 / filter.residual_weight);
 }
 
-inline double RlsCalibrator::OffsetSigmaMax(const Filter& filter, double residual_rms,
-                                            Eigen::Vector3d* sigma) const noexcept {
+inline Eigen::Vector3d RlsCalibrator::OffsetSigma(const Filter& filter,
+                                                  double residual_rms) const noexcept {
   const double rms = std::max(residual_rms, kResidualFloorUt);
   const double field = filter.field_squared_uT2 > 0.0 ? filter.field_uT : r0_uT_;
   const double sigma_y = field * rms * two_over_r0_;
-  const Eigen::Vector3d s = filter.P.diagonal().head<3>().cwiseMax(0.0).cwiseSqrt() * sigma_y;
-  if (sigma != nullptr) *sigma = s;
-  return s.maxCoeff();
+  return filter.P.diagonal().head<3>().cwiseMax(0.0).cwiseSqrt() * sigma_y;
 }
 
 inline bool RlsCalibrator::Plausible(double field_squared) const noexcept {
@@ -252,7 +250,7 @@ void RlsCalibrator::FeedChallenger(double time_s, const Eigen::Vector3d& m) noex
   if (std::abs(ch.field_uT - primary_.field_uT) > options_.relearn_field_tolerance_uT) return;
   const double rms = ResidualRms(ch);
   if (rms > 0.5 * options_.disturbance_gate_uT) return;
-  if (OffsetSigmaMax(ch, rms, nullptr) > options_.calibrated_sigma_uT) return;
+  if (OffsetSigma(ch, rms).maxCoeff() > options_.calibrated_sigma_uT) return;
 
   const uint64_t accepted_total = primary_.accepted;
   pending_count_ = 0;  // consistent with the old estimate, not the new one
@@ -281,8 +279,8 @@ void RlsCalibrator::Publish(double time_s) noexcept {
   CalibrationState base = CalibrationState::kUncalibrated;
   if (plausible) {
     const double rms = ResidualRms(primary_);
-    Eigen::Vector3d sigma;
-    const double sigma_max = OffsetSigmaMax(primary_, rms, &sigma);
+    const Eigen::Vector3d sigma = OffsetSigma(primary_, rms);
+    const double sigma_max = sigma.maxCoeff();
     estimate_.offset_uT = primary_.Offset();
     estimate_.field_uT = primary_.field_uT;  // R² is plausible, so > 0
     estimate_.offset_sigma_uT = sigma;
