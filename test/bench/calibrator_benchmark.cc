@@ -1,7 +1,17 @@
 // Google Benchmark of the calibrators' per-sample cost (reported, never
 // asserted). Samples are precomputed (a noisy tumbling device with a
 // 290 µT offset) so only AddSample() is timed.
-//   build-*/test/bench/calibrator_benchmark
+//   build-*/test/bench/calibrator_benchmark --benchmark_filter=Rls
+//       --benchmark_repetitions=5 --benchmark_min_time=1
+// Instructions per sample, immune to a shared machine's load: run under
+//   valgrind --tool=callgrind --callgrind-out-file=cg.out
+//       build-*/test/bench/calibrator_benchmark --benchmark_filter='BM_RlsAddSample/0$'
+//       --benchmark_min_time=0.4
+// (one command line each)// and divide RlsCalibrator::AddSample's inclusive Ir by its call count
+// (`callgrind_annotate --tree=caller --inclusive=yes cg.out`, the caller line
+// from BM_Rls...); the 8192 warm-up calls are included, so take the
+// difference of two runs with different --benchmark_min_time for the steady
+// state only.
 #include <benchmark/benchmark.h>
 
 #include <vector>
