@@ -215,6 +215,7 @@ void RealtimeLoop::Step() noexcept {
     case ReadStatus::kEndOfStream:
       PushEvent(LoopEventKind::kEndOfStream, now_us, 0, result.what, samples_);
       PushSnapshot();
+      next_calibration_us_ = now_us;  // the final estimate goes out (Periodic below)
       control_->end_of_stream.store(true, std::memory_order_release);
       control_->stop.store(true, std::memory_order_release);
       Notify(control_->supervisor_wake);
@@ -333,7 +334,9 @@ void RealtimeLoop::PublishInvalid(int64_t now_us) noexcept {
 }
 
 void RealtimeLoop::PushHeading(const HeadingRecord& record) noexcept {
-  if (heading_sink_ != nullptr) {
+  // A free-running source (a replay as fast as possible) keeps the lossless
+  // hand-off: it waits for the publisher instead of outrunning the network.
+  if (heading_sink_ != nullptr && !source_->free_running()) {
     heading_sink_->PublishHeading(record);
     if (!first_heading_queued_ && record.sensor_ok) {
       // Only for the publisher's "first heading" log line.

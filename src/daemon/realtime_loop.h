@@ -141,9 +141,10 @@ class RealtimeLoop {
   void Reconfigure(const LoopSettings& settings, SensorSource* source, Calibrator* calibrator);
 
   // Headings go to sink on the loop thread instead of the queue (null: the
-  // queue). Not owned; set only while the loop is not running. The first
-  // heading of each Run() is also queued (published_in_loop = true) so the
-  // publisher thread can log it.
+  // queue), except from a free-running source (fast replay), which keeps the
+  // queue's lossless hand-off. Not owned; set only while the loop is not
+  // running. The first heading of each Run() is also queued
+  // (published_in_loop = true) so the publisher thread can log it.
   void set_heading_sink(RealtimeHeadingSink* sink) noexcept { heading_sink_ = sink; }
 
   // Runs cycles until control->stop. Call from the realtime thread.

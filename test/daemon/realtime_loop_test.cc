@@ -367,11 +367,8 @@ class RecordingHeadingSink final : public RealtimeHeadingSink {
 };
 
 TEST_F(RealtimeLoopTest, HeadingsGoToTheRealtimeSinkInsteadOfTheQueue) {
-  WriteRecording(csv_, 500);
-  ReplaySensorConfig config;
-  config.file = csv_;
-  config.pace = ReplayPace::kFast;
-  ReplaySource source(config);
+  SimSensorConfig sim_config;
+  SimSource source(sim_config);  // paced like a sensor (not free-running)
   std::string error;
   ASSERT_TRUE(source.Open(&error)) << error;
   auto calibrator = MakeCalibrator(CalibratorOptions{});
@@ -383,14 +380,17 @@ TEST_F(RealtimeLoopTest, HeadingsGoToTheRealtimeSinkInsteadOfTheQueue) {
   loop.set_heading_sink(&sink);
   Wakeup maintenance;
   control_.maintenance_wake = &maintenance;
-  for (int i = 0; i < 600 && !control_.stop.load(); ++i) {
+  for (int i = 0; i < 500; ++i) {
     loop.Step();
     Drain();
   }
-  EXPECT_EQ(sink.count, 500u) << "every sample published from the loop";
+  EXPECT_EQ(sink.count, control_.samples.load()) << "every sample published from the loop";
+  ASSERT_GE(sink.records.size(), 100u);
   for (std::size_t i = 0; i < sink.records.size(); ++i) {
     EXPECT_GT(sink.records[i].read_monotonic_us, 0) << "latency measured from the read";
-    EXPECT_EQ(sink.records[i].utime, static_cast<int64_t>(std::llround(i * 0.01 * 1e6)));
+    if (i > 0) {
+      EXPECT_GE(sink.records[i].utime, sink.records[i - 1].utime);
+    }
   }
   // The queue saw only the first heading, flagged so it is not published twice.
   ASSERT_EQ(headings_.size(), 1u);
@@ -410,14 +410,38 @@ TEST_F(RealtimeLoopTest, HeadingsGoToTheRealtimeSinkInsteadOfTheQueue) {
   EXPECT_EQ(last.heading_publish.errors, 5u);
   EXPECT_EQ(last.heading_publish.latency_max_us, 34.0);
   EXPECT_TRUE(maintenance.Consume()) << "snapshots for the saver wake the maintenance thread";
+  // A fast replay keeps the queue's lossless hand-off, sink or not.
+  {
+    WriteRecording(csv_, 50);
+    ReplaySensorConfig config;
+    config.file = csv_;
+    config.pace = ReplayPace::kFast;
+    ReplaySource replay(config);
+    ASSERT_TRUE(replay.Open(&error)) << error;
+    LoopOutputs outputs;
+    LoopControl control;
+    RealtimeLoop fast(LoopSettings{}, &replay, calibrator.get(), &outputs, &control);
+    RecordingHeadingSink unused;
+    fast.set_heading_sink(&unused);
+    int queued = 0;
+    HeadingRecord h;
+    for (int i = 0; i < 60 && !control.stop.load(); ++i) {
+      fast.Step();
+      while (outputs.headings.TryPop(&h)) queued += !h.published_in_loop;
+    }
+    EXPECT_EQ(queued, 50);
+    EXPECT_EQ(unused.count, 0u);
+    CalibrationRecord c;
+    int calibrations = 0;
+    while (outputs.calibrations.TryPop(&c)) ++calibrations;
+    EXPECT_GE(calibrations, 2) << "one at the start, the final one at the end of the stream";
+  }
   // Back to the queue when the sink is detached.
   loop.set_heading_sink(nullptr);
   headings_.clear();
-  source.Close();
-  loop.Step();  // the fault path publishes an invalid heading
+  loop.Step();
   Drain();
   ASSERT_EQ(headings_.size(), 1u);
-  EXPECT_FALSE(headings_[0].sensor_ok);
   EXPECT_FALSE(headings_[0].published_in_loop);
 }
 

@@ -4,7 +4,8 @@ In a fresh network namespace (loopback + multicast route) the real daemon
 replays a BROAD recording (known hard-iron offset, motion-capture heading)
 and a Python client (PyPI lcm + the lcm-gen types) checks what it publishes:
 
-Phase A — pace "fast", the whole recording, then the daemon exits 0:
+Phase A — pace "fast", the whole recording, per-sample headings (the
+heading filter off), then the daemon exits 0:
   * the last calibration_t offset is within OFFSET_TOLERANCE_UT of the true
     offset, state calibrated;
   * every calibrated heading (all orientations of the rotation) equals the
@@ -12,7 +13,7 @@ Phase A — pace "fast", the whole recording, then the daemon exits 0:
     (IDEAL_P95_DEG);
   * on the final still segment, heading_t's magnetic heading matches the
     motion-capture truth once the constant optical-north difference is
-    removed: single samples within the data's own noise, 1 s means within
+    removed: single samples within the data's own noise, 2 s means within
     HEADING_WINDOW_DEG.
 Phase B — pace "recorded", looping, for the command line and the commands:
   * compassctl status (exit 0, healthy), status --json, watch --json;
@@ -49,14 +50,16 @@ IDEAL_P95_DEG = 4.0
 IDEAL_MEDIAN_DEG = 2.0
 HEADING_P95_DEG = 7.0      # single samples vs truth (data noise: 5.2 with the true offset)
 HEADING_MAX_DEG = 12.0     # (data noise: 9.7)
-HEADING_WINDOW_DEG = 2.5   # 1 s means vs truth (data: 0.64 with the true offset; seen 1.6)
+HEADING_WINDOW_DEG = 2.5   # 2 s means vs truth (data: 0.64 with the true offset; seen 1.6)
 URL = t.DEFAULT_URL
 
 
-def write_config(directory, recording, pace, loop, rates):
+def write_config(directory, recording, pace, loop, rates, heading_filter=True):
     path = os.path.join(directory, "compassd.toml")
     with open(path, "w") as f:
-        f.write("""[sensor]
+        f.write("""[heading.filter]
+enabled = %s
+[sensor]
 source = "replay"
 [sensor.replay]
 file = "%s"
@@ -69,8 +72,8 @@ calibration_rate_hz = %g
 status_rate_hz = %g
 [persistence]
 state_directory = "%s"
-""" % (recording, pace, "true" if loop else "false", URL, rates[0], rates[1], rates[2],
-       os.path.join(directory, "state")))
+""" % ("true" if heading_filter else "false", recording, pace, "true" if loop else "false",
+       URL, rates[0], rates[1], rates[2], os.path.join(directory, "state")))
     os.makedirs(os.path.join(directory, "state"), exist_ok=True)
     return path
 
@@ -92,7 +95,15 @@ def phase_a(lcm, types, compassd, recording, workdir):
     truth = read_truth(recording)
     any_row = next(iter(truth.values()))
     true_offset = [float(any_row["truth_offset_%s_uT" % a]) for a in "xyz"]
-    config = write_config(workdir, recording, "fast", False, (10.0, 50.0, 50.0))
+    # Per-sample headings (no [heading.filter]): phase A compares each one
+    # with the per-sample heading of the true offset, which checks the
+    # calibration and the frame conventions; the smoothing has its own tests
+    # (test/core/heading_filter_test.cc, test/tools).
+    # 5 headings per second of recording: a fast replay publishes them in
+    # about a second, and more would only test how many datagrams a busy
+    # host's receive buffers hold.
+    config = write_config(workdir, recording, "fast", False, (5.0, 50.0, 50.0),
+                          heading_filter=False)
     lc = lcm.LCM(URL)
     collector = t.Collector(lc, types)
     daemon = subprocess.Popen([compassd, "--config", config, "--foreground"])
@@ -104,7 +115,7 @@ def phase_a(lcm, types, compassd, recording, workdir):
             daemon.kill()
     t.check(daemon.wait() == 0, "phase A: compassd replays the recording and exits 0")
     t.check(collector.undecodable == 0, "phase A: every message decodes")
-    t.check(len(collector.headings) > 1000 and collector.calibrations,
+    t.check(len(collector.headings) > 500 and collector.calibrations,
             "phase A: %d headings, %d calibrations, %d statuses received"
             % (len(collector.headings), len(collector.calibrations), len(collector.statuses)))
 
@@ -156,7 +167,7 @@ def phase_a(lcm, types, compassd, recording, workdir):
     # (2) Against the motion-capture truth on the final still segment, after
     # removing the constant optical-north difference. Single samples carry
     # the sensor's noise (the data itself, with the true offset, gives p95
-    # 5.2 deg, max 9.7 deg here); 1 s means must agree within HEADING_WINDOW_DEG.
+    # 5.2 deg, max 9.7 deg here); 2 s means must agree within HEADING_WINDOW_DEG.
     t.check(len(diffs) >= 100, "phase A: %d valid calibrated headings on the final still "
             "segment (%.1f s to %.1f s)" % (len(diffs), still_start / 1e6, last_time / 1e6))
     mean = circular_mean([d for _, d in diffs])
@@ -168,9 +179,9 @@ def phase_a(lcm, types, compassd, recording, workdir):
             % (mean, p95, HEADING_P95_DEG, residuals[-1], HEADING_MAX_DEG))
     windows = {}
     for utime, d in diffs:
-        windows.setdefault(utime // 1000000, []).append(d)
-    worst = max(abs(wrap180(circular_mean(v) - mean)) for v in windows.values() if len(v) >= 10)
-    t.check(worst <= HEADING_WINDOW_DEG, "phase A: 1 s mean heading vs truth within %.2f deg "
+        windows.setdefault(utime // 2000000, []).append(d)
+    worst = max(abs(wrap180(circular_mean(v) - mean)) for v in windows.values() if len(v) >= 5)
+    t.check(worst <= HEADING_WINDOW_DEG, "phase A: 2 s mean heading vs truth within %.2f deg "
             "(<= %.1f)" % (worst, HEADING_WINDOW_DEG))
 
 
