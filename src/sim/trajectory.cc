@@ -38,42 +38,68 @@ double PositionRamp(const Segment& segment) noexcept {
   return segment.position_ramp_s > 0.0 ? segment.position_ramp_s : segment.ramp_s;
 }
 
-struct Pose {
-  Eigen::Quaterniond q;
-  Eigen::Vector3d p;
-};
-
-Pose PoseAt(const Segment& segment, double time_s) noexcept {
+// The device's position (world frame, m) at time_s. Kept apart from its
+// orientation because EvaluateSegment needs the position at three times (the
+// accelerometer's linear acceleration by central differences) but the
+// orientation at one: the trigonometry of OrientationFromAngles is the
+// dominant cost of a simulated sample.
+Eigen::Vector3d PositionAt(const Segment& segment, double time_s) noexcept {
   const double local = time_s - segment.start_s;
   const double omega = 2.0 * kPi / segment.period_s;
   const double amp = segment.amplitude_scale;
   switch (segment.kind) {
     case SegmentKind::kHold:
-      return {OrientationFromAngles(segment.a0), segment.p0_world_m};
+    case SegmentKind::kWobbleTurn:
+      return segment.p0_world_m;
+    case SegmentKind::kBlend: {
+      const double s = SmoothStep(local / segment.duration_s);
+      return segment.p0_world_m + s * (segment.p1_world_m - segment.p0_world_m);
+    }
+    case SegmentKind::kFigureEight: {
+      const double e_position = Envelope(segment, local, PositionRamp(segment)) * amp;
+      const double phase = omega * local;
+      const Eigen::Vector3d offset(kEightSideM * std::sin(phase), 0.0,
+                                   kEightUpM * std::sin(2.0 * phase));
+      return segment.p0_world_m + e_position * offset;
+    }
+    case SegmentKind::kSwing: {
+      const double e_position = Envelope(segment, local, PositionRamp(segment)) * amp;
+      const double phase = omega * local;
+      const Eigen::Vector3d arc =
+          kSwingM * std::sin(phase) * Eigen::Vector3d(1.0, 0.0, 1.0).normalized();
+      return segment.p0_world_m + e_position * arc;
+    }
+  }
+  return segment.p0_world_m;
+}
+
+// The device's orientation (R_world_device as a quaternion) at time_s.
+Eigen::Quaterniond OrientationAt(const Segment& segment, double time_s) noexcept {
+  const double local = time_s - segment.start_s;
+  const double omega = 2.0 * kPi / segment.period_s;
+  const double amp = segment.amplitude_scale;
+  switch (segment.kind) {
+    case SegmentKind::kHold:
+      return OrientationFromAngles(segment.a0);
     case SegmentKind::kBlend: {
       const double s = SmoothStep(local / segment.duration_s);
       const SimAngles a{
           segment.a0.heading_deg + s * (segment.a1.heading_deg - segment.a0.heading_deg),
           segment.a0.elevation_deg + s * (segment.a1.elevation_deg - segment.a0.elevation_deg),
           segment.a0.twist_deg + s * (segment.a1.twist_deg - segment.a0.twist_deg)};
-      return {OrientationFromAngles(a),
-              segment.p0_world_m + s * (segment.p1_world_m - segment.p0_world_m)};
+      return OrientationFromAngles(a);
     }
     case SegmentKind::kFigureEight: {
       const double e = Envelope(segment, local, segment.ramp_s) * amp;
-      const double e_position = Envelope(segment, local, PositionRamp(segment)) * amp;
       const double phase = omega * local;
       const SimAngles a{
           segment.a0.heading_deg + e * kEightHeadingDeg * std::sin(phase),
           segment.a0.elevation_deg + e * kEightElevationDeg * std::sin(2.0 * phase),
           segment.a0.twist_deg + e * kEightTwistDeg * std::sin(phase + segment.phase_rad)};
-      const Eigen::Vector3d offset(kEightSideM * std::sin(phase), 0.0,
-                                   kEightUpM * std::sin(2.0 * phase));
-      return {OrientationFromAngles(a), segment.p0_world_m + e_position * offset};
+      return OrientationFromAngles(a);
     }
     case SegmentKind::kSwing: {
       const double e = Envelope(segment, local, segment.ramp_s) * amp;
-      const double e_position = Envelope(segment, local, PositionRamp(segment)) * amp;
       const double phase = omega * local;
       const Eigen::Vector3d diagonal = Eigen::Vector3d(1.0, 1.0, 0.0).normalized();
       const Eigen::Quaterniond q =
@@ -83,9 +109,7 @@ Pose PoseAt(const Segment& segment, double time_s) noexcept {
           Eigen::Quaterniond(Eigen::AngleAxisd(
               e * kSwingWobbleDeg * kDegToRad * std::sin(2.0 * phase + segment.phase_rad),
               Eigen::Vector3d::UnitZ()));
-      const Eigen::Vector3d arc =
-          kSwingM * std::sin(phase) * Eigen::Vector3d(1.0, 0.0, 1.0).normalized();
-      return {q.normalized(), segment.p0_world_m + e_position * arc};
+      return q.normalized();
     }
     case SegmentKind::kWobbleTurn: {
       const double clamped = std::clamp(local, 0.0, segment.duration_s);
@@ -115,10 +139,10 @@ Pose PoseAt(const Segment& segment, double time_s) noexcept {
           segment.a0.heading_deg + heading,
           segment.a0.elevation_deg + e * kWobbleElevationDeg * std::sin(2.0 * phase),
           segment.a0.twist_deg + e * kWobbleTwistDeg * std::sin(3.0 * phase + segment.phase_rad)};
-      return {OrientationFromAngles(a), segment.p0_world_m};
+      return OrientationFromAngles(a);
     }
   }
-  return {Eigen::Quaterniond::Identity(), segment.p0_world_m};
+  return Eigen::Quaterniond::Identity();
 }
 
 }  // namespace
@@ -154,13 +178,13 @@ Eigen::Vector3d Segment::EndPosition() const noexcept {
 
 TrajectoryPoint EvaluateSegment(const Segment& segment, double time_s) noexcept {
   TrajectoryPoint point;
-  const Pose pose = PoseAt(segment, time_s);
-  point.q_world_device = pose.q;
-  point.position_world_m = pose.p;
+  point.q_world_device = OrientationAt(segment, time_s);
+  point.position_world_m = PositionAt(segment, time_s);
   constexpr double kStep = 1e-3;
-  const Eigen::Vector3d before = PoseAt(segment, time_s - kStep).p;
-  const Eigen::Vector3d after = PoseAt(segment, time_s + kStep).p;
-  point.linear_accel_world_mps2 = (after - 2.0 * pose.p + before) / (kStep * kStep);
+  const Eigen::Vector3d before = PositionAt(segment, time_s - kStep);
+  const Eigen::Vector3d after = PositionAt(segment, time_s + kStep);
+  point.linear_accel_world_mps2 =
+      (after - 2.0 * point.position_world_m + before) / (kStep * kStep);
   if (segment.kind == SegmentKind::kBlend) {
     const double s = SmoothStep((time_s - segment.start_s) / segment.duration_s);
     point.field_scale = segment.field_scale0 + s * (segment.field_scale1 - segment.field_scale0);
