@@ -356,7 +356,7 @@ void Daemon::PublisherMain() {
   double cost_sum_ns = 0.0;
   int cost_periods = 0;
   CalibrationState last_state = calibrator_->estimate().state;
-  uint64_t loop_send_errors_logged = 0;
+  uint64_t next_send_error_warning = 1;  // loop send errors: warn at 1, 10, 100, ...
   for (;;) {
     const uint32_t seen = outputs_->publisher_wake.load(std::memory_order_acquire);
     LoopEvent event;
@@ -460,14 +460,14 @@ void Daemon::PublisherMain() {
     while (outputs_->statuses.TryPop(&status)) {
       sink_->PublishStatus(status);
       const uint64_t send_errors = status.heading_publish.errors;
-      if (status.headings_published_in_loop && send_errors > loop_send_errors_logged) {
+      if (status.headings_published_in_loop && send_errors >= next_send_error_warning) {
         LogWarning(Format("LCM: %llu heading messages could not be sent on %s so far (the "
                           "socket buffer was full or the network is down); they were dropped "
                           "so the loop never waits",
                           static_cast<unsigned long long>(send_errors),
                           config_.lcm.url.c_str()));
-        // Next warning after ten times as many (a flapping link cannot flood the log).
-        loop_send_errors_logged = send_errors * 10;
+        // Next warning at ten times as many (a flapping link cannot flood the log).
+        next_send_error_warning = send_errors * 10;
       }
       std::string text;
       if (!status.sensor_ok) {
