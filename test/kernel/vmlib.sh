@@ -86,6 +86,29 @@ iio_wait() {
   IIO=$(iio_find "$1")
 }
 
+# The mag3110 (0x0e) + mxc4005 (0x15) pair most IIO scenarios use: both on
+# i2c-stub with the magnetometer's ID and data-ready registers set and the
+# first step of /scenario/prepared.txt preloaded, the drivers loaded (plus
+# any extra modules given as arguments, e.g. iio-trig-hrtimer) and bound.
+# Sets MAG to the magnetometer's IIO directory; IIO ends as the
+# accelerometer's.
+mag3110_mxc4005_setup() {
+  stub_load 0x0e,0x15
+  reg_set 0x0e 0x07 0xc4          # WHO_AM_I
+  reg_set 0x0e 0x00 0x07          # DR_STATUS: X, Y, Z data ready
+  preload_first_step /scenario/prepared.txt 0x0e 0x01 0x15 0x03
+  modprobe mag3110 || fail "modprobe mag3110"
+  modprobe mxc4005 || fail "modprobe mxc4005"
+  for module in "$@"; do
+    modprobe "$module" || fail "modprobe $module"
+  done
+  dev_bind mag3110 0x0e
+  iio_wait mag3110
+  MAG=$IIO
+  dev_bind mxc4005 0x15
+  iio_wait mxc4005
+}
+
 # expect_eq WHAT EXPECTED ACTUAL
 expect_eq() {
   [ "$2" = "$3" ] || fail "$1: expected '$2', got '$3'"

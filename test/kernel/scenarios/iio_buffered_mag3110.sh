@@ -10,18 +10,7 @@
 # needs: compassd compassctl
 # prepare: gen_motion.py --mag mag3110 --accel mxc4005 --steps 300 --turns 3 --hold level:330:0:0 --hold tilted:45:-20:25 --hold-steps 40
 # timeout: 240
-stub_load 0x0e,0x15
-reg_set 0x0e 0x07 0xc4
-reg_set 0x0e 0x00 0x07
-preload_first_step /scenario/prepared.txt 0x0e 0x01 0x15 0x03
-modprobe mag3110 || fail "modprobe mag3110"
-modprobe mxc4005 || fail "modprobe mxc4005"
-modprobe iio-trig-hrtimer || fail "modprobe iio-trig-hrtimer"
-dev_bind mag3110 0x0e
-iio_wait mag3110
-MAG=$IIO
-dev_bind mxc4005 0x15
-iio_wait mxc4005
+mag3110_mxc4005_setup iio-trig-hrtimer
 
 cat > /etc/compassd/compassd.toml <<'TOML'
 [sensor]

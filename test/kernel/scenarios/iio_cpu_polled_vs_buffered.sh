@@ -14,18 +14,7 @@
 # prepare: gen_motion.py --mag mag3110 --accel mxc4005 --steps 1 --turns 0
 # timeout: 200
 WINDOW_S=15
-stub_load 0x0e,0x15
-reg_set 0x0e 0x07 0xc4          # WHO_AM_I
-reg_set 0x0e 0x00 0x07          # DR_STATUS: X, Y, Z data ready
-preload_first_step /scenario/prepared.txt 0x0e 0x01 0x15 0x03
-modprobe mag3110 || fail "modprobe mag3110"
-modprobe mxc4005 || fail "modprobe mxc4005"
-modprobe iio-trig-hrtimer || fail "modprobe iio-trig-hrtimer"
-dev_bind mag3110 0x0e
-iio_wait mag3110
-MAG=$IIO
-dev_bind mxc4005 0x15
-iio_wait mxc4005
+mag3110_mxc4005_setup iio-trig-hrtimer
 CLK_TCK=$(getconf CLK_TCK 2>/dev/null) || CLK_TCK=100
 [ -n "$CLK_TCK" ] || CLK_TCK=100
 

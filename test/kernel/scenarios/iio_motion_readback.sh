@@ -9,17 +9,7 @@
 # modules: i2c-stub i2c-dev mag3110 mxc4005
 # prepare: gen_motion.py --mag mag3110 --accel mxc4005 --mag-mount 0,1,0,-1,0,0,0,0,1 --steps 300 --turns 3
 # timeout: 120
-stub_load 0x0e,0x15
-reg_set 0x0e 0x07 0xc4
-reg_set 0x0e 0x00 0x07
-preload_first_step /scenario/prepared.txt 0x0e 0x01 0x15 0x03
-modprobe mag3110 || fail "modprobe mag3110"
-modprobe mxc4005 || fail "modprobe mxc4005"
-dev_bind mag3110 0x0e
-iio_wait mag3110
-MAG=$IIO
-dev_bind mxc4005 0x15
-iio_wait mxc4005
+mag3110_mxc4005_setup
 ACC=$IIO
 ms=$(cat $MAG/in_magn_scale)
 as=$(cat $ACC/in_accel_scale)

@@ -10,16 +10,7 @@
 # needs: compassd compassctl
 # prepare: gen_motion.py --mag mag3110 --accel mxc4005 --mag-mount 0,1,0,-1,0,0,0,0,1 --steps 300 --turns 3 --hold level:120:0:0 --hold tilted:250:20:-15 --hold-steps 40
 # timeout: 240
-stub_load 0x0e,0x15
-reg_set 0x0e 0x07 0xc4          # WHO_AM_I
-reg_set 0x0e 0x00 0x07          # DR_STATUS: X, Y, Z data ready
-preload_first_step /scenario/prepared.txt 0x0e 0x01 0x15 0x03
-modprobe mag3110 || fail "modprobe mag3110"
-modprobe mxc4005 || fail "modprobe mxc4005"
-dev_bind mag3110 0x0e
-iio_wait mag3110
-dev_bind mxc4005 0x15
-iio_wait mxc4005
+mag3110_mxc4005_setup
 
 cat > /etc/compassd/compassd.toml <<'TOML'
 [sensor]
