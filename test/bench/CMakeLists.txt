@@ -18,3 +18,10 @@ if(TARGET compassd_hardware_fake)
   add_executable(i2c_read_benchmark i2c_read_benchmark.cc)
   target_link_libraries(i2c_read_benchmark PRIVATE compassd_hardware_fake benchmark::benchmark)
 endif()
+
+# --- the realtime loop's work per cycle (owner: daemon) ---
+if(TARGET compassd_daemon AND TARGET compassd_sources)
+  add_executable(realtime_loop_benchmark realtime_loop_benchmark.cc)
+  target_link_libraries(realtime_loop_benchmark PRIVATE compassd_daemon compassd_sources
+                        benchmark::benchmark)
+endif()
