@@ -1,5 +1,7 @@
 # Unit tests of compassd_lcm (no network: the file:// and memq:// LCM
-# providers, and bytes fed straight to the command validator).
+# providers, and bytes fed straight to the command validator; lcm_sockets_test
+# uses loopback UDP sockets, and a udpm:// handle when the host has a
+# multicast route, skipping that case otherwise).
 compassd_add_test(lcm_messages_test SOURCES lcm_messages_test.cc LIBS compassd_lcm)
 compassd_add_test(lcm_rate_limiter_test SOURCES rate_limiter_test.cc LIBS compassd_lcm)
 compassd_add_test(lcm_command_listener_test SOURCES command_listener_test.cc LIBS compassd_lcm)
