@@ -6,7 +6,7 @@
 #   sd_notify.*, log.*                  systemd notification, log lines
 #   daemon.*                            threads, signals, reload, shutdown
 #   watch_printer.*                     --watch: live heading lines on stdout
-#   wakeup.*                            eventfd wake-ups for the idle threads
+#   wakeup.h                            eventfd wake-ups for the idle threads
 add_library(compassd_daemon STATIC
   crc32.cc
   persistence.cc
@@ -15,7 +15,6 @@ add_library(compassd_daemon STATIC
   log.cc
   daemon.cc
   watch_printer.cc
-  wakeup.cc
 )
 target_include_directories(compassd_daemon PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src>)

@@ -38,13 +38,7 @@ class LcmRealtimeHeadingSink final : public RealtimeHeadingSink {
   }
 
   HeadingPublishStatistics statistics() const noexcept override {
-    const LatencyHistogram& latency = publisher_->publish_latency();
-    HeadingPublishStatistics out;
-    out.latency_max_us = static_cast<double>(latency.max_us());
-    out.latency_p99_us = latency.Percentile(0.99);
-    out.published = publisher_->published_messages();
-    out.errors = publisher_->publish_errors();
-    return out;
+    return publisher_->publish_statistics();
   }
 
  private:

@@ -349,13 +349,12 @@ void RealtimeLoop::PushHeading(const HeadingRecord& record) noexcept {
     }
     return;
   }
-  const HeadingRecord& stamped = record;
-  if (!out_->headings.TryPush(stamped)) {
+  if (!out_->headings.TryPush(record)) {
     if (source_->free_running()) {
       // Replay as fast as possible: wait for the publisher, drop nothing.
       WakePublisher();
       const timespec pause{0, 200'000};
-      while (!out_->headings.TryPush(stamped)) {
+      while (!out_->headings.TryPush(record)) {
         if (control_->stop.load(std::memory_order_relaxed)) return;
         clock_nanosleep(CLOCK_MONOTONIC, 0, &pause, nullptr);
       }

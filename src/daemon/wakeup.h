@@ -22,22 +22,58 @@
 //
 // Construction throws std::system_error (from errno) if the kernel refuses
 // an eventfd (EMFILE, ENFILE, ENOMEM), like libgpiod's C++ bindings.
+//
+// Header-only, so compassd_lcm's CommandListener (which may not link the
+// daemon library) uses it too for its stop signal.
 #ifndef COMPASSD_DAEMON_WAKEUP_H_
 #define COMPASSD_DAEMON_WAKEUP_H_
+
+#include <poll.h>
+#include <sys/eventfd.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdint>
+#include <system_error>
 
 namespace compassd {
 
 class Wakeup {
  public:
-  Wakeup();
-  ~Wakeup();
+  Wakeup() : fd_(::eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK)) {
+    if (fd_ < 0) throw std::system_error(errno, std::generic_category(), "eventfd");
+  }
+  ~Wakeup() { ::close(fd_); }
   Wakeup(const Wakeup&) = delete;
   Wakeup& operator=(const Wakeup&) = delete;
 
-  void Notify() noexcept;
-  bool Wait(int timeout_ms) noexcept;
+  void Notify() noexcept {
+    const uint64_t one = 1;
+    // EAGAIN (counter at its maximum) means the waiter is already notified.
+    ssize_t rc;
+    do {
+      rc = ::write(fd_, &one, sizeof one);
+    } while (rc < 0 && errno == EINTR);
+  }
+
+  bool Wait(int timeout_ms) noexcept {
+    pollfd pfd{fd_, POLLIN, 0};
+    int rc;
+    do {
+      rc = ::poll(&pfd, 1, timeout_ms);
+    } while (rc < 0 && errno == EINTR);
+    return rc > 0 && Consume();
+  }
+
   // Consumes pending notifications without waiting; true if there were any.
-  bool Consume() noexcept;
+  bool Consume() noexcept {
+    uint64_t count = 0;
+    ssize_t rc;
+    do {
+      rc = ::read(fd_, &count, sizeof count);
+    } while (rc < 0 && errno == EINTR);
+    return rc == static_cast<ssize_t>(sizeof count) && count > 0;
+  }
 
   // For a poll() over several descriptors: readable while notified; call
   // Consume() after it polled readable.

@@ -1,8 +1,6 @@
 #include "lcm/command_listener.h"
 
 #include <poll.h>
-#include <sys/eventfd.h>
-#include <unistd.h>
 
 #include <cerrno>
 #include <chrono>
@@ -10,7 +8,6 @@
 #include <cstring>
 #include <iostream>
 #include <stdexcept>
-#include <system_error>
 #include <utility>
 
 #include "compassd/command_t.hpp"
@@ -209,24 +206,14 @@ CommandListener::~CommandListener() { Stop(); }
 void CommandListener::Start() {
   if (!lcm_ || thread_.joinable()) return;
   stop_ = false;
-  if (stop_fd_ < 0) {
-    stop_fd_ = ::eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
-    if (stop_fd_ < 0) throw std::system_error(errno, std::generic_category(), "eventfd");
-  }
+  stop_wakeup_.Consume();  // a Stop() before this Start() is spent
   thread_ = std::thread([this] { Run(); });
 }
 
 void CommandListener::Stop() {
   stop_ = true;
-  if (stop_fd_ >= 0) {
-    const uint64_t one = 1;
-    (void)!::write(stop_fd_, &one, sizeof one);
-  }
+  stop_wakeup_.Notify();
   if (thread_.joinable()) thread_.join();
-  if (stop_fd_ >= 0) {
-    ::close(stop_fd_);
-    stop_fd_ = -1;
-  }
 }
 
 // Sleeps in poll() until a message or Stop(): no periodic wake-ups.
@@ -234,7 +221,7 @@ void CommandListener::Run() {
   int consecutive_errors = 0;
   const int lcm_fd = lcm_get_fileno(lcm_->get());
   while (!stop_.load()) {
-    pollfd fds[2] = {{lcm_fd, POLLIN, 0}, {stop_fd_, POLLIN, 0}};
+    pollfd fds[2] = {{lcm_fd, POLLIN, 0}, {stop_wakeup_.fd(), POLLIN, 0}};
     const int ready = ::poll(fds, 2, -1);
     if (ready < 0 && errno == EINTR) continue;
     if (stop_.load() || (ready > 0 && (fds[1].revents & POLLIN) != 0)) break;

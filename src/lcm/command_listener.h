@@ -53,6 +53,7 @@
 #include <thread>
 
 #include "compassd/calibration.h"
+#include "daemon/wakeup.h"
 #include "lcm/lcm_handle.h"
 
 namespace compassd {
@@ -148,7 +149,7 @@ class CommandListener {
   Handler handler_;
   std::thread thread_;
   std::atomic<bool> stop_{false};
-  int stop_fd_ = -1;  // eventfd: Stop() wakes Run()'s poll()
+  Wakeup stop_wakeup_;  // Stop() wakes Run()'s poll()
   bool filtered_ = false;  // a kernel filter passes only channel_ (lcm_sockets.h)
 
   std::atomic<bool> reset_requested_{false};

@@ -38,10 +38,10 @@ int64_t LcmPublisher::MonotonicNowUs() noexcept {
 
 LcmPublisher::LcmPublisher(const LcmConfig& config, std::string version, Logger logger)
     : LcmPublisher(Checked(config), LcmHandle::Open(config.url), std::move(version),
-                   std::move(logger), true) {}
+                   std::move(logger), false) {}
 
 LcmPublisher::LcmPublisher(const LcmConfig& config, LcmHandle handle, std::string version,
-                           Logger logger, bool log_errors)
+                           Logger logger, bool realtime)
     : config_(config),
       version_(std::move(version)),
       logger_(std::move(logger)),
@@ -49,7 +49,7 @@ LcmPublisher::LcmPublisher(const LcmConfig& config, LcmHandle handle, std::strin
       heading_limit_(config.heading_rate_hz),
       calibration_limit_(config.calibration_rate_hz),
       status_limit_(config.status_rate_hz),
-      log_errors_(log_errors) {
+      realtime_(realtime) {
   // Large enough for every fixed-size message, so Send() never grows it for
   // heading_t or raw_t (the realtime path); status_t's version string may.
   const size_t largest = static_cast<size_t>(
@@ -63,14 +63,14 @@ std::unique_ptr<LcmPublisher> LcmPublisher::MakeRealtime(const LcmConfig& config
   LcmHandle handle = LcmHandle::OpenNonBlockingPublisher(Checked(config).url, why_not);
   if (handle.get() == nullptr) return nullptr;
   return std::unique_ptr<LcmPublisher>(
-      new LcmPublisher(config, std::move(handle), DefaultVersion(), Logger(), false));
+      new LcmPublisher(config, std::move(handle), DefaultVersion(), Logger(), true));
 }
 
 template <typename Message>
 bool LcmPublisher::Send(const std::string& channel, const Message& message) {
   const int size = message.getEncodedSize();
   bool ok = false;
-  if (static_cast<size_t>(size) <= buffer_.size() || log_errors_) {
+  if (static_cast<size_t>(size) <= buffer_.size() || !realtime_) {
     // Only the non-realtime publisher grows the buffer (status_t's string).
     if (static_cast<size_t>(size) > buffer_.size()) buffer_.resize(static_cast<size_t>(size));
     const int encoded = message.encode(buffer_.data(), 0, size);
@@ -79,7 +79,7 @@ bool LcmPublisher::Send(const std::string& channel, const Message& message) {
   }
   if (!ok) {
     ++errors_;
-    if (log_errors_ && (errors_ <= 10 || errors_ % 1000 == 0)) LogFailure(channel);
+    if (!realtime_ && (errors_ <= 10 || errors_ % 1000 == 0)) LogFailure(channel);
     return false;
   }
   ++published_;
@@ -122,7 +122,7 @@ bool LcmPublisher::Publish(const StatusRecord& record) {
   if (record.headings_published_in_loop) {
     // Headings went out from the loop's own publisher: its numbers.
     const HeadingPublishStatistics& loop = record.heading_publish;
-    stats.publish_latency_p99_us = std::min(loop.latency_p99_us, loop.latency_max_us);
+    stats.publish_latency_p99_us = loop.latency_p99_us;
     stats.publish_latency_max_us = loop.latency_max_us;
     stats.published_messages += loop.published;
     stats.publish_errors += loop.errors;
@@ -135,14 +135,24 @@ bool LcmPublisher::PublishRaw(const ImuSample& sample) {
   return Send(config_.raw_channel, ToRawMessage(sample));
 }
 
-PublisherStatistics LcmPublisher::statistics() const {
-  PublisherStatistics s;
+HeadingPublishStatistics LcmPublisher::publish_statistics() const noexcept {
+  HeadingPublishStatistics s;
   // The histogram's percentile is its bucket's upper edge: never report it
   // above the largest value actually seen.
-  s.publish_latency_max_us = static_cast<double>(latency_.max_us());
-  s.publish_latency_p99_us = std::min(latency_.Percentile(0.99), s.publish_latency_max_us);
-  s.published_messages = published_;
-  s.publish_errors = errors_;
+  s.latency_max_us = static_cast<double>(latency_.max_us());
+  s.latency_p99_us = std::min(latency_.Percentile(0.99), s.latency_max_us);
+  s.published = published_;
+  s.errors = errors_;
+  return s;
+}
+
+PublisherStatistics LcmPublisher::statistics() const {
+  PublisherStatistics s;
+  const HeadingPublishStatistics own = publish_statistics();
+  s.publish_latency_max_us = own.latency_max_us;
+  s.publish_latency_p99_us = own.latency_p99_us;
+  s.published_messages = own.published;
+  s.publish_errors = own.errors;
   if (commands_ != nullptr) {
     s.commands_accepted = commands_->accepted();
     s.commands_rejected = commands_->rejected();

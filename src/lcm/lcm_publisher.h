@@ -95,6 +95,9 @@ class LcmPublisher {
   const LcmConfig& config() const { return config_; }
   // The numbers a status_t carries besides the StatusRecord.
   PublisherStatistics statistics() const;
+  // Only this publisher's latency and counts (no command counters):
+  // allocation-free, what the realtime heading sink reports.
+  HeadingPublishStatistics publish_statistics() const noexcept;
 
   static std::string DefaultVersion();
   // CLOCK_MONOTONIC in µs (the time base of read_monotonic_us).
@@ -102,7 +105,7 @@ class LcmPublisher {
 
  private:
   LcmPublisher(const LcmConfig& config, LcmHandle handle, std::string version, Logger logger,
-               bool log_errors);
+               bool realtime);
 
   template <typename Message>
   bool Send(const std::string& channel, const Message& message);
@@ -121,7 +124,7 @@ class LcmPublisher {
   LatencyHistogram send_;
   uint64_t published_ = 0;
   uint64_t errors_ = 0;
-  bool log_errors_ = true;
+  bool realtime_ = false;  // never grows buffer_, never logs (MakeRealtime)
   const CommandListener* commands_ = nullptr;
 };
 
