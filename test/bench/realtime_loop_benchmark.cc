@@ -8,10 +8,20 @@
 //
 // In the running daemon a cycle costs far more than this (see README,
 // "Measured": daemon_footprint.py): the timer wake-up and the cold caches
-// after 10 ms of sleep dominate.
+// after 10 ms of sleep dominate. The *ColdCache benchmarks measure the second
+// part: before every timed call they write one byte per cache line of a
+// 128 MiB buffer (untimed, and larger than any last-level cache this runs
+// on), so the call finds its code, data and page-table entries evicted, as
+// after a sleep on a busy host. Each iteration's time is that one call alone
+// (manual timing: the benchmark's own pause/resume would be cold too):
+// the whole step, and its two largest parts, the simulated sensor's sample
+// and the RLS update.
 #include <benchmark/benchmark.h>
 
+#include <chrono>
+#include <cstddef>
 #include <string>
+#include <vector>
 
 #include "compassd/calibrator_options.h"
 #include "daemon/realtime_loop.h"
@@ -66,6 +76,84 @@ void BM_RealtimeLoopStep(benchmark::State& state) {
   state.SetLabel(sink_in_loop ? "heading sink in the loop" : "queue hand-off");
 }
 BENCHMARK(BM_RealtimeLoopStep)->Arg(1)->Arg(0);
+
+// Evicts the caches, then times one call of `step`.
+template <typename Step>
+void TimeColdCalls(benchmark::State& state, Step step) {
+  static std::vector<char> buffer(std::size_t{128} << 20);
+  for (auto _ : state) {
+    for (std::size_t i = 0; i < buffer.size(); i += 64) buffer[i] = static_cast<char>(i);
+    benchmark::ClobberMemory();
+    const auto begin = std::chrono::steady_clock::now();
+    step();
+    const auto end = std::chrono::steady_clock::now();
+    state.SetIterationTime(std::chrono::duration<double>(end - begin).count());
+  }
+}
+
+void BM_RealtimeLoopStepColdCache(benchmark::State& state) {
+  SimSource sim{SimSensorConfig{}};
+  std::string error;
+  if (!sim.Open(&error)) {
+    state.SkipWithError(error.c_str());
+    return;
+  }
+  auto calibrator = MakeCalibrator(CalibratorOptions{});
+  LoopOutputs outputs;
+  LoopControl control;
+  RealtimeLoop loop(LoopSettings{}, &sim, calibrator.get(), &outputs, &control);
+  DiscardingHeadingSink sink;
+  loop.set_heading_sink(&sink);
+  for (int i = 0; i < 2000; ++i) {
+    loop.Step();
+    DrainAll(&outputs);
+  }
+  TimeColdCalls(state, [&] {
+    loop.Step();
+    DrainAll(&outputs);
+  });
+  state.SetLabel("whole step, heading sink in the loop");
+}
+
+void BM_SimSourceReadColdCache(benchmark::State& state) {
+  SimSource sim{SimSensorConfig{}};
+  std::string error;
+  if (!sim.Open(&error)) {
+    state.SkipWithError(error.c_str());
+    return;
+  }
+  ImuSample sample;
+  for (int i = 0; i < 2000; ++i) (void)sim.Read(&sample);
+  TimeColdCalls(state, [&] { benchmark::DoNotOptimize(sim.Read(&sample)); });
+  state.SetLabel("simulated sensor's sample");
+}
+
+void BM_RlsUpdateColdCache(benchmark::State& state) {
+  SimSource sim{SimSensorConfig{}};
+  std::string error;
+  if (!sim.Open(&error)) {
+    state.SkipWithError(error.c_str());
+    return;
+  }
+  auto calibrator = MakeCalibrator(CalibratorOptions{});
+  ImuSample sample;
+  double time_s = 0.0;
+  for (int i = 0; i < 2000; ++i) {
+    (void)sim.Read(&sample);
+    (void)calibrator->AddSample(time_s += 0.01, sample.mag_device_uT);
+  }
+  TimeColdCalls(state, [&] {
+    benchmark::DoNotOptimize(calibrator->AddSample(time_s += 0.01, sample.mag_device_uT));
+  });
+  state.SetLabel("RLS update (the same sample each time)");
+}
+
+BENCHMARK(BM_RealtimeLoopStepColdCache)
+    ->UseManualTime()->Iterations(400)->Repetitions(3)->ReportAggregatesOnly();
+BENCHMARK(BM_SimSourceReadColdCache)
+    ->UseManualTime()->Iterations(400)->Repetitions(3)->ReportAggregatesOnly();
+BENCHMARK(BM_RlsUpdateColdCache)
+    ->UseManualTime()->Iterations(400)->Repetitions(3)->ReportAggregatesOnly();
 
 }  // namespace
 }  // namespace compassd
