@@ -146,17 +146,36 @@
 //        the samples. Then its own field is the suspect (it locked on while
 //        magnets passed during the first turns, and without this rule it
 //        stayed "calibrated" on the wrong sphere for good; see the test
-//        LostEstimateWithAWrongFieldIsReplaced).
+//        LostEstimateWithAWrongFieldIsReplaced) — or OUTFITTED: over the
+//        challenger's own samples (those past its novelty gate, with the
+//        same EWMA and cap as the challenger's residual statistics) the
+//        established estimate's residual RMS is above half the gate and
+//        three times the challenger's, after the same 5·relearn_after_s.
+//        A wrong sphere need not be lost: it meets the true one on a circle,
+//        and a device that keeps coming to rest there has most of its
+//        samples explained (on the simulator at 2 magnets a minute, seed 29
+//        stayed "calibrated" 10–20 µT off for minutes; see
+//        WrongSphereThatMeetsTheTrueOneAtTheRestsIsReplaced). An outfitted
+//        estimate also waives the rejected-half condition above.
 //    A challenger that fails the residual test after relearn_min_samples
 //    holds a disturbance in its memory (it is fed every sample): it starts
 //    afresh from its own estimate, so a magnet passing while it learns does
 //    not block the re-learning. The challenger is dropped when the
-//    established estimate has explained every sample for 2·relearn_after_s.
+//    established estimate has explained every sample for 2·relearn_after_s,
+//    unless it fits its own samples far better than the established
+//    estimate (the OUTFITTED comparison, without the age): a rest where the
+//    two spheres agree must not throw the better sphere away.
 //    A passing magnet therefore leaves the estimate alone, while a step of
 //    the offset is tracked after about one turn of ordinary handling. Still
 //    open: magnets passing every few seconds during the very first turns,
 //    before the lock, can put the first lock on a wrong sphere that the
-//    challenger then needs a clean stretch of handling to replace.
+//    challenger then needs a clean stretch of handling to replace (30 seeds
+//    of the simulator at 2 magnets a minute, 5 minutes each: 28 s reported
+//    "calibrated" while more than 5 µT off in all, 247 s before the
+//    outfitted rule; test/sim/handheld_calibration_test.cc). A magnet that
+//    passes during a fast turn can also give a challenger with the right
+//    field and a wrong centre, adopted after relearn_after_s; the outfitted
+//    rule then replaces it in turn (seed 20 of those: 27 s later).
 // 4. State and confidence (CalibrationEstimate). kUncalibrated until a
 //    plausible estimate from at least kMinSamplesToAdopt samples exists;
 //    kConverging while the offset σ is above calibrated_sigma_uT; kCalibrated
@@ -310,6 +329,9 @@ class RlsCalibrator final : public Calibrator {
   Eigen::Vector3d OffsetSigma(const Filter& filter, double residual_rms) const noexcept;
   bool Plausible(double field_squared) const noexcept;
   void FeedChallenger(double time_s, const Eigen::Vector3d& m) noexcept;
+  // Over the challenger's samples, the established estimate's residual RMS
+  // is above half the gate and kOutfitRatio times the challenger's own.
+  bool ChallengerFitsFarBetter() const noexcept;
   // Huber weight, residual statistics and Update() of the primary.
   void ApplyToPrimary(const Eigen::Vector3d& m) noexcept;
   // Recomputes the published estimate from the primary (after an update).
@@ -337,6 +359,10 @@ class RlsCalibrator final : public Calibrator {
   // established estimate explained (inside the gate).
   uint64_t challenger_life_samples_ = 0;
   uint64_t challenger_life_explained_ = 0;
+  // The established estimate's residual statistics over the samples the
+  // challenger learns from (the challenger's own EWMA and cap).
+  double challenger_primary_ms_uT2_ = 0.0;
+  double challenger_primary_weight_ = 0.0;
   bool locked_ = false;       // has reached kCalibrated: disturbance gate active
   bool calibrated_ = false;   // σ below the threshold (with hysteresis)
   bool published_ = false;    // a plausible estimate has been published

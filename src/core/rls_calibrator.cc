@@ -22,6 +22,9 @@ constexpr double kDisturbedLambda = 1.0 / 32.0;
 // re-learning periods of the challenger's life (header, item 3).
 constexpr double kLostAfterRelearnPeriods = 5.0;
 constexpr double kLostExplainedFraction = 0.1;
+// ... or that misfits the challenger's own samples this many times worse
+// than the challenger does, over as many re-learning periods (OUTFITTED).
+constexpr double kOutfitRatio = 3.0;
 // Low-pass factor of the novelty gate's sample: noise σ × 0.38, lag 3 samples.
 constexpr double kNoveltyLowpass = 0.25;
 // EWMA factor of the noise estimate (~1000 samples) and the cap of one
@@ -116,6 +119,8 @@ void RlsCalibrator::Reset() noexcept {
   primary_rejected_fraction_ = 0.0;
   challenger_life_samples_ = 0;
   challenger_life_explained_ = 0;
+  challenger_primary_ms_uT2_ = 0.0;
+  challenger_primary_weight_ = 0.0;
   locked_ = false;
   calibrated_ = false;
   published_ = false;
@@ -235,6 +240,13 @@ void AddResidual(double residual_uT, double cap_uT, double* ms, double* weight) 
 }
 }  // namespace
 
+bool RlsCalibrator::ChallengerFitsFarBetter() const noexcept {
+  if (!(challenger_primary_weight_ > 0.0)) return false;
+  const double primary_rms = std::sqrt(challenger_primary_ms_uT2_ / challenger_primary_weight_);
+  return primary_rms > 0.5 * options_.disturbance_gate_uT &&
+         primary_rms > kOutfitRatio * std::max(ResidualRms(challenger_), kResidualFloorUt);
+}
+
 void RlsCalibrator::FeedChallenger(double time_s, const Eigen::Vector3d& m) noexcept {
   Filter& ch = challenger_;
   if (ch.has_last_accepted &&
@@ -242,36 +254,50 @@ void RlsCalibrator::FeedChallenger(double time_s, const Eigen::Vector3d& m) noex
           options_.min_sample_spacing_uT * options_.min_sample_spacing_uT) {
     return;
   }
-  AddResidual(Residual(ch, m), 2.0 * options_.disturbance_gate_uT, &ch.residual_ms_uT2,
-              &ch.residual_weight);
+  const double cap_uT = 2.0 * options_.disturbance_gate_uT;
+  AddResidual(Residual(ch, m), cap_uT, &ch.residual_ms_uT2, &ch.residual_weight);
+  // The established estimate's misfit of the same samples, for OUTFITTED.
+  AddResidual(Residual(primary_, m), cap_uT, &challenger_primary_ms_uT2_,
+              &challenger_primary_weight_);
   if (Update(&ch, m, 1.0, /*compensate=*/false)) {
     ch.last_accepted_uT = lowpass_uT_;
     ch.has_last_accepted = true;
   }
 
   // Adoption test (header, item 3).
-  if (time_s - challenger_start_s_ < options_.relearn_after_s) return;
-  if (primary_rejected_fraction_ < 0.5) return;
+  const double age_s = time_s - challenger_start_s_;
+  if (age_s < options_.relearn_after_s) return;
   if (ch.accepted < static_cast<uint64_t>(options_.relearn_min_samples)) return;
   if (!Plausible(ch.field_squared_uT2)) return;
+  const double rms = ResidualRms(ch);
+  // The established estimate is outfitted when, for kLostAfterRelearnPeriods
+  // re-learning periods, it has misfitted the challenger's own samples
+  // kOutfitRatio times worse than the challenger (and by more than the
+  // challenger's own limit, half the gate) — even if it still explains many
+  // samples: a wrong sphere that was locked on during the first turns
+  // agrees with the true one where the device dwells.
+  const bool outfitted =
+      age_s >= kLostAfterRelearnPeriods * options_.relearn_after_s && ChallengerFitsFarBetter();
+  if (!outfitted && primary_rejected_fraction_ < 0.5) return;
   // The field magnitude must match the established one — unless the
-  // established estimate is lost: it has explained almost none of the
-  // samples for kLostAfterRelearnPeriods re-learning periods (then its own R
-  // is the suspect, e.g. a sphere locked on while a magnet passed during
-  // the first turn).
+  // established estimate is outfitted, or lost: it has explained almost
+  // none of the samples for kLostAfterRelearnPeriods re-learning periods.
+  // Then its own R is the suspect (e.g. a sphere locked on while a magnet
+  // passed during the first turn), or the field really changed.
   const bool primary_lost =
-      time_s - challenger_start_s_ >= kLostAfterRelearnPeriods * options_.relearn_after_s &&
+      age_s >= kLostAfterRelearnPeriods * options_.relearn_after_s &&
       static_cast<double>(challenger_life_explained_) <
           kLostExplainedFraction * static_cast<double>(challenger_life_samples_);
-  if (!primary_lost &&
+  if (!primary_lost && !outfitted &&
       std::abs(ch.field_uT - primary_.field_uT) > options_.relearn_field_tolerance_uT)
     return;
-  const double rms = ResidualRms(ch);
   if (rms > 0.5 * options_.disturbance_gate_uT) {
     // It does not explain its own samples: a disturbance (a passing magnet)
     // is in its memory. Start it afresh from where it got to, so that it
     // can still find the new sphere once the disturbance is over.
     InitFilter(&ch, ch.Offset(), FieldOrR0(ch));
+    challenger_primary_ms_uT2_ = 0.0;
+    challenger_primary_weight_ = 0.0;
     return;
   }
   if (OffsetSigma(ch, rms).maxCoeff() > options_.calibrated_sigma_uT) return;
@@ -385,6 +411,8 @@ SampleVerdict RlsCalibrator::AddSample(double time_s,
       primary_rejected_fraction_ = 1.0;
       challenger_life_samples_ = 0;
       challenger_life_explained_ = 0;
+      challenger_primary_ms_uT2_ = 0.0;
+      challenger_primary_weight_ = 0.0;
     }
   }
   if (challenger_active_) {
@@ -400,7 +428,12 @@ SampleVerdict RlsCalibrator::AddSample(double time_s,
       Publish(now);
       return verdict;
     }
-    if (challenger_active_ && now - last_disturbed_s_ > 2.0 * options_.relearn_after_s) {
+    // Drop the challenger once the established estimate has explained every
+    // sample for a while — but not one that fits its own samples far better
+    // than the established estimate does (a rest where the two spheres
+    // agree would otherwise throw away the better one, again and again).
+    if (challenger_active_ && now - last_disturbed_s_ > 2.0 * options_.relearn_after_s &&
+        !ChallengerFitsFarBetter()) {
       challenger_active_ = false;
     }
   }

@@ -355,6 +355,68 @@ TEST(RlsCalibratorTest, LostEstimateWithAWrongFieldIsReplaced) {
   EXPECT_EQ(cal.estimate().state, CalibrationState::kCalibrated);
 }
 
+// The case the lost rule misses: a wrong sphere that still explains many
+// samples, because the device keeps coming to rest where it meets the true
+// one (on the simulator, magnets passing during the first turns put the
+// first lock there: seed 29 at 2 magnets a minute stayed "calibrated" 10 to
+// 20 uT off for minutes). Between short turns the device rests 3 s on the
+// circle where the two spheres intersect; the established estimate explains
+// those rests, so it is never lost, and its field differs from the true one
+// by more than the tolerance. Each rest used to drop the challenger (the
+// established estimate explained every sample for 2 s), so it never grew
+// old enough to be adopted. A challenger that fits its own samples far
+// better than the established estimate does is now kept through the rests
+// and, after five re-learning periods, replaces it.
+TEST(RlsCalibratorTest, WrongSphereThatMeetsTheTrueOneAtTheRestsIsReplaced) {
+  RlsCalibrator cal({});
+  Stream wrong;
+  wrong.offset_uT = Eigen::Vector3d(30.0, -40.0, 60.0);
+  wrong.field_world_uT *= 56.0 / wrong.field_world_uT.norm();
+  wrong.noise_uT = 0.4;
+  Feed(&cal, &wrong, Tumble(), 0.0, 10.0);
+  ASSERT_EQ(cal.estimate().state, CalibrationState::kCalibrated);
+  ASSERT_NEAR(cal.estimate().field_uT, 56.0, 0.5);
+
+  Stream truth = wrong;
+  truth.offset_uT = wrong.offset_uT + Eigen::Vector3d(15.0, -10.0, 20.0);
+  truth.field_world_uT *= 48.0 / truth.field_world_uT.norm();
+  ASSERT_GT(56.0 - 48.0, cal.options().relearn_field_tolerance_uT);
+  // The circle |m − c_wrong| = 56, |m − c_true| = 48.
+  const Eigen::Vector3d d = truth.offset_uT - wrong.offset_uT;
+  const Eigen::Vector3d e = d.normalized();
+  const double along = (d.squaredNorm() + 56.0 * 56.0 - 48.0 * 48.0) / (2.0 * d.norm());
+  const double radius = std::sqrt(56.0 * 56.0 - along * along);
+  const Eigen::Vector3d f1 = e.unitOrthogonal();
+  const Eigen::Vector3d f2 = e.cross(f1);
+  std::mt19937_64 rng{7};
+  std::normal_distribution<double> noise(0.0, truth.noise_uT);
+  double t = 10.0;
+  int rests_explained = 0;
+  int rest_samples = 0;
+  for (int k = 0; k < 12; ++k) {
+    Feed(&cal, &truth, Tumble(), t, t + 1.5);  // a short turn
+    t += 1.5;
+    const double phi = 0.9 * k;
+    const Eigen::Vector3d rest_uT =
+        wrong.offset_uT + along * e + radius * (std::cos(phi) * f1 + std::sin(phi) * f2);
+    ASSERT_NEAR((rest_uT - truth.offset_uT).norm(), 48.0, 1e-9);
+    for (int i = 0; i < 300; ++i, t += 0.01) {  // 3 s at rest on the circle
+      const SampleVerdict v =
+          cal.AddSample(t, rest_uT + Eigen::Vector3d(noise(rng), noise(rng), noise(rng)));
+      ++rest_samples;
+      rests_explained += v.disturbed ? 0 : 1;
+    }
+    if (k == 0) {
+      EXPECT_EQ(cal.relearn_count(), 0u) << "not before five re-learning periods";
+    }
+  }
+  EXPECT_GT(rests_explained, rest_samples / 2) << "the rests are explained: the estimate is not lost";
+  EXPECT_EQ(cal.relearn_count(), 1u);
+  EXPECT_LT(OffsetError(cal, truth), 1.0);
+  EXPECT_NEAR(cal.estimate().field_uT, 48.0, 0.5);
+  EXPECT_EQ(cal.estimate().state, CalibrationState::kCalibrated);
+}
+
 // A magnet passing while the challenger learns a real offset step stays in
 // the challenger's memory (it is fed every sample); a challenger that no
 // longer explains its own samples starts afresh, so the step is still

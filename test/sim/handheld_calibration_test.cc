@@ -5,6 +5,10 @@
 // that: a magnet at 2–4 s of its first rest). Without the vertical check the
 // plain RLS reports "calibrated" 9 µT off there and takes minutes to recover
 // (printed below for comparison; the assertions are on the pipeline).
+// With magnets passing four times as often (2 a minute), some seeds meet
+// them during their first turns and the first lock lands on a wrong sphere
+// that the challenger must replace (rls_calibrator.h, item 3: lost or
+// outfitted).
 #include <cstdio>
 
 #include <gtest/gtest.h>
@@ -20,13 +24,17 @@ struct CalibrationRun {
   double first_within_2uT_s = -1.0;   // calibrated and within 2 µT
   double worst_calibrated_after_60s_uT = 0.0;
   double final_error_uT = 0.0;
+  double calibrated_over_5uT_off_s = 0.0;  // time reported "calibrated" while > 5 µT off
   long flagged = 0;
 };
 
-CalibrationRun RunSeed(uint64_t seed, double minutes, bool with_vertical_check) {
+CalibrationRun RunSeed(uint64_t seed, double minutes, bool with_vertical_check,
+                       double magnets_per_minute = HandheldOptions{}.magnets_per_minute) {
   SimDeviceOptions device;
   device.seed = seed;
-  HandheldSimulator sim(device, HandheldOptions{});
+  HandheldOptions handheld;
+  handheld.magnets_per_minute = magnets_per_minute;
+  HandheldSimulator sim(device, handheld);
   RlsCalibrator calibrator{RlsCalibratorOptions{}};
   VerticalFieldMonitor monitor;
   CalibrationRun run;
@@ -44,6 +52,7 @@ CalibrationRun RunSeed(uint64_t seed, double minutes, bool with_vertical_check) 
     }
     if (calibrated && s.time_s >= 60.0 && error_uT > run.worst_calibrated_after_60s_uT)
       run.worst_calibrated_after_60s_uT = error_uT;
+    if (calibrated && error_uT > 5.0) run.calibrated_over_5uT_off_s += 1.0 / device.rate_hz;
     run.final_error_uT = error_uT;
   }
   run.flagged = monitor.flagged_samples();
@@ -73,6 +82,37 @@ TEST(HandheldCalibrationTest, TwentySeedsOfTheShippedSimulator) {
     EXPECT_LT(run.worst_calibrated_after_60s_uT, 3.0) << "seed " << seed;
     EXPECT_LT(run.final_error_uT, 1.0) << "seed " << seed;
   }
+}
+
+// Seeds 11, 20 and 29 at 2 magnets a minute lock on a wrong sphere during
+// their first turns (29: R 66 µT for a true 48, 20 µT off). Before the
+// outfitted rule they stayed off for 136 s, 189 s and for good (10.9 µT
+// after 5 minutes), 29 of it reported "calibrated" for 200 s.
+TEST(HandheldCalibrationTest, MagnetsDuringTheFirstTurnsAreOutlived) {
+  for (const uint64_t seed : {11u, 20u, 29u}) {
+    const CalibrationRun run = RunSeed(seed, 5.0, true, 2.0);
+    std::printf("seed %2lu, 2 magnets/min, 5 min: within 2 uT at %.1f s, calibrated but > 5 uT off "
+                "for %.1f s, final %.2f uT\n",
+                static_cast<unsigned long>(seed), run.first_within_2uT_s,
+                run.calibrated_over_5uT_off_s, run.final_error_uT);
+    EXPECT_GT(run.first_within_2uT_s, 0.0) << "seed " << seed;
+    EXPECT_LT(run.first_within_2uT_s, 90.0) << "seed " << seed;
+    EXPECT_LT(run.calibrated_over_5uT_off_s, 30.0) << "seed " << seed;
+    EXPECT_LT(run.final_error_uT, 1.0) << "seed " << seed;
+  }
+}
+
+TEST(HandheldCalibrationTest, ThirtySeedsWithBusyMagnets) {
+  double calibrated_over_5uT_off_s = 0.0;
+  for (uint64_t seed = 1; seed <= 30; ++seed) {
+    const CalibrationRun run = RunSeed(seed, 5.0, true, 2.0);
+    calibrated_over_5uT_off_s += run.calibrated_over_5uT_off_s;
+    EXPECT_GT(run.first_within_2uT_s, 0.0) << "seed " << seed;
+    EXPECT_LT(run.final_error_uT, 1.5) << "seed " << seed;
+  }
+  std::printf("30 seeds, 2 magnets/min, 5 min each: calibrated but > 5 uT off for %.1f s in all\n",
+              calibrated_over_5uT_off_s);
+  EXPECT_LT(calibrated_over_5uT_off_s, 60.0) << "was 247 s before the outfitted rule";
 }
 
 }  // namespace
