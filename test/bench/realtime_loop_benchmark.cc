@@ -20,6 +20,7 @@
 
 #include <chrono>
 #include <cstddef>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -51,28 +52,35 @@ void DrainAll(LoopOutputs* out) {
   while (out->snapshots.TryPop(&snapshot)) {}
 }
 
-void BM_RealtimeLoopStep(benchmark::State& state) {
-  const bool sink_in_loop = state.range(0) != 0;
+// The daemon's loop on the sim source with the default calibrator, run past
+// the calibrator's start-up; each Step() drains the records as the publisher
+// thread would.
+struct WarmSimLoop {
+  explicit WarmSimLoop(bool sink_in_loop) {
+    if (!opened) return;
+    if (sink_in_loop) loop.set_heading_sink(&sink);
+    for (int i = 0; i < 2000; ++i) Step();
+  }
+  void Step() {
+    loop.Step();
+    DrainAll(&outputs);
+  }
+
   SimSource sim{SimSensorConfig{}};
   std::string error;
-  if (!sim.Open(&error)) {
-    state.SkipWithError(error.c_str());
-    return;
-  }
-  auto calibrator = MakeCalibrator(CalibratorOptions{});
+  bool opened = sim.Open(&error);
+  std::unique_ptr<Calibrator> calibrator = MakeCalibrator(CalibratorOptions{});
   LoopOutputs outputs;
   LoopControl control;
-  RealtimeLoop loop(LoopSettings{}, &sim, calibrator.get(), &outputs, &control);
   DiscardingHeadingSink sink;
-  if (sink_in_loop) loop.set_heading_sink(&sink);
-  for (int i = 0; i < 2000; ++i) {  // past the calibrator's start-up
-    loop.Step();
-    DrainAll(&outputs);
-  }
-  for (auto _ : state) {
-    loop.Step();
-    DrainAll(&outputs);
-  }
+  RealtimeLoop loop{LoopSettings{}, &sim, calibrator.get(), &outputs, &control};
+};
+
+void BM_RealtimeLoopStep(benchmark::State& state) {
+  const bool sink_in_loop = state.range(0) != 0;
+  WarmSimLoop fixture(sink_in_loop);
+  if (!fixture.opened) return state.SkipWithError(fixture.error.c_str());
+  for (auto _ : state) fixture.Step();
   state.SetLabel(sink_in_loop ? "heading sink in the loop" : "queue hand-off");
 }
 BENCHMARK(BM_RealtimeLoopStep)->Arg(1)->Arg(0);
@@ -92,58 +100,28 @@ void TimeColdCalls(benchmark::State& state, Step step) {
 }
 
 void BM_RealtimeLoopStepColdCache(benchmark::State& state) {
-  SimSource sim{SimSensorConfig{}};
-  std::string error;
-  if (!sim.Open(&error)) {
-    state.SkipWithError(error.c_str());
-    return;
-  }
-  auto calibrator = MakeCalibrator(CalibratorOptions{});
-  LoopOutputs outputs;
-  LoopControl control;
-  RealtimeLoop loop(LoopSettings{}, &sim, calibrator.get(), &outputs, &control);
-  DiscardingHeadingSink sink;
-  loop.set_heading_sink(&sink);
-  for (int i = 0; i < 2000; ++i) {
-    loop.Step();
-    DrainAll(&outputs);
-  }
-  TimeColdCalls(state, [&] {
-    loop.Step();
-    DrainAll(&outputs);
-  });
+  WarmSimLoop fixture(/*sink_in_loop=*/true);
+  if (!fixture.opened) return state.SkipWithError(fixture.error.c_str());
+  TimeColdCalls(state, [&] { fixture.Step(); });
   state.SetLabel("whole step, heading sink in the loop");
 }
 
 void BM_SimSourceReadColdCache(benchmark::State& state) {
-  SimSource sim{SimSensorConfig{}};
-  std::string error;
-  if (!sim.Open(&error)) {
-    state.SkipWithError(error.c_str());
-    return;
-  }
+  WarmSimLoop fixture(/*sink_in_loop=*/true);
+  if (!fixture.opened) return state.SkipWithError(fixture.error.c_str());
   ImuSample sample;
-  for (int i = 0; i < 2000; ++i) (void)sim.Read(&sample);
-  TimeColdCalls(state, [&] { benchmark::DoNotOptimize(sim.Read(&sample)); });
+  TimeColdCalls(state, [&] { benchmark::DoNotOptimize(fixture.sim.Read(&sample)); });
   state.SetLabel("simulated sensor's sample");
 }
 
 void BM_RlsUpdateColdCache(benchmark::State& state) {
-  SimSource sim{SimSensorConfig{}};
-  std::string error;
-  if (!sim.Open(&error)) {
-    state.SkipWithError(error.c_str());
-    return;
-  }
-  auto calibrator = MakeCalibrator(CalibratorOptions{});
+  WarmSimLoop fixture(/*sink_in_loop=*/true);
+  if (!fixture.opened) return state.SkipWithError(fixture.error.c_str());
   ImuSample sample;
-  double time_s = 0.0;
-  for (int i = 0; i < 2000; ++i) {
-    (void)sim.Read(&sample);
-    (void)calibrator->AddSample(time_s += 0.01, sample.mag_device_uT);
-  }
+  (void)fixture.sim.Read(&sample);
+  double time_s = 1e-6 * static_cast<double>(sample.utime);  // the loop's time base
   TimeColdCalls(state, [&] {
-    benchmark::DoNotOptimize(calibrator->AddSample(time_s += 0.01, sample.mag_device_uT));
+    benchmark::DoNotOptimize(fixture.calibrator->AddSample(time_s += 0.01, sample.mag_device_uT));
   });
   state.SetLabel("RLS update (the same sample each time)");
 }

@@ -331,21 +331,28 @@ TEST(RlsCalibratorTest, NonFiniteAndAbsurdSamplesAreRejected) {
 // established estimate has explained almost nothing for five re-learning
 // periods — but not before: within those periods the field tolerance keeps
 // guarding against a "sphere" of some other radius.
+// Locks `cal` on a wrong sphere (R 56 µT) over 10 s of tumbling and
+// returns the true stream: offset 26.9 µT away, R 48 µT, a field difference
+// beyond relearn_field_tolerance_uT.
+Stream LockOnAWrongSphere(RlsCalibrator* cal, Stream* wrong) {
+  wrong->offset_uT = Eigen::Vector3d(30.0, -40.0, 60.0);
+  wrong->field_world_uT *= 56.0 / wrong->field_world_uT.norm();
+  wrong->noise_uT = 0.4;
+  Feed(cal, wrong, Tumble(), 0.0, 10.0);
+  EXPECT_EQ(cal->estimate().state, CalibrationState::kCalibrated);
+  EXPECT_NEAR(cal->estimate().field_uT, 56.0, 0.5);
+  Stream truth = *wrong;
+  truth.offset_uT = wrong->offset_uT + Eigen::Vector3d(15.0, -10.0, 20.0);
+  truth.field_world_uT *= 48.0 / truth.field_world_uT.norm();
+  EXPECT_GT(56.0 - 48.0, cal->options().relearn_field_tolerance_uT);
+  return truth;
+}
+
 TEST(RlsCalibratorTest, LostEstimateWithAWrongFieldIsReplaced) {
   RlsCalibrator cal({});
   Stream wrong;
-  wrong.offset_uT = Eigen::Vector3d(30.0, -40.0, 60.0);
-  wrong.field_world_uT *= 56.0 / wrong.field_world_uT.norm();
-  wrong.noise_uT = 0.4;
-  Feed(&cal, &wrong, Tumble(), 0.0, 10.0);
-  ASSERT_EQ(cal.estimate().state, CalibrationState::kCalibrated);
-  ASSERT_NEAR(cal.estimate().field_uT, 56.0, 0.5);
-
-  Stream truth = wrong;
-  truth.offset_uT = wrong.offset_uT + Eigen::Vector3d(15.0, -10.0, 20.0);
-  truth.field_world_uT *= 48.0 / truth.field_world_uT.norm();
+  Stream truth = LockOnAWrongSphere(&cal, &wrong);
   const RlsCalibratorOptions& options = cal.options();
-  ASSERT_GT(56.0 - 48.0, options.relearn_field_tolerance_uT);
   Feed(&cal, &truth, Tumble(), 10.0, 10.0 + 4.0 * options.relearn_after_s);
   EXPECT_EQ(cal.relearn_count(), 0u) << "within the lost-estimate periods the field must match";
   Feed(&cal, &truth, Tumble(), 10.0 + 4.0 * options.relearn_after_s, 40.0);
@@ -370,17 +377,7 @@ TEST(RlsCalibratorTest, LostEstimateWithAWrongFieldIsReplaced) {
 TEST(RlsCalibratorTest, WrongSphereThatMeetsTheTrueOneAtTheRestsIsReplaced) {
   RlsCalibrator cal({});
   Stream wrong;
-  wrong.offset_uT = Eigen::Vector3d(30.0, -40.0, 60.0);
-  wrong.field_world_uT *= 56.0 / wrong.field_world_uT.norm();
-  wrong.noise_uT = 0.4;
-  Feed(&cal, &wrong, Tumble(), 0.0, 10.0);
-  ASSERT_EQ(cal.estimate().state, CalibrationState::kCalibrated);
-  ASSERT_NEAR(cal.estimate().field_uT, 56.0, 0.5);
-
-  Stream truth = wrong;
-  truth.offset_uT = wrong.offset_uT + Eigen::Vector3d(15.0, -10.0, 20.0);
-  truth.field_world_uT *= 48.0 / truth.field_world_uT.norm();
-  ASSERT_GT(56.0 - 48.0, cal.options().relearn_field_tolerance_uT);
+  Stream truth = LockOnAWrongSphere(&cal, &wrong);
   // The circle |m − c_wrong| = 56, |m − c_true| = 48.
   const Eigen::Vector3d d = truth.offset_uT - wrong.offset_uT;
   const Eigen::Vector3d e = d.normalized();
