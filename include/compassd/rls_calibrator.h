@@ -285,6 +285,16 @@ class RlsCalibrator final : public Calibrator {
   uint64_t relearn_count() const noexcept { return relearn_count_; }
 
  private:
+  // Exponentially weighted mean square of residuals, each clipped at a cap
+  // (kResidualLambda: ~32 samples of memory), with its normaliser (the bias
+  // correction while it fills).
+  struct ResidualStatistics {
+    double ms_uT2 = 0.0;
+    double weight = 0.0;
+    void Add(double residual_uT, double cap_uT) noexcept;
+    double Rms() const noexcept { return weight > 0.0 ? std::sqrt(ms_uT2 / weight) : 0.0; }
+  };
+
   // One RLS estimator in the centred, scaled parametrisation.
   struct Filter {
     Eigen::Vector3d reference_uT = Eigen::Vector3d::Zero();  // c_ref
@@ -293,8 +303,7 @@ class RlsCalibrator final : public Calibrator {
     Eigen::Vector3d last_accepted_uT = Eigen::Vector3d::Zero();
     bool has_last_accepted = false;
     uint64_t accepted = 0;
-    double residual_ms_uT2 = 0.0;  // EWMA of squared a-priori residuals
-    double residual_weight = 0.0;  // EWMA normaliser (bias correction)
+    ResidualStatistics residuals;  // of the a-priori residuals, capped at 2·gate
     // Cache of R² = b·R0 + |a|² and R = √R² (0 when R² ≤ 0), refreshed by
     // RefreshField() whenever theta changes: the gate, the Huber weight and
     // Publish() read R on every sample, theta changes at most once.
@@ -324,14 +333,14 @@ class RlsCalibrator final : public Calibrator {
               bool compensate) const noexcept;
   // Residual |m − c| − R of a filter; NaN-free (R² ≤ 0 gives R = 0).
   double Residual(const Filter& filter, const Eigen::Vector3d& m) const noexcept;
-  double ResidualRms(const Filter& filter) const noexcept;
-  // σ of the offset components from P and `residual_rms` (= ResidualRms(filter)).
+  // σ of the offset components from P and `residual_rms` (= filter.residuals.Rms()).
   Eigen::Vector3d OffsetSigma(const Filter& filter, double residual_rms) const noexcept;
   bool Plausible(double field_squared) const noexcept;
   void FeedChallenger(double time_s, const Eigen::Vector3d& m) noexcept;
   // Over the challenger's samples, the established estimate's residual RMS
-  // is above half the gate and kOutfitRatio times the challenger's own.
-  bool ChallengerFitsFarBetter() const noexcept;
+  // is above half the gate and kOutfitRatio times the challenger's own,
+  // `challenger_rms` (= challenger_.residuals.Rms()).
+  bool ChallengerFitsFarBetter(double challenger_rms) const noexcept;
   // Huber weight, residual statistics and Update() of the primary.
   void ApplyToPrimary(const Eigen::Vector3d& m) noexcept;
   // Recomputes the published estimate from the primary (after an update).
@@ -359,10 +368,9 @@ class RlsCalibrator final : public Calibrator {
   // established estimate explained (inside the gate).
   uint64_t challenger_life_samples_ = 0;
   uint64_t challenger_life_explained_ = 0;
-  // The established estimate's residual statistics over the samples the
-  // challenger learns from (the challenger's own EWMA and cap).
-  double challenger_primary_ms_uT2_ = 0.0;
-  double challenger_primary_weight_ = 0.0;
+  // The established estimate's residuals over the samples the challenger
+  // learns from (the same cap as the challenger's own).
+  ResidualStatistics challenger_primary_residuals_;
   bool locked_ = false;       // has reached kCalibrated: disturbance gate active
   bool calibrated_ = false;   // σ below the threshold (with hysteresis)
   bool published_ = false;    // a plausible estimate has been published

@@ -107,8 +107,7 @@ void RlsCalibrator::InitFilter(Filter* filter, const Eigen::Vector3d& offset_uT,
   filter->last_accepted_uT.setZero();
   filter->has_last_accepted = false;
   filter->accepted = 0;
-  filter->residual_ms_uT2 = 0.0;
-  filter->residual_weight = 0.0;
+  filter->residuals = {};
   filter->RefreshField(r0_uT_);
 }
 
@@ -119,8 +118,7 @@ void RlsCalibrator::Reset() noexcept {
   primary_rejected_fraction_ = 0.0;
   challenger_life_samples_ = 0;
   challenger_life_explained_ = 0;
-  challenger_primary_ms_uT2_ = 0.0;
-  challenger_primary_weight_ = 0.0;
+  challenger_primary_residuals_ = {};
   locked_ = false;
   calibrated_ = false;
   published_ = false;
@@ -214,11 +212,6 @@ double RlsCalibrator::noise_sigma_uT() const noexcept {
   return noise_weight_ > 0.0 ? std::sqrt(noise_ms_uT2_ / noise_weight_) : 0.0;
 }
 
-inline double RlsCalibrator::ResidualRms(const Filter& filter) const noexcept {
-  if (!(filter.residual_weight > 0.0)) return 0.0;
-  return std::sqrt(filter.residual_ms_uT2 / filter.residual_weight);
-}
-
 inline Eigen::Vector3d RlsCalibrator::OffsetSigma(const Filter& filter,
                                                   double residual_rms) const noexcept {
   const double rms = std::max(residual_rms, kResidualFloorUt);
@@ -232,19 +225,16 @@ inline bool RlsCalibrator::Plausible(double field_squared) const noexcept {
          field_squared <= options_.field_max_uT * options_.field_max_uT;
 }
 
-namespace {
-void AddResidual(double residual_uT, double cap_uT, double* ms, double* weight) {
+void RlsCalibrator::ResidualStatistics::Add(double residual_uT, double cap_uT) noexcept {
   const double r = std::min(std::abs(residual_uT), cap_uT);
-  *ms = (1.0 - kResidualLambda) * *ms + kResidualLambda * r * r;
-  *weight = (1.0 - kResidualLambda) * *weight + kResidualLambda;
+  ms_uT2 = (1.0 - kResidualLambda) * ms_uT2 + kResidualLambda * r * r;
+  weight = (1.0 - kResidualLambda) * weight + kResidualLambda;
 }
-}  // namespace
 
-bool RlsCalibrator::ChallengerFitsFarBetter() const noexcept {
-  if (!(challenger_primary_weight_ > 0.0)) return false;
-  const double primary_rms = std::sqrt(challenger_primary_ms_uT2_ / challenger_primary_weight_);
+bool RlsCalibrator::ChallengerFitsFarBetter(double challenger_rms) const noexcept {
+  const double primary_rms = challenger_primary_residuals_.Rms();
   return primary_rms > 0.5 * options_.disturbance_gate_uT &&
-         primary_rms > kOutfitRatio * std::max(ResidualRms(challenger_), kResidualFloorUt);
+         primary_rms > kOutfitRatio * std::max(challenger_rms, kResidualFloorUt);
 }
 
 void RlsCalibrator::FeedChallenger(double time_s, const Eigen::Vector3d& m) noexcept {
@@ -255,10 +245,9 @@ void RlsCalibrator::FeedChallenger(double time_s, const Eigen::Vector3d& m) noex
     return;
   }
   const double cap_uT = 2.0 * options_.disturbance_gate_uT;
-  AddResidual(Residual(ch, m), cap_uT, &ch.residual_ms_uT2, &ch.residual_weight);
+  ch.residuals.Add(Residual(ch, m), cap_uT);
   // The established estimate's misfit of the same samples, for OUTFITTED.
-  AddResidual(Residual(primary_, m), cap_uT, &challenger_primary_ms_uT2_,
-              &challenger_primary_weight_);
+  challenger_primary_residuals_.Add(Residual(primary_, m), cap_uT);
   if (Update(&ch, m, 1.0, /*compensate=*/false)) {
     ch.last_accepted_uT = lowpass_uT_;
     ch.has_last_accepted = true;
@@ -269,15 +258,15 @@ void RlsCalibrator::FeedChallenger(double time_s, const Eigen::Vector3d& m) noex
   if (age_s < options_.relearn_after_s) return;
   if (ch.accepted < static_cast<uint64_t>(options_.relearn_min_samples)) return;
   if (!Plausible(ch.field_squared_uT2)) return;
-  const double rms = ResidualRms(ch);
+  const double rms = ch.residuals.Rms();
   // The established estimate is outfitted when, for kLostAfterRelearnPeriods
   // re-learning periods, it has misfitted the challenger's own samples
   // kOutfitRatio times worse than the challenger (and by more than the
   // challenger's own limit, half the gate) — even if it still explains many
   // samples: a wrong sphere that was locked on during the first turns
   // agrees with the true one where the device dwells.
-  const bool outfitted =
-      age_s >= kLostAfterRelearnPeriods * options_.relearn_after_s && ChallengerFitsFarBetter();
+  const bool old_enough = age_s >= kLostAfterRelearnPeriods * options_.relearn_after_s;
+  const bool outfitted = old_enough && ChallengerFitsFarBetter(rms);
   if (!outfitted && primary_rejected_fraction_ < 0.5) return;
   // The field magnitude must match the established one — unless the
   // established estimate is outfitted, or lost: it has explained almost
@@ -285,8 +274,7 @@ void RlsCalibrator::FeedChallenger(double time_s, const Eigen::Vector3d& m) noex
   // Then its own R is the suspect (e.g. a sphere locked on while a magnet
   // passed during the first turn), or the field really changed.
   const bool primary_lost =
-      age_s >= kLostAfterRelearnPeriods * options_.relearn_after_s &&
-      static_cast<double>(challenger_life_explained_) <
+      old_enough && static_cast<double>(challenger_life_explained_) <
           kLostExplainedFraction * static_cast<double>(challenger_life_samples_);
   if (!primary_lost && !outfitted &&
       std::abs(ch.field_uT - primary_.field_uT) > options_.relearn_field_tolerance_uT)
@@ -296,8 +284,7 @@ void RlsCalibrator::FeedChallenger(double time_s, const Eigen::Vector3d& m) noex
     // is in its memory. Start it afresh from where it got to, so that it
     // can still find the new sphere once the disturbance is over.
     InitFilter(&ch, ch.Offset(), FieldOrR0(ch));
-    challenger_primary_ms_uT2_ = 0.0;
-    challenger_primary_weight_ = 0.0;
+    challenger_primary_residuals_ = {};
     return;
   }
   if (OffsetSigma(ch, rms).maxCoeff() > options_.calibrated_sigma_uT) return;
@@ -328,7 +315,7 @@ void RlsCalibrator::Publish(double time_s) noexcept {
       Plausible(primary_.field_squared_uT2) && primary_.accepted >= kMinSamplesToAdopt;
   CalibrationState base = CalibrationState::kUncalibrated;
   if (plausible) {
-    const double rms = ResidualRms(primary_);
+    const double rms = primary_.residuals.Rms();
     const Eigen::Vector3d sigma = OffsetSigma(primary_, rms);
     const double sigma_max = sigma.maxCoeff();
     estimate_.offset_uT = primary_.Offset();
@@ -411,8 +398,7 @@ SampleVerdict RlsCalibrator::AddSample(double time_s,
       primary_rejected_fraction_ = 1.0;
       challenger_life_samples_ = 0;
       challenger_life_explained_ = 0;
-      challenger_primary_ms_uT2_ = 0.0;
-      challenger_primary_weight_ = 0.0;
+      challenger_primary_residuals_ = {};
     }
   }
   if (challenger_active_) {
@@ -433,7 +419,7 @@ SampleVerdict RlsCalibrator::AddSample(double time_s,
     // than the established estimate does (a rest where the two spheres
     // agree would otherwise throw away the better one, again and again).
     if (challenger_active_ && now - last_disturbed_s_ > 2.0 * options_.relearn_after_s &&
-        !ChallengerFitsFarBetter()) {
+        !ChallengerFitsFarBetter(challenger_.residuals.Rms())) {
       challenger_active_ = false;
     }
   }
@@ -491,7 +477,7 @@ void RlsCalibrator::ApplyToPrimary(const Eigen::Vector3d& m) noexcept {
   const double residual = Residual(primary_, m);
   double weight = 1.0;
   if (locked_ && std::abs(residual) > 0.5 * gate) weight = 0.5 * gate / std::abs(residual);
-  AddResidual(residual, 2.0 * gate, &primary_.residual_ms_uT2, &primary_.residual_weight);
+  primary_.residuals.Add(residual, 2.0 * gate);
   // (The primary's novelty reference was set when the sample was queued.)
   Update(&primary_, m, weight, /*compensate=*/locked_);
   ++estimate_.accepted_samples;
@@ -536,8 +522,7 @@ bool RlsCalibrator::Restore(const CalibrationSnapshot& snapshot, std::string* er
   InitFilter(&primary_, snapshot.offset_uT, snapshot.field_uT);
   primary_.P = snapshot.covariance;
   primary_.accepted = std::max<uint64_t>(snapshot.accepted_samples, kMinSamplesToAdopt);
-  primary_.residual_ms_uT2 = snapshot.residual_rms_uT * snapshot.residual_rms_uT;
-  primary_.residual_weight = 1.0;
+  primary_.residuals = {snapshot.residual_rms_uT * snapshot.residual_rms_uT, 1.0};
   estimate_.accepted_samples = snapshot.accepted_samples;
   estimate_.rejected_samples = snapshot.rejected_samples;
   calibrated_ = snapshot.state == CalibrationState::kCalibrated ||

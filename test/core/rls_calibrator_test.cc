@@ -323,6 +323,23 @@ TEST(RlsCalibratorTest, NonFiniteAndAbsurdSamplesAreRejected) {
   EXPECT_TRUE(cal.covariance().allFinite());
 }
 
+// Locks `cal` on a wrong sphere (*wrong: R 56 µT) over 10 s of tumbling and
+// sets *truth to the true stream: offset 26.9 µT away, R 48 µT, a field
+// difference beyond relearn_field_tolerance_uT. Call it through
+// ASSERT_NO_FATAL_FAILURE.
+void LockOnAWrongSphere(RlsCalibrator* cal, Stream* wrong, Stream* truth) {
+  wrong->offset_uT = Eigen::Vector3d(30.0, -40.0, 60.0);
+  wrong->field_world_uT *= 56.0 / wrong->field_world_uT.norm();
+  wrong->noise_uT = 0.4;
+  Feed(cal, wrong, Tumble(), 0.0, 10.0);
+  ASSERT_EQ(cal->estimate().state, CalibrationState::kCalibrated);
+  ASSERT_NEAR(cal->estimate().field_uT, 56.0, 0.5);
+  *truth = *wrong;
+  truth->offset_uT = wrong->offset_uT + Eigen::Vector3d(15.0, -10.0, 20.0);
+  truth->field_world_uT *= 48.0 / truth->field_world_uT.norm();
+  ASSERT_GT(56.0 - 48.0, cal->options().relearn_field_tolerance_uT);
+}
+
 // A locked estimate whose field magnitude is itself wrong (it locked on
 // while a magnet passed during the first turns: found by the daemon soak
 // test at two magnets a minute) rejects every clean sample, and a challenger
@@ -331,27 +348,11 @@ TEST(RlsCalibratorTest, NonFiniteAndAbsurdSamplesAreRejected) {
 // established estimate has explained almost nothing for five re-learning
 // periods — but not before: within those periods the field tolerance keeps
 // guarding against a "sphere" of some other radius.
-// Locks `cal` on a wrong sphere (R 56 µT) over 10 s of tumbling and
-// returns the true stream: offset 26.9 µT away, R 48 µT, a field difference
-// beyond relearn_field_tolerance_uT.
-Stream LockOnAWrongSphere(RlsCalibrator* cal, Stream* wrong) {
-  wrong->offset_uT = Eigen::Vector3d(30.0, -40.0, 60.0);
-  wrong->field_world_uT *= 56.0 / wrong->field_world_uT.norm();
-  wrong->noise_uT = 0.4;
-  Feed(cal, wrong, Tumble(), 0.0, 10.0);
-  EXPECT_EQ(cal->estimate().state, CalibrationState::kCalibrated);
-  EXPECT_NEAR(cal->estimate().field_uT, 56.0, 0.5);
-  Stream truth = *wrong;
-  truth.offset_uT = wrong->offset_uT + Eigen::Vector3d(15.0, -10.0, 20.0);
-  truth.field_world_uT *= 48.0 / truth.field_world_uT.norm();
-  EXPECT_GT(56.0 - 48.0, cal->options().relearn_field_tolerance_uT);
-  return truth;
-}
-
 TEST(RlsCalibratorTest, LostEstimateWithAWrongFieldIsReplaced) {
   RlsCalibrator cal({});
   Stream wrong;
-  Stream truth = LockOnAWrongSphere(&cal, &wrong);
+  Stream truth;
+  ASSERT_NO_FATAL_FAILURE(LockOnAWrongSphere(&cal, &wrong, &truth));
   const RlsCalibratorOptions& options = cal.options();
   Feed(&cal, &truth, Tumble(), 10.0, 10.0 + 4.0 * options.relearn_after_s);
   EXPECT_EQ(cal.relearn_count(), 0u) << "within the lost-estimate periods the field must match";
@@ -377,7 +378,8 @@ TEST(RlsCalibratorTest, LostEstimateWithAWrongFieldIsReplaced) {
 TEST(RlsCalibratorTest, WrongSphereThatMeetsTheTrueOneAtTheRestsIsReplaced) {
   RlsCalibrator cal({});
   Stream wrong;
-  Stream truth = LockOnAWrongSphere(&cal, &wrong);
+  Stream truth;
+  ASSERT_NO_FATAL_FAILURE(LockOnAWrongSphere(&cal, &wrong, &truth));
   // The circle |m − c_wrong| = 56, |m − c_true| = 48.
   const Eigen::Vector3d d = truth.offset_uT - wrong.offset_uT;
   const Eigen::Vector3d e = d.normalized();

@@ -84,31 +84,26 @@ TEST(HandheldCalibrationTest, TwentySeedsOfTheShippedSimulator) {
   }
 }
 
-// Seeds 11, 20 and 29 at 2 magnets a minute lock on a wrong sphere during
+// At 2 magnets a minute, seeds 11, 20 and 29 lock on a wrong sphere during
 // their first turns (29: R 66 µT for a true 48, 20 µT off). Before the
 // outfitted rule they stayed off for 136 s, 189 s and for good (10.9 µT
-// after 5 minutes), 29 of it reported "calibrated" for 200 s.
+// after 5 minutes), 29 of it reported "calibrated" for 200 s; over the 30
+// seeds, 247 s were reported "calibrated" while more than 5 µT off.
 TEST(HandheldCalibrationTest, MagnetsDuringTheFirstTurnsAreOutlived) {
-  for (const uint64_t seed : {11u, 20u, 29u}) {
-    const CalibrationRun run = RunSeed(seed, 5.0, true, 2.0);
-    std::printf("seed %2lu, 2 magnets/min, 5 min: within 2 uT at %.1f s, calibrated but > 5 uT off "
-                "for %.1f s, final %.2f uT\n",
-                static_cast<unsigned long>(seed), run.first_within_2uT_s,
-                run.calibrated_over_5uT_off_s, run.final_error_uT);
-    EXPECT_GT(run.first_within_2uT_s, 0.0) << "seed " << seed;
-    EXPECT_LT(run.first_within_2uT_s, 90.0) << "seed " << seed;
-    EXPECT_LT(run.calibrated_over_5uT_off_s, 30.0) << "seed " << seed;
-    EXPECT_LT(run.final_error_uT, 1.0) << "seed " << seed;
-  }
-}
-
-TEST(HandheldCalibrationTest, ThirtySeedsWithBusyMagnets) {
   double calibrated_over_5uT_off_s = 0.0;
   for (uint64_t seed = 1; seed <= 30; ++seed) {
     const CalibrationRun run = RunSeed(seed, 5.0, true, 2.0);
     calibrated_over_5uT_off_s += run.calibrated_over_5uT_off_s;
     EXPECT_GT(run.first_within_2uT_s, 0.0) << "seed " << seed;
     EXPECT_LT(run.final_error_uT, 1.5) << "seed " << seed;
+    if (seed != 11 && seed != 20 && seed != 29) continue;
+    std::printf("seed %2lu, 2 magnets/min, 5 min: within 2 uT at %.1f s, calibrated but > 5 uT off "
+                "for %.1f s, final %.2f uT\n",
+                static_cast<unsigned long>(seed), run.first_within_2uT_s,
+                run.calibrated_over_5uT_off_s, run.final_error_uT);
+    EXPECT_LT(run.first_within_2uT_s, 90.0) << "seed " << seed;
+    EXPECT_LT(run.calibrated_over_5uT_off_s, 30.0) << "seed " << seed;
+    EXPECT_LT(run.final_error_uT, 1.0) << "seed " << seed;
   }
   std::printf("30 seeds, 2 magnets/min, 5 min each: calibrated but > 5 uT off for %.1f s in all\n",
               calibrated_over_5uT_off_s);
