@@ -46,7 +46,8 @@ function(compassd_add_vm_test scenario)
                    ${args})
   set_tests_properties(kernel.${scenario} PROPERTIES
     LABELS "${ARG_LABELS}" TIMEOUT ${ctest_timeout} SKIP_RETURN_CODE 77
-    # One VM at a time: each uses both cores under TCG.
+    # One VM at a time: the scenarios' timing (data-ready edges, sample
+    # rates) is set for a VM whose TCG thread has a host core to itself.
     RESOURCE_LOCK compassd_vm)
   if(ARG_DISABLED_REASON)
     # Listed by ctest as "Not Run (Disabled)"; the reason is printed here.
@@ -61,6 +62,13 @@ compassd_add_vm_test(iio_driver_probe)
 compassd_add_vm_test(gpio_sim_edge)
 compassd_add_vm_test(iio_buffered_probe)
 compassd_add_vm_test(iio_motion_readback)
+# The harness itself: a guest kernel panic is a failure that names the panic.
+# The scenario panics on purpose; the test passes only on the harness's
+# "NO VERDICT" line (exit 1) quoting it, never on a PASS.
+compassd_add_vm_test(harness_kernel_panic)
+set_tests_properties(kernel.harness_kernel_panic PROPERTIES
+  PASS_REGULAR_EXPRESSION
+    "harness_kernel_panic: NO VERDICT the guest kernel died: Kernel panic - not syncing: sysrq triggered crash")
 
 # Scenarios that run compassd inside the VM and read what it publishes with
 # compassctl. They need a compassd that publishes over LCM and, for the

@@ -19,7 +19,7 @@ What one run does (`vm_harness.py --scenario S.sh ...`):
      kernel modules with their modules.dep closure (decompressed, depmod'ed
      for busybox modprobe), /init (init.sh), vmlib.sh and the scenario.
   3. Boots qemu-system-x86_64 (TCG: /dev/kvm does not work on this machine
-     kind) with `oops=panic panic=-1` and -no-reboot so an oops ends the VM,
+     kind; two vCPUs on one TCG thread, see boot()) with `oops=panic panic=-1` and -no-reboot so an oops ends the VM,
      under a hard timeout, with the serial console captured to a log.
   4. The verdict is the line `COMPASSD-VM-RESULT: PASS <name>` (or FAIL)
      that /init prints; no such line (timeout, panic) is a failure.
@@ -44,6 +44,9 @@ import time
 SKIP = 77
 HERE = os.path.dirname(os.path.abspath(__file__))
 RESULT_RE = re.compile(r"COMPASSD-VM-RESULT: (PASS|FAIL) (\S+)(.*)")
+# The first line of a guest kernel oops or panic, named in the verdict when
+# the VM dies without one.
+OOPS_RE = re.compile(r"\] (Oops: .*|BUG: .*|Kernel panic - .*)")
 # Real tools packed instead of busybox's applets of the same name (busybox's
 # i2cset would shadow i2c-tools'); name -> host path, packed beside it.
 REAL_TOOLS = {
@@ -352,14 +355,25 @@ def boot(kernel_image, initrd, timeout_s, log_path, append_extra=""):
     qemu = shutil.which("qemu-system-x86_64")
     if not qemu:
         skip("qemu-system-x86_64 missing (apt-get install qemu-system-x86)")
-    cmd = ["nice", "-n", "10", qemu, "-accel", "tcg,thread=multi",
+    # Two vCPUs on ONE host thread (thread=single), not multi-threaded TCG.
+    # The guest kernel rewrites its own code at boot (static keys such as
+    # __sched_clock_stable and timers_nohz_active, patched through int3 by
+    # text_poke_bp). Under QEMU 7.2's multi-threaded TCG the other vCPU can
+    # still run a translation taken while the int3 was there after the
+    # patch is complete and the kernel has dropped its handler for it:
+    # "Oops: int3" in sched_clock_cpu or enqueue_timer ~2 s into the boot
+    # and a panic, no verdict. Measured on Debian 12's 6.12 kernel, 60
+    # boots each: thread=multi 2 oopses, thread=single none. With one
+    # thread a store to translated code invalidates it before the other
+    # vCPU runs again, as on hardware. The scenarios keep an SMP guest.
+    cmd = ["nice", "-n", "10", qemu, "-accel", "tcg,thread=single",
            "-cpu", "max", "-smp", "2", "-m", "512", "-nographic", "-no-reboot",
            "-nic", "none", "-kernel", kernel_image, "-initrd", initrd,
            "-append", "console=ttyS0 oops=panic panic=-1 quiet loglevel=4 "
                       "rdinit=/init " + append_extra]
     log("boot: " + " ".join(shlex.quote(c) for c in cmd))
     t0 = time.time()
-    verdict, detail, init_at = None, "", None
+    verdict, detail, init_at, oops = None, "", None, ""
     with open(log_path, "w") as logf:
         p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                              stdin=subprocess.DEVNULL)
@@ -387,11 +401,16 @@ def boot(kernel_image, initrd, timeout_s, log_path, append_extra=""):
                     m = RESULT_RE.search(line)
                     if m:
                         verdict, detail = m.group(1), m.group(3).strip()
+                    m = OOPS_RE.search(line)
+                    if m and not oops:
+                        oops = m.group(1).strip()
             elif p.poll() is not None:
                 break
             else:
                 time.sleep(0.05)
         p.wait()
+    if verdict is None and oops:
+        detail = f"the guest kernel died: {oops}"
     return verdict, detail, time.time() - t0, init_at
 
 
