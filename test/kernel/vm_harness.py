@@ -19,10 +19,12 @@ What one run does (`vm_harness.py --scenario S.sh ...`):
      kernel modules with their modules.dep closure (decompressed, depmod'ed
      for busybox modprobe), /init (init.sh), vmlib.sh and the scenario.
   3. Boots qemu-system-x86_64 (TCG: /dev/kvm does not work on this machine
-     kind; two vCPUs on one TCG thread, see boot()) with `oops=panic panic=-1` and -no-reboot so an oops ends the VM,
-     under a hard timeout, with the serial console captured to a log.
+     kind; two vCPUs on one TCG thread, see boot()) with `oops=panic
+     panic=-1` and -no-reboot so an oops ends the VM, under a hard timeout,
+     with the serial console captured to a log.
   4. The verdict is the line `COMPASSD-VM-RESULT: PASS <name>` (or FAIL)
-     that /init prints; no such line (timeout, panic) is a failure.
+     that /init prints; no such line (timeout, panic) is a failure, and a
+     panic is named in it (the harness_kernel_panic scenario checks that).
 
 Exit codes: 0 pass, 1 fail, 77 skipped (qemu or the kernel missing: run
 .ci/kernel-deps), 2 harness misuse.
@@ -47,6 +49,7 @@ RESULT_RE = re.compile(r"COMPASSD-VM-RESULT: (PASS|FAIL) (\S+)(.*)")
 # The first line of a guest kernel oops or panic, named in the verdict when
 # the VM dies without one.
 OOPS_RE = re.compile(r"\] (Oops: .*|BUG: .*|Kernel panic - .*)")
+KERNEL_DIED = "the guest kernel died"
 # Real tools packed instead of busybox's applets of the same name (busybox's
 # i2cset would shadow i2c-tools'); name -> host path, packed beside it.
 REAL_TOOLS = {
@@ -351,7 +354,8 @@ def build_gpio_sim(kernel, work_root, kernel_cache):
         return ko
 
 
-def boot(kernel_image, initrd, timeout_s, log_path, append_extra=""):
+def boot(kernel_image, initrd, timeout_s, log_path, tcg_thread="single",
+         append_extra=""):
     qemu = shutil.which("qemu-system-x86_64")
     if not qemu:
         skip("qemu-system-x86_64 missing (apt-get install qemu-system-x86)")
@@ -362,11 +366,13 @@ def boot(kernel_image, initrd, timeout_s, log_path, append_extra=""):
     # still run a translation taken while the int3 was there after the
     # patch is complete and the kernel has dropped its handler for it:
     # "Oops: int3" in sched_clock_cpu or enqueue_timer ~2 s into the boot
-    # and a panic, no verdict. Measured on Debian 12's 6.12 kernel, 60
-    # boots each: thread=multi 2 oopses, thread=single none. With one
-    # thread a store to translated code invalidates it before the other
-    # vCPU runs again, as on hardware. The scenarios keep an SMP guest.
-    cmd = ["nice", "-n", "10", qemu, "-accel", "tcg,thread=single",
+    # and a panic, no verdict. Measured on Debian 12's 6.12 kernel with
+    # `--scenario scenarios/iio_buffered_probe.sh --boots 60
+    # [--tcg-thread multi]`: thread=multi oopsed 2 boots in 120,
+    # thread=single none in 180. With one thread a store to translated code
+    # invalidates it before the other vCPU runs again, as on hardware. The
+    # scenarios keep an SMP guest.
+    cmd = ["nice", "-n", "10", qemu, "-accel", f"tcg,thread={tcg_thread}",
            "-cpu", "max", "-smp", "2", "-m", "512", "-nographic", "-no-reboot",
            "-nic", "none", "-kernel", kernel_image, "-initrd", initrd,
            "-append", "console=ttyS0 oops=panic panic=-1 quiet loglevel=4 "
@@ -410,7 +416,7 @@ def boot(kernel_image, initrd, timeout_s, log_path, append_extra=""):
                 time.sleep(0.05)
         p.wait()
     if verdict is None and oops:
-        detail = f"the guest kernel died: {oops}"
+        detail = f"{KERNEL_DIED}: {oops}"
     return verdict, detail, time.time() - t0, init_at
 
 
@@ -427,10 +433,18 @@ def main():
     ap.add_argument("--file", action="append", default=[],
                     help="DEST=SRC: a file copied into the initramfs at DEST")
     ap.add_argument("--kernel", help="override the scenario's kernel link")
+    ap.add_argument("--boots", type=int, default=1,
+                    help="boot the same initramfs N times and count the outcomes "
+                         "(a failed boot's console is kept as console.<i>.log)")
+    ap.add_argument("--tcg-thread", choices=["single", "multi"], default="single",
+                    help="QEMU's TCG threading; multi oopses the 6.12 guest now "
+                         "and then (see boot()), kept to measure that")
     ap.add_argument("--shared-dir",
                     default=os.path.normpath(os.path.join(HERE, "..", "..", "..", "shared")),
                     help="the read-only shared data dir ({shared} in a prepare line)")
     args = ap.parse_args()
+    if args.boots < 1:
+        ap.error(f"--boots {args.boots}: boot at least once")
 
     scenario = os.path.abspath(args.scenario)
     name = os.path.basename(scenario).removesuffix(".sh")
@@ -482,12 +496,25 @@ def main():
         f"{kernel.release}; timeout {d['timeout']} s")
 
     image = uncompressed_kernel(kernel, os.path.abspath(args.work_dir))
-    verdict, detail, t_vm, t_init = boot(image, initrd, d["timeout"],
-                                         os.path.join(work, "console.log"))
-    init_s = f"{t_init:.1f} s" if t_init is not None else "never"
-    log(f"{name}: {verdict or 'NO VERDICT'} {detail} (VM {t_vm:.1f} s, /init "
-        f"reached at {init_s}, initramfs {t_build:.1f} s; log {work}/console.log)")
-    return 0 if verdict == "PASS" else 1
+    outcomes = {"PASS": 0, "FAIL": 0, "kernel died": 0, "no verdict": 0}
+    for i in range(1, args.boots + 1):
+        console = os.path.join(work, "console.log")
+        verdict, detail, t_vm, t_init = boot(image, initrd, d["timeout"], console,
+                                             args.tcg_thread)
+        init_s = f"{t_init:.1f} s" if t_init is not None else "never"
+        if verdict != "PASS" and args.boots > 1:
+            kept = os.path.join(work, f"console.{i}.log")
+            os.replace(console, kept)
+            console = kept
+        log(f"{name}: {verdict or 'NO VERDICT'} {detail} (VM {t_vm:.1f} s, /init "
+            f"reached at {init_s}, initramfs {t_build:.1f} s; log {console})")
+        outcome = verdict or ("kernel died" if detail.startswith(KERNEL_DIED)
+                              else "no verdict")
+        outcomes[outcome] += 1
+    if args.boots > 1:
+        log(f"{name}: {args.boots} boots, tcg thread={args.tcg_thread}: " +
+            ", ".join(f"{v} {k}" for k, v in outcomes.items()))
+    return 0 if outcomes["PASS"] == args.boots else 1
 
 
 if __name__ == "__main__":
