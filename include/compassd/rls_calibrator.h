@@ -336,7 +336,10 @@ class RlsCalibrator final : public Calibrator {
   // σ of the offset components from P and `residual_rms` (= filter.residuals.Rms()).
   Eigen::Vector3d OffsetSigma(const Filter& filter, double residual_rms) const noexcept;
   bool Plausible(double field_squared) const noexcept;
-  void FeedChallenger(double time_s, const Eigen::Vector3d& m) noexcept;
+  // `primary_residual_uT` = Residual(primary_, m), which AddSample() has
+  // already computed for the gate.
+  void FeedChallenger(double time_s, const Eigen::Vector3d& m,
+                      double primary_residual_uT) noexcept;
   // Over the challenger's samples, the established estimate's residual RMS
   // is above half the gate and kOutfitRatio times the challenger's own,
   // `challenger_rms` (= challenger_.residuals.Rms()).

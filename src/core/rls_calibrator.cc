@@ -237,7 +237,8 @@ bool RlsCalibrator::ChallengerFitsFarBetter(double challenger_rms) const noexcep
          primary_rms > kOutfitRatio * std::max(challenger_rms, kResidualFloorUt);
 }
 
-void RlsCalibrator::FeedChallenger(double time_s, const Eigen::Vector3d& m) noexcept {
+void RlsCalibrator::FeedChallenger(double time_s, const Eigen::Vector3d& m,
+                                   double primary_residual_uT) noexcept {
   Filter& ch = challenger_;
   if (ch.has_last_accepted &&
       (lowpass_uT_ - ch.last_accepted_uT).squaredNorm() <
@@ -247,7 +248,7 @@ void RlsCalibrator::FeedChallenger(double time_s, const Eigen::Vector3d& m) noex
   const double cap_uT = 2.0 * options_.disturbance_gate_uT;
   ch.residuals.Add(Residual(ch, m), cap_uT);
   // The established estimate's misfit of the same samples, for OUTFITTED.
-  challenger_primary_residuals_.Add(Residual(primary_, m), cap_uT);
+  challenger_primary_residuals_.Add(primary_residual_uT, cap_uT);
   if (Update(&ch, m, 1.0, /*compensate=*/false)) {
     ch.last_accepted_uT = lowpass_uT_;
     ch.has_last_accepted = true;
@@ -407,7 +408,7 @@ SampleVerdict RlsCalibrator::AddSample(double time_s,
     ++challenger_life_samples_;
     challenger_life_explained_ += disturbed ? 0 : 1;
     const uint64_t before = relearn_count_;
-    FeedChallenger(now, mag_device_uT);
+    FeedChallenger(now, mag_device_uT, residual);
     if (relearn_count_ != before) {
       verdict.accepted = true;
       verdict.disturbed = false;
