@@ -113,6 +113,10 @@ SINCE_START_COUNTERS = ("samples", "overruns", "sensor_errors", "rejected_sample
 WINDOW_S = 5.0
 MIN_RATE_FRACTION = 0.5
 COMMAND_TIMEOUT_S = 5
+# How long the read-only remount (and the umount after it) is retried while
+# the daemon's save holds a file open on the state directory (EBUSY). A save
+# writes ~1 KiB and fsyncs: milliseconds, seconds on a slow disk.
+RO_REMOUNT_TIMEOUT_S = 10.0
 
 
 # ---- the daemon's config -------------------------------------------------------
@@ -368,6 +372,7 @@ class Soak:
         self.samples = []  # (monotonic, proc_sample, status_t or None)
         self.ro_warnings = 0
         self.failed_saves_logged = 0
+        self.ro_remount_retries = 0  # remounts refused busy: a save was writing
 
     # -- helpers
     def compassctl(self, *args):
@@ -494,42 +499,85 @@ class Soak:
 
     def read_only_period(self):
         """The state directory on a read-only bind mount: saves fail with
-        EROFS (also for root), once warned; then writable again, saved."""
+        EROFS (also for root), once warned; then writable again, saved.
+
+        The remount races the daemon's own saves (save_interval_s = 1 s):
+        while a save has the temporary file open for writing the kernel
+        refuses to make the mount read-only (EBUSY, "mount point is busy").
+        That is the daemon working, not failing: retry until the save has
+        closed its file (a save takes milliseconds; RO_REMOUNT_TIMEOUT_S is
+        far above it). The bind mount is undone whatever happens, or the
+        test's temporary directory cannot be removed."""
         subprocess.run(["mount", "--bind", self.state_dir, self.state_dir], check=True)
-        subprocess.run(["mount", "-o", "remount,bind,ro", self.state_dir], check=True)
         try:
-            try:
-                with open(os.path.join(self.state_dir, "probe"), "w"):
-                    pass
-                lt.fail("the read-only bind mount of %s is writable" % self.state_dir)
-            except OSError as e:
-                if e.errno != 30:  # EROFS
-                    raise
-            n = len(self.daemon.lines)
-            self.command("save", expect_log=None)
-            line = self.daemon.wait_for(r"warning: cannot save the calibration: ", start=n)
-            for part in (self.state_path + ".tmp", "Read-only file system",
-                         "further failures are logged at debug level"):
-                if part not in line:
-                    lt.fail("the save-failure warning must name %r: %s" % (part, line))
-            # The saver keeps trying (save_interval_s = 1 s, offset moving):
-            # failures after the first are debug lines, not more warnings.
-            self.command("reset", expect_log=None)
-            time.sleep(2.0)
-            self.command("save", expect_log=None)
-            self.daemon.wait_for(r"debug: cannot save the calibration: ", start=n)
-            episode = self.daemon.lines[n:]
-            warnings = [l for l in episode if "warning: cannot save the calibration" in l]
-            if len(warnings) != 1:
-                lt.fail("one warning per read-only episode, got %d:\n%s" %
-                        (len(warnings), "\n".join(warnings)))
-            self.ro_warnings += 1
-            self.failed_saves_logged += sum("cannot save the calibration" in l for l in episode)
-            self.alive("a read-only state directory")
+            self.remount_read_only()
+            self.read_only_checks()
         finally:
-            subprocess.run(["umount", self.state_dir], check=True)
+            self.undo_bind_mount()
         self.save()  # writable again: the next save succeeds
         self.counts["read-only periods"] += 1
+
+    def remount_read_only(self):
+        deadline = time.monotonic() + RO_REMOUNT_TIMEOUT_S
+        attempts = 0
+        while True:
+            attempts += 1
+            p = subprocess.run(["mount", "-o", "remount,bind,ro", self.state_dir],
+                               capture_output=True, text=True)
+            if p.returncode == 0:
+                break
+            busy = "busy" in p.stderr
+            if not busy or time.monotonic() > deadline:
+                lt.fail("mount -o remount,bind,ro %s: exit %d after %d attempts%s: %s" % (
+                    self.state_dir, p.returncode, attempts,
+                    " (busy for %.0f s: a save never ended?)" % RO_REMOUNT_TIMEOUT_S
+                    if busy else "", p.stderr.strip()))
+            time.sleep(0.02)
+        self.ro_remount_retries += attempts - 1
+
+    def undo_bind_mount(self):
+        """umount the bind mount; busy (a save opening a file at that moment
+        is refused with EROFS, but an open directory fd may linger) is
+        retried, then detached lazily so the directory can always go."""
+        deadline = time.monotonic() + RO_REMOUNT_TIMEOUT_S
+        while True:
+            p = subprocess.run(["umount", self.state_dir], capture_output=True, text=True)
+            if p.returncode == 0:
+                return
+            if "busy" not in p.stderr or time.monotonic() > deadline:
+                subprocess.run(["umount", "--lazy", self.state_dir], check=False)
+                lt.fail("umount %s: %s (detached lazily)" % (self.state_dir, p.stderr.strip()))
+            time.sleep(0.02)
+
+    def read_only_checks(self):
+        try:
+            with open(os.path.join(self.state_dir, "probe"), "w"):
+                pass
+            lt.fail("the read-only bind mount of %s is writable" % self.state_dir)
+        except OSError as e:
+            if e.errno != 30:  # EROFS
+                raise
+        n = len(self.daemon.lines)
+        self.command("save", expect_log=None)
+        line = self.daemon.wait_for(r"warning: cannot save the calibration: ", start=n)
+        for part in (self.state_path + ".tmp", "Read-only file system",
+                     "further failures are logged at debug level"):
+            if part not in line:
+                lt.fail("the save-failure warning must name %r: %s" % (part, line))
+        # The saver keeps trying (save_interval_s = 1 s, offset moving):
+        # failures after the first are debug lines, not more warnings.
+        self.command("reset", expect_log=None)
+        time.sleep(2.0)
+        self.command("save", expect_log=None)
+        self.daemon.wait_for(r"debug: cannot save the calibration: ", start=n)
+        episode = self.daemon.lines[n:]
+        warnings = [l for l in episode if "warning: cannot save the calibration" in l]
+        if len(warnings) != 1:
+            lt.fail("one warning per read-only episode, got %d:\n%s" %
+                    (len(warnings), "\n".join(warnings)))
+        self.ro_warnings += 1
+        self.failed_saves_logged += sum("cannot save the calibration" in l for l in episode)
+        self.alive("a read-only state directory")
 
     # -- the run
     def run(self):
@@ -766,9 +814,11 @@ class Soak:
         print("  fds %d / %d / %d, threads %d / %d / %d (start / warm-up / end)"
               % (first["fds"], baseline["fds"], end["fds"], first["threads"],
                  baseline["threads"], end["threads"]))
-        print("  reloads %d good, %d bad; read-only periods %d (%d failed-save log lines)"
+        print("  reloads %d good, %d bad; read-only periods %d (%d failed-save log lines, "
+              "%d read-only remounts retried while a save was writing)"
               % (self.counts["good reloads"], self.counts["bad reloads"],
-                 self.counts["read-only periods"], self.failed_saves_logged))
+                 self.counts["read-only periods"], self.failed_saves_logged,
+                 self.ro_remount_retries))
         print("  commands: " + ", ".join("%s %d" % (k, v) for k, v in sorted(self.counts.items())
                                          if k.startswith("compassctl") or k.startswith("garbage")))
         print("  headings received %d (%d invalid), slowest %g s window %.0f/s, largest gap "
