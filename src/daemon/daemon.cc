@@ -605,10 +605,14 @@ int Daemon::Run() {
 
 void Daemon::ControlLoop(int signal_fd) {
   bool ready_sent = false;
+  bool waiting_for_sensor = false;  // READY=1 sent before the sensor opened
   const uint64_t watchdog_usec = notifier_.watchdog_usec();
   const int64_t pet_interval_us =
       watchdog_usec > 0 ? static_cast<int64_t>(watchdog_usec / 2) : 0;
-  int64_t next_pet_us = MonotonicMicros();
+  // The first check one pet interval after start: checked at once, the
+  // loop thread (just started) had not cycled yet and every start logged a
+  // false "made no progress" error.
+  int64_t next_pet_us = MonotonicMicros() + pet_interval_us;
   uint64_t cycles_at_last_pet = control_.cycles.load();
   bool stall_logged = false;
   if (watchdog_usec > 0) {
@@ -641,13 +645,40 @@ void Daemon::ControlLoop(int signal_fd) {
       if (terminate) return;
     }
     if (control_.end_of_stream.load(std::memory_order_acquire)) return;
-    if (opened_pending_.exchange(false)) OnFirstOpen();
+    // opened_pending_ is cleared only after OnFirstOpen() set the source
+    // state to kOk: cleared before, the maintenance thread saw the source
+    // still "to re-open", opened it a second time and the state was loaded
+    // twice.
+    if (opened_pending_.load()) {
+      OnFirstOpen();
+      opened_pending_ = false;
+    }
     const int mode = mode_request_.exchange(-1);
     if (mode >= 0) SwitchMode(static_cast<CalibratorMode>(mode));
     if (!ready_sent && control_.samples.load(std::memory_order_acquire) > 0) {
       ready_sent = true;
       notifier_.Notify("READY=1\nSTATUS=running");
       LogInfo("ready: first sample processed");
+    } else if (!ready_sent && state_pending_.load() &&
+               control_.cycles.load(std::memory_order_acquire) > 0) {
+      // No sensor at start (the packaged config's IIO auto-detection on a
+      // device whose driver is not loaded yet, a sensor not plugged in): the
+      // daemon is up and its loop publishes heading invalid, so it tells
+      // systemd it is ready (a unit that waited for the sensor would fail
+      // its start timeout and be restarted in a loop) and says what it waits
+      // for; the maintenance thread keeps trying to open the sensor.
+      ready_sent = true;
+      waiting_for_sensor = true;
+      notifier_.Notify("READY=1\nSTATUS=waiting for sensor " + DeviceName() +
+                       " (heading invalid)");
+      LogInfo(Format("ready: waiting for sensor %s: heading invalid until it appears (trying "
+                     "to open it every %.1f s at most)", DeviceName().c_str(),
+                     1e-3 * static_cast<double>(config_.sensor.faults.retry_max_ms)));
+    }
+    if (waiting_for_sensor && control_.samples.load(std::memory_order_acquire) > 0) {
+      waiting_for_sensor = false;
+      notifier_.Notify("STATUS=running");
+      LogInfo("sensor " + DeviceName() + " appeared: first sample processed");
     }
     if (pet_interval_us > 0 && MonotonicMicros() >= next_pet_us) {
       const uint64_t cycles = control_.cycles.load(std::memory_order_acquire);

@@ -20,7 +20,7 @@ endif()
 # (owner: daemon). Python 3 standard library only. ----
 if(TARGET compassd)
   find_package(Python3 COMPONENTS Interpreter)
-  foreach(_test daemon_lifecycle daemon_notify persistence_kill9)
+  foreach(_test daemon_lifecycle daemon_notify persistence_kill9 daemon_waits_for_sensor)
     add_test(NAME ${_test}
              COMMAND ${Python3_EXECUTABLE} -m unittest -v ${_test}_test
              WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
