@@ -508,10 +508,14 @@ class Soak:
         closed its file (a save takes milliseconds; RO_REMOUNT_TIMEOUT_S is
         far above it). The bind mount is undone whatever happens, or the
         test's temporary directory cannot be removed."""
+        # The log position before the remount: a save already past its
+        # open() when the remount succeeds fails at its rename() with EROFS,
+        # and that warning (naming the .tmp file too) belongs to this episode.
+        n = len(self.daemon.lines)
         subprocess.run(["mount", "--bind", self.state_dir, self.state_dir], check=True)
         try:
             self.remount_read_only()
-            self.read_only_checks()
+            self.read_only_checks(n)
         finally:
             self.undo_bind_mount()
         self.save()  # writable again: the next save succeeds
@@ -549,7 +553,7 @@ class Soak:
                 lt.fail("umount %s: %s (detached lazily)" % (self.state_dir, p.stderr.strip()))
             time.sleep(0.02)
 
-    def read_only_checks(self):
+    def read_only_checks(self, n):
         try:
             with open(os.path.join(self.state_dir, "probe"), "w"):
                 pass
@@ -557,7 +561,6 @@ class Soak:
         except OSError as e:
             if e.errno != 30:  # EROFS
                 raise
-        n = len(self.daemon.lines)
         self.command("save", expect_log=None)
         line = self.daemon.wait_for(r"warning: cannot save the calibration: ", start=n)
         for part in (self.state_path + ".tmp", "Read-only file system",
