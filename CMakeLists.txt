@@ -13,7 +13,7 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 
 option(COMPASSD_SANITIZE "Build with -fsanitize=address,undefined" OFF)
-option(COMPASSD_WERROR "Treat warnings as errors" ON)
+option(COMPASSD_WERROR "Treat warnings as errors (CI and developer builds: .ci/test turns it on; never forced on a user's or packager's build)" OFF)
 option(COMPASSD_BUILD_TESTS "Build the test suite" ON)
 set(COMPASSD_MODULES "core;io;sim;config;lcm;sources;hardware;daemon;tools" CACHE STRING
     "Modules of src/ (and their tests) to build; a subset speeds up work on one module")
@@ -40,12 +40,25 @@ find_package(PkgConfig REQUIRED)
 # Headers of the public core API.
 set(COMPASSD_INCLUDE_DIR ${CMAKE_CURRENT_SOURCE_DIR}/include)
 
+# Install directories of the unit, udev, sysusers and Python files, and the
+# Debian packages (src/packaging/).
+include(src/packaging/install_dirs.cmake)
+
 add_subdirectory(src)
+# The man pages (after src/: they follow which tools are built).
+add_subdirectory(src/man)
 
 if(COMPASSD_BUILD_TESTS)
   enable_testing()
   add_subdirectory(test)
 endif()
 
-install(FILES config/compassd.toml
-        DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/compassd)
+# The installed config is config/compassd.toml with [sensor] source = "iio"
+# (auto-detection; the demo file in the tree keeps the simulator): an
+# installed compassd never publishes simulated headings. Generated at
+# configure time, so keys other branches add to the demo file carry over.
+include(src/packaging/packaged_config.cmake)
+install(FILES ${COMPASSD_PACKAGED_CONFIG}
+        DESTINATION ${CMAKE_INSTALL_FULL_SYSCONFDIR}/compassd COMPONENT daemon)
+
+include(src/packaging/debian.cmake)

@@ -29,6 +29,8 @@ endif()
 if(COMPASSD_BUILD_BENCHMARKS)
   list(APPEND _areas bench)
 endif()
+# The man pages and the Debian packages (src/man, src/packaging).
+list(APPEND _areas man packaging)
 foreach(area ${_areas})
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt)
     add_subdirectory(${area})

@@ -35,7 +35,7 @@ target_link_libraries(compassd PRIVATE compassd_daemon)
 target_compile_definitions(compassd PRIVATE
   COMPASSD_VERSION_STRING="${PROJECT_VERSION}"
   COMPASSD_DEFAULT_CONFIG="/etc/compassd/compassd.toml")
-install(TARGETS compassd RUNTIME DESTINATION ${CMAKE_INSTALL_SBINDIR})
+install(TARGETS compassd RUNTIME DESTINATION ${CMAKE_INSTALL_SBINDIR} COMPONENT daemon)
 
 # The systemd unit, with the installed binary path substituted.
 set(COMPASSD_INSTALLED_BINARY ${CMAKE_INSTALL_FULL_SBINDIR}/compassd)
@@ -43,10 +43,10 @@ set(COMPASSD_INSTALLED_CONFIG ${CMAKE_INSTALL_FULL_SYSCONFDIR}/compassd/compassd
 configure_file(${PROJECT_SOURCE_DIR}/systemd/compassd.service
                ${CMAKE_CURRENT_BINARY_DIR}/compassd.service @ONLY)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/compassd.service
-        DESTINATION lib/systemd/system)
+        DESTINATION ${COMPASSD_SYSTEMD_UNIT_DIR} COMPONENT daemon)
 # The groups the unit's SupplementaryGroups= names (sysusers.d reads only
 # *.conf) and the udev rule giving them the sensor device nodes.
 install(FILES ${PROJECT_SOURCE_DIR}/systemd/compassd.sysusers
-        DESTINATION lib/sysusers.d RENAME compassd.conf)
+        DESTINATION ${COMPASSD_SYSUSERS_DIR} RENAME compassd.conf COMPONENT daemon)
 install(FILES ${PROJECT_SOURCE_DIR}/systemd/60-compassd.rules
-        DESTINATION lib/udev/rules.d)
+        DESTINATION ${COMPASSD_UDEV_RULES_DIR} COMPONENT daemon)

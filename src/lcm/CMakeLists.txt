@@ -117,13 +117,17 @@ if(Java_FOUND AND COMPASSD_LCM_JAR)
     COMMAND ${CMAKE_COMMAND} -E make_directory ${_classes}
     COMMAND ${Java_JAVAC_EXECUTABLE} -nowarn -source 8 -target 8 -cp ${COMPASSD_LCM_JAR}
             -d ${_classes} ${_java_files} ${CMAKE_CURRENT_SOURCE_DIR}/java/CheckTypes.java
-    COMMAND ${Java_JAR_EXECUTABLE} cf ${_jar} -C ${_classes} .
+    COMMAND ${Java_JAR_EXECUTABLE} cfm ${_jar} ${CMAKE_CURRENT_BINARY_DIR}/compassd-lcmtypes.manifest
+            -C ${_classes} .
     DEPENDS ${_java_files} ${CMAKE_CURRENT_SOURCE_DIR}/java/CheckTypes.java
     COMMENT "javac + jar: compassd-lcmtypes.jar"
     VERBATIM)
   add_custom_target(compassd_lcmtypes_jar ALL DEPENDS ${_jar})
+  # The manifest names lcm.jar (beside it in /usr/share/java, as Debian's
+  # Java policy wants): `java -cp compassd-lcmtypes.jar` finds LCM's classes.
+  file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/compassd-lcmtypes.manifest "Class-Path: lcm.jar\n")
   set(COMPASSD_LCMTYPES_JAR ${_jar} CACHE INTERNAL "compassd-lcmtypes.jar")
-  install(FILES ${_jar} DESTINATION ${CMAKE_INSTALL_DATADIR}/java OPTIONAL)
+  install(FILES ${_jar} DESTINATION ${CMAKE_INSTALL_DATADIR}/java OPTIONAL COMPONENT java)
   message(STATUS "compassd_lcm: Java types jar with ${Java_JAVAC_EXECUTABLE}, ${COMPASSD_LCM_JAR}")
 else()
   message(STATUS "compassd_lcm: no JDK or no lcm.jar: compassd-lcmtypes.jar and "
@@ -151,7 +155,7 @@ add_dependencies(compassd_lcm compassd_lcmtypes_python)
 # ---- compassctl ---------------------------------------------------------------
 add_executable(compassctl compassctl.cc)
 target_link_libraries(compassctl PRIVATE compassd_lcm)
-install(TARGETS compassctl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS compassctl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT daemon)
 
 # ---- compass-spy --------------------------------------------------------------
 # A shell script: runs lcm.spy.Spy from lcm.jar directly (Debian 12's
@@ -168,10 +172,13 @@ if(COMPASSD_LCMTYPES_JAR)
   set(COMPASS_SPY_TYPES_JAR ${CMAKE_INSTALL_FULL_DATADIR}/java/compassd-lcmtypes.jar)
   configure_file(compass-spy.in ${CMAKE_CURRENT_BINARY_DIR}/install/compass-spy @ONLY)
   install(PROGRAMS ${CMAKE_CURRENT_BINARY_DIR}/install/compass-spy
-          DESTINATION ${CMAKE_INSTALL_BINDIR})
+          DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT tools)
 endif()
 
 # ---- install the types --------------------------------------------------------
-install(FILES ${_lcm_files} DESTINATION ${CMAKE_INSTALL_DATADIR}/compassd/lcmtypes)
-install(FILES ${_cpp_headers} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/compassd/lcmtypes/compassd)
-install(FILES ${_py_files} DESTINATION ${CMAKE_INSTALL_DATADIR}/compassd/python/compassd)
+# (components: the Debian packages compassd-lcmtypes-dev, python3-compassd;
+# COMPASSD_PYTHON_DIR: src/packaging/install_dirs.cmake)
+install(FILES ${_lcm_files} DESTINATION ${CMAKE_INSTALL_DATADIR}/compassd/lcmtypes COMPONENT dev)
+install(FILES ${_cpp_headers} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/compassd/lcmtypes/compassd
+        COMPONENT dev)
+install(FILES ${_py_files} DESTINATION ${COMPASSD_PYTHON_DIR}/compassd COMPONENT python)

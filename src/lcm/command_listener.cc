@@ -269,7 +269,12 @@ void CommandListener::HandleMessage(const void* data, size_t size) {
   g_last_nonce = command.nonce;
   ++g_accepted;
   std::string line = "LCM command accepted: " + std::string(ToString(command.kind));
-  if (command.kind == DaemonCommandKind::kMode) line += " " + std::string(ToString(command.mode));
+  if (command.kind == DaemonCommandKind::kMode) {
+    // Appended piecewise: `" " + std::string(...)` trips GCC 12's false
+    // -Wrestrict at -O3 (GCC bug 105651; the Release build).
+    line += ' ';
+    line += ToString(command.mode);
+  }
   Log(line + " (nonce " + std::to_string(command.nonce) + ")");
   if (handler_) handler_(command);
 }

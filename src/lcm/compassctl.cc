@@ -150,7 +150,8 @@ class Json {
     for (int i = 0; i < n; ++i) {
       char text[64];
       std::snprintf(text, sizeof text, std::isfinite(v[i]) ? "%.10g" : "null", v[i]);
-      array += (i ? "," : "") + std::string(text);
+      if (i > 0) array += ',';  // (not `"," + std::string`: GCC 12 -O3 -Wrestrict, bug 105651)
+      array += text;
     }
     return Raw(key, array + "]");
   }
@@ -174,7 +175,10 @@ class Json {
     return out + "\"";
   }
   Json& Raw(std::string_view key, const std::string& value) {
-    body_ += (body_.size() > 1 ? "," : "") + Quote(key) + ":" + value;
+    if (body_.size() > 1) body_ += ',';  // piecewise: GCC 12 -O3 -Wrestrict (bug 105651)
+    body_ += Quote(key);
+    body_ += ':';
+    body_ += value;
     return *this;
   }
   std::string body_ = "{";

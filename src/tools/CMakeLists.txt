@@ -14,7 +14,8 @@ if("io" IN_LIST COMPASSD_MODULES AND "sim" IN_LIST COMPASSD_MODULES)
   endif()
   add_executable(compass-sim compass_sim.cc)
   target_link_libraries(compass-sim PRIVATE compassd_sim compassd_io)
-  install(TARGETS compass-replay compass-sim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  install(TARGETS compass-replay compass-sim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
+          COMPONENT tools)
 endif()
 
 # --- compass-bench (owner: calib) ---
@@ -47,5 +48,5 @@ if(COMPASSD_BUILD_BENCHMARKS AND "sim" IN_LIST COMPASSD_MODULES AND "io" IN_LIST
   # time; an installed copy can be pointed elsewhere with --broad-dir.
   target_compile_definitions(compass-bench PRIVATE
     COMPASSD_BROAD_DIR="${PROJECT_SOURCE_DIR}/../shared/data/broad")
-  install(TARGETS compass-bench RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  install(TARGETS compass-bench RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT tools)
 endif()
