@@ -127,7 +127,16 @@ if(Java_FOUND AND COMPASSD_LCM_JAR)
   # Java policy wants): `java -cp compassd-lcmtypes.jar` finds LCM's classes.
   file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/compassd-lcmtypes.manifest "Class-Path: lcm.jar\n")
   set(COMPASSD_LCMTYPES_JAR ${_jar} CACHE INTERNAL "compassd-lcmtypes.jar")
-  install(FILES ${_jar} DESTINATION ${CMAKE_INSTALL_DATADIR}/java OPTIONAL COMPONENT java)
+  # As Debian's Java policy names jars: NAME-VERSION.jar and a symlink
+  # NAME.jar to it (what class paths, compass-spy among them, use).
+  set(_versioned_jar compassd-lcmtypes-${PROJECT_VERSION}.jar)
+  file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/install)
+  file(CREATE_LINK ${_versioned_jar} ${CMAKE_CURRENT_BINARY_DIR}/install/compassd-lcmtypes.jar
+       SYMBOLIC)
+  install(FILES ${_jar} DESTINATION ${CMAKE_INSTALL_DATADIR}/java RENAME ${_versioned_jar}
+          COMPONENT java)
+  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/install/compassd-lcmtypes.jar
+          DESTINATION ${CMAKE_INSTALL_DATADIR}/java COMPONENT java)
   message(STATUS "compassd_lcm: Java types jar with ${Java_JAVAC_EXECUTABLE}, ${COMPASSD_LCM_JAR}")
 else()
   message(STATUS "compassd_lcm: no JDK or no lcm.jar: compassd-lcmtypes.jar and "

@@ -1,10 +1,12 @@
 # compassd — Debian packages from this tree with CPack's DEB generator.
 #
 #   cmake -S . -B build-deb -G Ninja -DCMAKE_BUILD_TYPE=Release \
-#         -DCMAKE_INSTALL_PREFIX=/usr -DCOMPASSD_BUILD_TESTS=OFF
+#         -DCMAKE_INSTALL_PREFIX=/usr -DCOMPASSD_BUILD_TESTS=OFF \
+#         "-DCMAKE_EXE_LINKER_FLAGS=-Wl,-z,relro -Wl,-z,now"
 #   cmake --build build-deb --target package      # → build-deb/*.deb
 #
-# (src/packaging/build-debs builds, checks and lints them in one command.)
+# (test/packaging/package_test.sh, `ctest -L package`, does exactly this in
+# BUILD/deb and checks the packages: file lists, Depends, scripts, lintian.)
 # One package per CMake install component (the COMPONENT of every install()
 # rule):
 #   compassd                 daemon     compassd, compassctl, the unit, sysusers.d,
@@ -106,8 +108,10 @@ set(CPACK_GENERATOR DEB)
 set(CPACK_PACKAGE_NAME compassd)
 set(CPACK_PACKAGE_VENDOR "compassd")
 set(CPACK_PACKAGE_VERSION ${PROJECT_VERSION})
+# Empty: each package's summary is the first line of its DESCRIPTION below
+# (CPack would put this one line in front of every description).
+set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "")
 set(CPACK_PACKAGING_INSTALL_PREFIX ${CMAKE_INSTALL_PREFIX})
-set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "${PROJECT_DESCRIPTION}")
 set(CPACK_STRIP_FILES ON)
 set(CPACK_DEB_COMPONENT_INSTALL ON)
 set(CPACK_COMPONENTS_ALL daemon tools dev python java)
@@ -122,11 +126,11 @@ set(CPACK_DEBIAN_PACKAGE_ARCHITECTURE ${COMPASSD_DEB_ARCHITECTURE})
 set(CPACK_DEBIAN_COMPRESSION_TYPE xz)
 
 set(_compassd_long_daemon
-    "compassd reads a magnetometer and an accelerometer (Linux IIO drivers, or\n chips on a raw I2C bus), removes the device's own magnetic offset (hard\n iron) by recursive least squares while the device is in ordinary use, and\n publishes a tilt-compensated heading over LCM. It runs as a sandboxed\n systemd service (DynamicUser) and keeps its calibration across reboots in\n /var/lib/compassd.\n .\n This package has the daemon, compassctl (status, commands), the systemd\n unit, the sensor groups (sysusers.d) and their udev rule. The installed\n configuration selects the first IIO sensors the kernel offers.")
+    "compassd reads a magnetometer and an accelerometer (Linux IIO drivers, or\nchips on a raw I2C bus), removes the device's own magnetic offset (hard\niron) by recursive least squares while the device is in ordinary use, and\npublishes a tilt-compensated heading over LCM. It runs as a sandboxed\nsystemd service (DynamicUser) and keeps its calibration across reboots in\n/var/lib/compassd.\n\nThis package has the daemon, compassctl (status, commands), the systemd\nunit, the sensor groups (sysusers.d) and their udev rule. The installed\nconfiguration selects the first IIO sensors the kernel offers.")
 set(CPACK_DEBIAN_DAEMON_PACKAGE_NAME compassd)
 set(CPACK_DEBIAN_DAEMON_PACKAGE_SECTION misc)
 set(CPACK_DEBIAN_DAEMON_DESCRIPTION
-    "compass daemon: hard-iron calibration, heading over LCM\n ${_compassd_long_daemon}")
+    "compass daemon: hard-iron calibration, heading over LCM\n${_compassd_long_daemon}")
 # systemd-sysusers (postinst), deb-systemd-helper and -invoke (postinst,
 # prerm, postrm: init-system-helpers); udevadm is called only if present.
 set(CPACK_DEBIAN_DAEMON_PACKAGE_DEPENDS "systemd, init-system-helpers (>= 1.52)")
@@ -140,7 +144,7 @@ set(CPACK_DEBIAN_DAEMON_PACKAGE_CONTROL_EXTRA
 set(CPACK_DEBIAN_TOOLS_PACKAGE_NAME compassd-tools)
 set(CPACK_DEBIAN_TOOLS_PACKAGE_SECTION misc)
 set(CPACK_DEBIAN_TOOLS_DESCRIPTION
-    "compass daemon: replay, simulation, benchmark and LCM spy tools\n compass-replay runs compassd's calibrator over a CSV recording,\n compass-sim writes recordings of a simulated hand-held device,\n compass-bench reproduces the calibration benchmarks (with plots, OpenCV),\n and compass-spy opens lcm-spy with compassd's LCM types (Java).")
+    "compass daemon: replay, simulation, benchmark and LCM spy tools\ncompass-replay runs compassd's calibrator over a CSV recording,\ncompass-sim writes recordings of a simulated hand-held device,\ncompass-bench reproduces the calibration benchmarks (with plots, OpenCV),\nand compass-spy opens lcm-spy with compassd's LCM types (Java).")
 # compass-spy (a shell script): java, lcm.jar, jchart2d.jar and our jar.
 set(CPACK_DEBIAN_TOOLS_PACKAGE_DEPENDS
     "default-jre-headless | java8-runtime-headless, liblcm-java, libjchart2d-java, libcompassd-lcmtypes-java (= ${PROJECT_VERSION}-${COMPASSD_DEB_RELEASE})")
@@ -151,21 +155,21 @@ set(CPACK_DEBIAN_DEV_PACKAGE_SECTION libdevel)
 set(CPACK_DEBIAN_DEV_PACKAGE_ARCHITECTURE all)
 set(CPACK_DEBIAN_DEV_PACKAGE_DEPENDS "liblcm-dev")
 set(CPACK_DEBIAN_DEV_DESCRIPTION
-    "compass daemon: LCM message types for C++\n The C++ headers (lcm-gen) of the messages compassd publishes and listens\n to (heading_t, calibration_t, status_t, raw_t, command_t in package\n \"compassd\"), and their .lcm sources for other languages' lcm-gen.")
+    "compass daemon: LCM message types for C++\nThe C++ headers (lcm-gen) of the messages compassd publishes and listens\nto (heading_t, calibration_t, status_t, raw_t, command_t in the LCM\npackage compassd), and their .lcm sources for other languages' lcm-gen.")
 
 set(CPACK_DEBIAN_PYTHON_PACKAGE_NAME python3-compassd)
 set(CPACK_DEBIAN_PYTHON_PACKAGE_SECTION python)
 set(CPACK_DEBIAN_PYTHON_PACKAGE_ARCHITECTURE all)
 set(CPACK_DEBIAN_PYTHON_PACKAGE_DEPENDS "python3:any")
 set(CPACK_DEBIAN_PYTHON_DESCRIPTION
-    "compass daemon: LCM message types for Python 3\n The module \"compassd\" (lcm-gen) decodes and encodes the messages compassd\n publishes and listens to. Receiving them needs the LCM Python module\n \"lcm\", which Debian 12 does not package: pip install lcm (in a virtual\n environment made with --system-site-packages).")
+    "compass daemon: LCM message types for Python 3\nThe module compassd (lcm-gen) decodes and encodes the messages compassd\npublishes and listens to. Receiving them needs the LCM Python module\nlcm, which Debian 12 does not package: pip install lcm (in a virtual\nenvironment made with --system-site-packages).")
 
 set(CPACK_DEBIAN_JAVA_PACKAGE_NAME libcompassd-lcmtypes-java)
 set(CPACK_DEBIAN_JAVA_PACKAGE_SECTION java)
 set(CPACK_DEBIAN_JAVA_PACKAGE_ARCHITECTURE all)
 set(CPACK_DEBIAN_JAVA_PACKAGE_DEPENDS "liblcm-java")
 set(CPACK_DEBIAN_JAVA_DESCRIPTION
-    "compass daemon: LCM message types for Java\n compassd-lcmtypes.jar (lcm-gen) has the classes of the messages compassd\n publishes and listens to, for Java clients and lcm-spy.")
+    "compass daemon: LCM message types for Java\ncompassd-lcmtypes.jar (lcm-gen) has the classes of the messages compassd\npublishes and listens to, for Java clients and lcm-spy.")
 
 # Cross builds: the target's libraries for dpkg-shlibdeps (see the header).
 set(CPACK_PROJECT_CONFIG_FILE ${PROJECT_BINARY_DIR}/packaging/cpack_project_config.cmake)

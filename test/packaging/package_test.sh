@@ -23,8 +23,12 @@ fail() { echo "FAIL: $*"; exit 1; }
 ok() { echo "ok: $*"; }
 
 start=$SECONDS
+# Linked as Debian hardens its packages (dpkg-buildflags' LDFLAGS): full
+# RELRO and immediate binding, which also keeps the dynamic linker's lazy
+# symbol resolution out of the realtime loop's first cycles.
 cmake -S "$src" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_INSTALL_PREFIX=/usr \
-      -DCOMPASSD_BUILD_TESTS=OFF "$@" >"$build.configure.log" 2>&1 ||
+      -DCOMPASSD_BUILD_TESTS=OFF "-DCMAKE_EXE_LINKER_FLAGS=-Wl,-z,relro -Wl,-z,now" "$@" \
+      >"$build.configure.log" 2>&1 ||
   { cat "$build.configure.log"; fail "configure"; }
 rm -f "$build"/*.deb
 cmake --build "$build" -j "$jobs" --target package >"$build.build.log" 2>&1 ||
@@ -152,7 +156,7 @@ done
 # ---- lintian
 if ! command -v lintian >/dev/null 2>&1; then fail "lintian is not installed"; fi
 lint_start=$SECONDS
-lintian --no-tag-display-limit --display-info "${deb[@]}" >lintian.log 2>&1 || true
+lintian --tag-display-limit 0 --display-info "${deb[@]}" >lintian.log 2>&1 || true
 sed 's/^/    /' lintian.log
 errors=$(grep -c '^E: ' lintian.log || true)
 warnings=$(grep -c '^W: ' lintian.log || true)
