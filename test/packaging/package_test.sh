@@ -23,19 +23,20 @@ fail() { echo "FAIL: $*"; exit 1; }
 ok() { echo "ok: $*"; }
 
 start=$SECONDS
+mkdir -p "$build"
 # Linked as Debian hardens its packages (dpkg-buildflags' LDFLAGS): full
 # RELRO and immediate binding, which also keeps the dynamic linker's lazy
 # symbol resolution out of the realtime loop's first cycles.
 cmake -S "$src" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_INSTALL_PREFIX=/usr \
       -DCOMPASSD_BUILD_TESTS=OFF "-DCMAKE_EXE_LINKER_FLAGS=-Wl,-z,relro -Wl,-z,now" "$@" \
-      >"$build.configure.log" 2>&1 ||
-  { cat "$build.configure.log"; fail "configure"; }
+      >"$build/package-test.configure.log" 2>&1 ||
+  { cat "$build/package-test.configure.log"; fail "configure"; }
 rm -f "$build"/*.deb
-cmake --build "$build" -j "$jobs" --target package >"$build.build.log" 2>&1 ||
-  { tail -60 "$build.build.log"; fail "cmake --build $build --target package"; }
+cmake --build "$build" -j "$jobs" --target package >"$build/package-test.build.log" 2>&1 ||
+  { tail -60 "$build/package-test.build.log"; fail "cmake --build $build --target package"; }
 ok "Release build + cpack in $((SECONDS - start)) s"
-if grep -n 'warning:' "$build.build.log" | grep -v 'CPack\|^.*lintian' | head -5 | grep -q .; then
-  grep -n 'warning:' "$build.build.log" | head -20
+if grep -n 'warning:' "$build/package-test.build.log" | grep -v 'CPack\|^.*lintian' | head -5 | grep -q .; then
+  grep -n 'warning:' "$build/package-test.build.log" | head -20
   fail "the Release build has compiler warnings"
 fi
 ok "the Release build compiles without a warning"
