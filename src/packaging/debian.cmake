@@ -68,7 +68,11 @@ if(NOT COMPASSD_DEB_ARCHITECTURE)
   message(WARNING "compassd packaging: cannot tell the Debian architecture of this (cross) "
                   "build; set -DCOMPASSD_DEB_ARCHITECTURE=arm64 (or armhf...)")
 endif()
-set(COMPASSD_DEB_SHLIBDEPS_SYSROOT "" CACHE PATH
+set(_compassd_default_sysroot "")
+if(CMAKE_CROSSCOMPILING AND CMAKE_SYSROOT)
+  set(_compassd_default_sysroot ${CMAKE_SYSROOT})
+endif()
+set(COMPASSD_DEB_SHLIBDEPS_SYSROOT "${_compassd_default_sysroot}" CACHE PATH
     "Cross builds without multiarch: the target's root file system, for dpkg-shlibdeps")
 set(COMPASSD_DEB_MAINTAINER "compassd maintainers <maintainers@compassd.invalid>" CACHE STRING
     "Maintainer field of the Debian packages")
@@ -179,5 +183,15 @@ if(CMAKE_CROSSCOMPILING)
 endif()
 configure_file(${CMAKE_CURRENT_LIST_DIR}/cpack_project_config.cmake.in
                ${CPACK_PROJECT_CONFIG_FILE} @ONLY)
+if(COMPASSD_DEB_SHLIBDEPS_SYSROOT)
+  set(_compassd_sysroot_bin ${PROJECT_BINARY_DIR}/packaging/sysroot-bin)
+  file(MAKE_DIRECTORY ${_compassd_sysroot_bin})
+  file(CREATE_LINK ${CMAKE_CURRENT_LIST_DIR}/dpkg-query-sysroot ${_compassd_sysroot_bin}/dpkg-query
+       SYMBOLIC)
+  file(WRITE ${_compassd_sysroot_bin}/dpkg-shlibdeps
+       "#!/bin/sh\nexec /usr/bin/dpkg-shlibdeps --admindir=\"${COMPASSD_DEB_SHLIBDEPS_SYSROOT}/var/lib/dpkg\" \"$@\"\n")
+  file(CHMOD ${_compassd_sysroot_bin}/dpkg-shlibdeps PERMISSIONS OWNER_READ OWNER_WRITE
+       OWNER_EXECUTE GROUP_READ GROUP_EXECUTE WORLD_READ WORLD_EXECUTE)
+endif()
 
 include(CPack)
