@@ -35,8 +35,9 @@ rm -f "$build"/*.deb
 cmake --build "$build" -j "$jobs" --target package >"$build/package-test.build.log" 2>&1 ||
   { tail -60 "$build/package-test.build.log"; fail "cmake --build $build --target package"; }
 ok "Release build + cpack in $((SECONDS - start)) s"
-if grep -n 'warning:' "$build/package-test.build.log" | grep -v 'CPack\|^.*lintian' | head -5 | grep -q .; then
-  grep -n 'warning:' "$build/package-test.build.log" | head -20
+# Compiler diagnostics (FILE:LINE:COL: warning:) only; none with -Werror.
+if grep -qE '^[^ ]+:[0-9]+:[0-9]+: warning:' "$build/package-test.build.log"; then
+  grep -E '^[^ ]+:[0-9]+:[0-9]+: warning:' "$build/package-test.build.log" | head -20
   fail "the Release build has compiler warnings"
 fi
 ok "the Release build compiles without a warning"
