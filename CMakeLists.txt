@@ -15,7 +15,7 @@ endif()
 option(COMPASSD_SANITIZE "Build with -fsanitize=address,undefined" OFF)
 option(COMPASSD_WERROR "Treat warnings as errors" ON)
 option(COMPASSD_BUILD_TESTS "Build the test suite" ON)
-set(COMPASSD_MODULES "core;io;sim;config;lcm;sources;hardware;daemon;tools" CACHE STRING
+set(COMPASSD_MODULES "core;geomag;io;sim;config;lcm;sources;hardware;daemon;tools" CACHE STRING
     "Modules of src/ (and their tests) to build; a subset speeds up work on one module")
 option(COMPASSD_BUILD_BENCHMARKS "Build compass-bench and the Google benchmarks" ON)
 

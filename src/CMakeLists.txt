@@ -1,5 +1,6 @@
 # One directory per module, one job each:
 #   core     calibration + heading math (Eigen only, no I/O)      compassd_core
+#   geomag   World Magnetic Model: coefficients, field, declination compassd_geomag
 #   io       CSV replay format reader/writer                      compassd_io
 #   sim      simulated device (trajectories, field, noise)        compassd_sim
 #   config   TOML config file: schema, validation, errors         compassd_config
