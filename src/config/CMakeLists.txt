@@ -9,5 +9,5 @@ add_library(compassd_config
 target_include_directories(compassd_config PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src>)
 target_link_libraries(compassd_config
-  PUBLIC compassd_core Eigen3::Eigen
+  PUBLIC compassd_core compassd_geomag Eigen3::Eigen
   PRIVATE tomlplusplus::tomlplusplus)

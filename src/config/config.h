@@ -38,6 +38,7 @@
 #include "compassd/heading_filter.h"
 #include "compassd/heading_solver.h"
 #include "compassd/vertical_field_monitor.h"
+#include "geomag/true_north.h"
 #include "sim/handheld_simulator.h"
 #include "sim/sim_types.h"
 
@@ -245,6 +246,9 @@ struct DaemonConfig {
   VerticalFieldMonitorOptions vertical_check;  // [calibration.vertical_check] (compassd/vertical_field_monitor.h)
   HeadingOptions heading;            // [heading]
   HeadingFilterOptions heading_filter;  // [heading.filter] (compassd/heading_filter.h)
+  // [heading] declination_source, latitude_deg, longitude_deg, altitude_m, date, wmm_file,
+  // field_tolerance_percent: true north from the World Magnetic Model (geomag/true_north.h).
+  TrueNorthOptions true_north;
   FramesConfig frames;               // [frames]
   LcmConfig lcm;                     // [lcm]
   PersistenceConfig persistence;     // [persistence]

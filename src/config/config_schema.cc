@@ -59,6 +59,11 @@ const EnumNames<LogLevel>& LogLevelNames() {
                                             {"debug", LogLevel::kDebug}};
   return names;
 }
+const EnumNames<DeclinationSource>& DeclinationSourceNames() {
+  static const EnumNames<DeclinationSource> names = {{"fixed", DeclinationSource::kFixed},
+                                                     {"wmm", DeclinationSource::kWmm}};
+  return names;
+}
 const EnumNames<CalibratorMode>& CalibratorModeNames() {
   static const EnumNames<CalibratorMode> names = {{"rls", CalibratorMode::kRls},
                                                   {"buffered", CalibratorMode::kBuffered}};
@@ -316,6 +321,14 @@ std::string AnyString(std::string_view) { return ""; }
 std::string AbsolutePath(std::string_view text) {
   if (text.empty() || text.front() != '/') return "must be an absolute path (starting with /)";
   return "";
+}
+
+// [heading] date: "" (the system clock) or a calendar date "YYYY-MM-DD".
+std::string EmptyOrIsoDate(std::string_view text) {
+  if (text.empty()) return "";
+  double year = 0.0;
+  std::string error;
+  return ParseIsoDate(text, &year, &error) ? "" : error.substr(0, error.find(", got"));
 }
 
 std::string EmptyOrAbsolutePath(std::string_view text) {
@@ -702,6 +715,19 @@ const std::vector<KeySpec>& Schema() {
       Number(KEY(heading.accel_tolerance_mps2), OpenClosed(0, 20)),
       Number(KEY(heading.gravity_mps2), Closed(9.7, 9.9)),
       Number(KEY(heading.min_horizontal_field_uT), Closed(0, 50)),
+      // [heading] true north from the World Magnetic Model: TrueNorthOptions (DaemonConfig::true_north)
+      Enum(KEY_AS(heading.declination_source, true_north.declination_source),
+           DeclinationSourceNames()),
+      Number(KEY_AS(heading.latitude_deg, true_north.latitude_deg), Closed(-90, 90),
+             " (geodetic, north positive)"),
+      Number(KEY_AS(heading.longitude_deg, true_north.longitude_deg), Closed(-180, 180),
+             " (east positive)"),
+      Number(KEY_AS(heading.altitude_m, true_north.altitude_m), Closed(-1000, 850000),
+             " (above the WGS 84 ellipsoid; the World Magnetic Model's range)"),
+      String(KEY_AS(heading.date, true_north.date), EmptyOrIsoDate),
+      String(KEY_AS(heading.wmm_file, true_north.wmm_file), EmptyOrAbsolutePath),
+      Number(KEY_AS(heading.field_tolerance_percent, true_north.field_tolerance_percent),
+             Closed(0, 90), " (0 = keep the calibrators' field_min_uT / field_max_uT)"),
       // [heading.filter]: HeadingFilterOptions (DaemonConfig::heading_filter)
       Switch(KEY_AS(heading.filter.enabled, heading_filter.enabled)),
       Number(KEY_AS(heading.filter.angular_accel_dps2, heading_filter.angular_accel_dps2),

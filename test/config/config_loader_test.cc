@@ -107,6 +107,27 @@ TEST(ParseConfigString, HeadingFilterKeys) {
   EXPECT_THAT(ErrorOf("[heading.filter]\nsmoothing = 1\n"), HasSubstr("heading.filter.smoothing"));
 }
 
+TEST(ParseConfigString, TrueNorthKeys) {
+  EXPECT_EQ(DaemonConfig{}.true_north.declination_source, DeclinationSource::kFixed);
+  const DaemonConfig config =
+      Parse("[heading]\ndeclination_source = \"wmm\"\nlatitude_deg = 48.1\nlongitude_deg = -11.5\n"
+            "altitude_m = 520\ndate = \"2026-03-01\"\nwmm_file = \"/opt/WMM.COF\"\n");
+  EXPECT_EQ(config.true_north.declination_source, DeclinationSource::kWmm);
+  EXPECT_EQ(config.true_north.latitude_deg, 48.1);
+  EXPECT_EQ(config.true_north.longitude_deg, -11.5);
+  EXPECT_EQ(config.true_north.altitude_m, 520.0);
+  EXPECT_EQ(config.true_north.date, "2026-03-01");
+  EXPECT_EQ(config.true_north.wmm_file, "/opt/WMM.COF");
+  EXPECT_EQ(ErrorOf("[heading]\ndeclination_source = \"WMM\"\n"),
+            "t.toml:2: heading.declination_source: must be one of \"fixed\", \"wmm\", got "
+            "\"WMM\"; did you mean \"wmm\"?");
+  EXPECT_EQ(ErrorOf("[heading]\ndate = \"2026-02-30\"\n"),
+            "t.toml:2: heading.date: must be a calendar date \"YYYY-MM-DD\" (year 1900-2200), "
+            "e.g. \"2026-03-01\", or \"\" for the system clock, got \"2026-02-30\"");
+  EXPECT_THAT(ErrorOf("[heading]\nwmm_file = \"WMM.COF\"\n"),
+              StartsWith("t.toml:2: heading.wmm_file: "));
+}
+
 TEST(ParseConfigString, EmptyFileGivesAllDefaults) {
   for (const std::string text : {"", "\n\n", "# only a comment\n", "[sensor]\n[calibration.rls]\n"}) {
     const DaemonConfig config = Parse(text);

@@ -95,8 +95,9 @@ TEST(Schema, CoversEveryMemberOfTheCoreOptionStructs) {
       << "RlsCalibratorOptions has a member without a [calibration.rls] key";
   EXPECT_EQ(KeysUnder("calibration.buffered."), CountMembers<BufferedCalibratorOptions>())
       << "BufferedCalibratorOptions has a member without a [calibration.buffered] key";
-  EXPECT_EQ(KeysUnder("heading."), CountMembers<HeadingOptions>())
-      << "HeadingOptions has a member without a [heading] key";
+  // [heading] = HeadingOptions (core) + TrueNorthOptions (geomag/true_north.h).
+  EXPECT_EQ(KeysUnder("heading."), CountMembers<HeadingOptions>() + CountMembers<TrueNorthOptions>())
+      << "HeadingOptions or TrueNorthOptions has a member without a [heading] key";
   EXPECT_EQ(KeysUnder("heading.filter."), CountMembers<HeadingFilterOptions>())
       << "HeadingFilterOptions has a member without a [heading.filter] key";
   // calibration: mode + the two tables.
