@@ -9,8 +9,7 @@
 //   time_s                          as in the input row
 //   offset_{x,y,z}_uT, field_uT     the calibrator's estimate after consuming the row
 //   mag_cal_{x,y,z}_uT              the row's magnetometer corrected by that estimate
-//   heading_deg                     true heading (magnetic + [heading]
-//                                   declination_deg) after the heading filter
+//   heading_deg                     magnetic heading after the heading filter
 //                                   ([heading.filter], compassd/heading_filter.h;
 //                                   on by default, as in the daemon), [0, 360);
 //                                   empty when invalid
@@ -22,9 +21,15 @@
 //                                   calibrator ([calibration.vertical_check])
 //   heading_valid                   1 if heading_deg is present
 //   accepted                        1 if the row updated the estimate
-//   heading_raw_deg                 the per-sample true heading before the filter
-//                                   (= heading_deg when the filter is disabled);
+//   heading_raw_deg                 the per-sample magnetic heading before the
+//                                   filter (= heading_deg when the filter is
+//                                   disabled); empty when invalid
+//   true_heading_deg                heading_deg + the declination, [0, 360);
 //                                   empty when invalid
+//   declination_deg                 the declination used (east positive): [heading]
+//                                   declination_deg, or the World Magnetic Model's
+//                                   with declination_source = "wmm" (at [heading]
+//                                   date, else today; geomag/true_north.h)
 // Options come from the same TOML file and defaults as the daemon
 // ([calibration], [calibration.vertical_check], [heading], [heading.filter]);
 // as in the daemon, each row passes the vertical field check
@@ -39,6 +44,7 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <ctime>
 #include <fstream>
 #include <iostream>
 #include <limits>
@@ -58,6 +64,7 @@
 #include "io/replay_reader.h"
 #ifdef COMPASSD_REPLAY_HAS_CONFIG
 #include "config/config_loader.h"
+#include "geomag/apply_true_north.h"
 #endif
 
 namespace compassd {
@@ -98,7 +105,7 @@ const std::vector<std::string> kOutputColumns = {
     "time_s",        "offset_x_uT",  "offset_y_uT",   "offset_z_uT", "field_uT",
     "mag_cal_x_uT",  "mag_cal_y_uT", "mag_cal_z_uT",  "heading_deg", "pitch_deg",
     "roll_deg",      "state",        "confidence",    "disturbed",   "heading_valid",
-    "accepted",      "heading_raw_deg"};
+    "accepted",      "heading_raw_deg", "true_heading_deg", "declination_deg"};
 
 struct Arguments {
   std::string input;
@@ -185,6 +192,19 @@ int Run(const Arguments& args) {
     heading_options = config.heading;
     filter_options = config.heading_filter;
     vertical_check_options = config.vertical_check;
+    // The declination ([heading] declination_source): a replay has no saved
+    // calibration, so the date is [heading] date or today.
+    TrueNorth true_north;
+    const double now_unix_s = static_cast<double>(std::time(nullptr));
+    if (!ApplyTrueNorth(config.true_north, now_unix_s, 0.0, &heading_options, &calibrator_options,
+                        &true_north, &error)) {
+      std::cerr << "compass-replay: " << args.config_path << ": " << error << "\n";
+      return kExitBadInput;
+    }
+    for (const std::string& warning : true_north.warnings) {
+      std::cerr << "compass-replay: warning: " << warning << "\n";
+    }
+    if (!args.quiet) std::cerr << "compass-replay: " << true_north.summary << "\n";
 #else
     std::cerr << "compass-replay: built without the config module; --config is unavailable\n";
     return kExitBadInput;
@@ -293,7 +313,7 @@ int Run(const Arguments& args) {
     for (int i = 0; i < 3; ++i) writer.AddNumber(estimate.offset_uT[i], 4);
     writer.AddNumber(estimate.field_uT, 4);
     for (int i = 0; i < 3; ++i) writer.AddNumber(mag_cal_uT[i], 4);
-    writer.AddNumber(filtered.valid ? filtered.true_heading_deg : kEmpty, 3);
+    writer.AddNumber(filtered.valid ? filtered.magnetic_heading_deg : kEmpty, 3);
     writer.AddNumber(heading.pitch_deg, 3);
     writer.AddNumber(heading.roll_deg, 3);
     writer.AddText(ToString(estimate.state));
@@ -301,7 +321,9 @@ int Run(const Arguments& args) {
     writer.AddInteger(verdict.disturbed ? 1 : 0);
     writer.AddInteger(heading.valid() ? 1 : 0);
     writer.AddInteger(verdict.accepted ? 1 : 0);
-    writer.AddNumber(heading.valid() ? heading.true_heading_deg : kEmpty, 3);
+    writer.AddNumber(heading.valid() ? heading.magnetic_heading_deg : kEmpty, 3);
+    writer.AddNumber(filtered.valid ? filtered.true_heading_deg : kEmpty, 3);
+    writer.AddNumber(heading_options.declination_deg, 3);
     if (!writer.EndRow(&error)) {
       std::cerr << "compass-replay: " << error << "\n";
       discard_output();

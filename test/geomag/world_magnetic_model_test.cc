@@ -12,6 +12,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "geomag/apply_true_north.h"
 #include "geomag/true_north.h"
 #include "geomag/wmm_coefficients_file.h"
 #include "geomag/world_magnetic_model.h"
@@ -304,6 +305,55 @@ TEST(TrueNorth, ParseIsoDate) {
                           "2027-+7-02", "3000-01-01", "", "2027-00-10"}) {
     EXPECT_FALSE(ParseIsoDate(bad, &year, &error)) << bad;
   }
+}
+
+}  // namespace
+}  // namespace compassd
+
+namespace compassd {
+namespace {
+
+TEST(ApplyTrueNorth, SetsTheDeclinationAndTheCalibratorsFieldRange) {
+  TrueNorthOptions options = Munich();
+  options.wmm_file = kCof;
+  HeadingOptions heading;
+  heading.declination_deg = 1.0;  // ignored with "wmm"
+  CalibratorOptions calibration;
+  calibration.rls.initial_field_uT = 30.0;  // outside the model's range: becomes F
+  TrueNorth resolved;
+  std::string error;
+  ASSERT_TRUE(ApplyTrueNorth(options, k2026, 0.0, &heading, &calibration, &resolved, &error))
+      << error;
+  EXPECT_EQ(heading.declination_deg, resolved.declination_deg);
+  const double f = resolved.field.total_nT / 1000.0;
+  EXPECT_NEAR(calibration.rls.field_min_uT, 0.75 * f, 1e-9);
+  EXPECT_NEAR(calibration.rls.field_max_uT, 1.25 * f, 1e-9);
+  EXPECT_NEAR(calibration.buffered.field_min_uT, 0.75 * f, 1e-9);
+  EXPECT_NEAR(calibration.rls.initial_field_uT, f, 1e-9);
+  EXPECT_EQ(calibration.buffered.initial_field_uT, 45.0);  // inside: kept (the RLS scale)
+  std::string why;
+  EXPECT_TRUE(calibration.Validate(&why)) << why;
+  EXPECT_THAT(resolved.summary, HasSubstr("plausible fitted field"));
+  // Tolerance 0 keeps the configured range.
+  options.field_tolerance_percent = 0.0;
+  CalibratorOptions untouched;
+  ASSERT_TRUE(ApplyTrueNorth(options, k2026, 0.0, &heading, &untouched, &resolved, &error));
+  EXPECT_EQ(untouched.rls.field_min_uT, 22.0);
+  EXPECT_EQ(untouched.rls.field_max_uT, 67.0);
+  // "fixed" changes nothing.
+  TrueNorthOptions fixed;
+  HeadingOptions fixed_heading;
+  fixed_heading.declination_deg = 2.0;
+  CalibratorOptions fixed_calibration;
+  ASSERT_TRUE(ApplyTrueNorth(fixed, k2026, 0.0, &fixed_heading, &fixed_calibration, &resolved,
+                             &error));
+  EXPECT_EQ(fixed_heading.declination_deg, 2.0);
+  EXPECT_EQ(resolved.source, DeclinationSource::kFixed);
+  EXPECT_EQ(fixed_calibration.rls.field_min_uT, 22.0);
+  // A malformed coefficient file stops it, naming the file and line.
+  options.wmm_file = std::string(COMPASSD_SOURCE_DIR) + "/config/wmm/README.md";
+  EXPECT_FALSE(ApplyTrueNorth(options, k2026, 0.0, &heading, &calibration, &resolved, &error));
+  EXPECT_THAT(error, HasSubstr("README.md:1: expected the header"));
 }
 
 }  // namespace

@@ -124,7 +124,7 @@ TEST_F(ToolsTest, ReplayOfASimulatedPaperExperimentConverges) {
       "time_s",       "offset_x_uT",  "offset_y_uT", "offset_z_uT", "field_uT",
       "mag_cal_x_uT", "mag_cal_y_uT", "mag_cal_z_uT", "heading_deg", "pitch_deg",
       "roll_deg",     "state",        "confidence",  "disturbed",   "heading_valid",
-      "heading_raw_deg"};
+      "heading_raw_deg", "true_heading_deg", "declination_deg"};
   for (const std::string& column : required) output.Column(column);
   // During the coil rest (the paper's check) the estimate is the offset.
   const size_t last = output.rows.size() - 1;
@@ -253,8 +253,36 @@ TEST_F(ToolsTest, ReplayUsesTheConfigFile) {
   const Output east = ParseOutput(ReadAll(Path("east.csv")));
   ASSERT_EQ(plain.rows.size(), east.rows.size());
   const size_t last = plain.rows.size() - 1;
+  // heading_deg stays magnetic; true_heading_deg = heading_deg + declination_deg.
   EXPECT_NEAR(AngleDiffDeg(east.Number(last, "heading_deg"), plain.Number(last, "heading_deg")),
+              0.0, 1e-6);
+  EXPECT_NEAR(AngleDiffDeg(east.Number(last, "true_heading_deg"),
+                           plain.Number(last, "true_heading_deg")),
               10.0, 1e-6);
+  EXPECT_NEAR(AngleDiffDeg(east.Number(last, "true_heading_deg"), east.Number(last, "heading_deg")),
+              10.0, 2e-3);
+  EXPECT_EQ(east.Number(last, "declination_deg"), 10.0);
+  EXPECT_EQ(plain.Number(last, "declination_deg"), 0.0);
+  // declination_source = "wmm": the World Magnetic Model's declination at the
+  // place and date (Munich, 2026-01-01: about 4.3 deg east).
+  Write("wmm.toml", "[heading]\ndeclination_source = \"wmm\"\nlatitude_deg = 48.137\n"
+                    "longitude_deg = 11.575\naltitude_m = 520\ndate = \"2026-01-01\"\n"
+                    "wmm_file = \"" COMPASSD_SOURCE_DIR "/config/wmm/WMM2025.COF\"\n");
+  const Result wmm_run = Run(Replay() + " --config wmm.toml in.csv -o wmm.csv");
+  ASSERT_EQ(wmm_run.exit_status, 0) << wmm_run.err;
+  EXPECT_NE(wmm_run.err.find("World Magnetic Model WMM-2025"), std::string::npos) << wmm_run.err;
+  const Output wmm = ParseOutput(ReadAll(Path("wmm.csv")));
+  const double declination = wmm.Number(last, "declination_deg");
+  EXPECT_GT(declination, 3.5);
+  EXPECT_LT(declination, 5.5);
+  EXPECT_NEAR(AngleDiffDeg(wmm.Number(last, "true_heading_deg"), wmm.Number(last, "heading_deg")),
+              declination, 2e-3);
+  // A missing coefficient file stops the run naming it.
+  Write("nofile.toml", "[heading]\ndeclination_source = \"wmm\"\nwmm_file = \"/nonexistent/W.COF\"\n");
+  const Result nofile = Run(Replay() + " --config nofile.toml in.csv -o x.csv");
+  EXPECT_EQ(nofile.exit_status, 2);
+  EXPECT_NE(nofile.err.find("/nonexistent/W.COF: cannot open the WMM coefficient file"),
+            std::string::npos) << nofile.err;
   Write("bad.toml", "[heading]\ndeclination_deg = 500.0\n");
   const Result bad = Run(Replay() + " --config bad.toml in.csv -o x.csv");
   EXPECT_EQ(bad.exit_status, 2);
