@@ -21,6 +21,8 @@
 
 #include "compassd/calibrator_options.h"
 #include "config/config_loader.h"
+#include "daemon/persistence.h"
+#include "geomag/apply_true_north.h"
 #include "daemon/log.h"
 #include "daemon/watch_printer.h"
 #include "sources/sensor_factory.h"
@@ -103,10 +105,12 @@ bool Daemon::Start(std::string* error) {
                          config_.persistence.save_interval_s);
   }
 
+  if (!ResolveTrueNorth(config_, state_path_, &effective_, &declination_, error)) return false;
+
   source_ = MakeSensorSource(config_.sensor, config_.frames, error,
                              [](const std::string& line) { LogInfo(line); });
   if (!source_) return false;
-  calibrator_ = MakeCalibrator(config_.calibration);
+  calibrator_ = MakeCalibrator(effective_.calibration);
   if (!calibrator_) {
     *error = "cannot build the calibrator for [calibration] mode " +
              ModeName(config_.calibration.mode);
@@ -130,13 +134,55 @@ bool Daemon::Start(std::string* error) {
   }
 
   outputs_ = std::make_unique<LoopOutputs>();
-  loop_ = std::make_unique<RealtimeLoop>(LoopSettingsFromConfig(config_), source_.get(),
+  loop_ = std::make_unique<RealtimeLoop>(MakeLoopSettings(), source_.get(),
                                          calibrator_.get(), outputs_.get(), &control_);
   StartPublisher();
   StartMaintenance();
   StartCommands();
   StartLoop();
   return true;
+}
+
+bool Daemon::ResolveTrueNorth(const DaemonConfig& config, const std::string& state_path,
+                              DaemonConfig* effective, DeclinationRecord* declination,
+                              std::string* error) const {
+  *effective = config;
+  timespec now{};
+  ::clock_gettime(CLOCK_REALTIME, &now);
+  const double clock_unix_s = static_cast<double>(now.tv_sec) + 1e-9 * static_cast<double>(now.tv_nsec);
+  // The saved calibration's wall time: the date to fall back on when a board
+  // without a real-time clock boots in 1970 (geomag/true_north.h).
+  double saved_unix_s = 0.0;
+  if (config.true_north.declination_source == DeclinationSource::kWmm) {
+    std::FILE* file = std::fopen(state_path.c_str(), "rb");
+    if (file != nullptr) {
+      std::string text(1 << 16, '\0');
+      text.resize(std::fread(text.data(), 1, text.size(), file));
+      std::fclose(file);
+      PersistedCalibration saved;
+      StateFileProblem problem = StateFileProblem::kNone;
+      std::string ignored;
+      if (ParseStateFile(text, &saved, &problem, &ignored)) saved_unix_s = saved.saved_unix_s;
+    }
+  }
+  TrueNorth resolved;
+  if (!ApplyTrueNorth(config.true_north, clock_unix_s, saved_unix_s, &effective->heading,
+                      &effective->calibration, &resolved, error)) {
+    *error = "[heading] declination_source = \"wmm\": " + *error;
+    return false;
+  }
+  for (const std::string& warning : resolved.warnings) LogWarning(warning);
+  LogInfo(resolved.summary);
+  declination->declination_deg = resolved.declination_deg;
+  declination->source = static_cast<uint8_t>(resolved.source);
+  declination->blackout = resolved.blackout;
+  return true;
+}
+
+LoopSettings Daemon::MakeLoopSettings() const {
+  LoopSettings settings = LoopSettingsFromConfig(effective_);
+  settings.declination = declination_;
+  return settings;
 }
 
 // Warns once, naming the fix, when the calibration cannot be saved in `dir`
@@ -685,11 +731,12 @@ void Daemon::OnFirstOpen() {
 void Daemon::SwitchMode(CalibratorMode mode) {
   if (mode == calibrator_->mode()) return;
   StopLoop();
-  CalibratorOptions options = config_.calibration;
+  CalibratorOptions options = effective_.calibration;
   options.mode = mode;
   calibrator_ = MakeCalibrator(options);
   config_.calibration.mode = mode;
-  loop_->Reconfigure(LoopSettingsFromConfig(config_), source_.get(), calibrator_.get());
+  effective_.calibration.mode = mode;
+  loop_->Reconfigure(MakeLoopSettings(), source_.get(), calibrator_.get());
   LogInfo("calibrator switched to " + ModeName(mode) + " by command; starting a fresh calibration");
   StartLoop();
 }
@@ -718,9 +765,25 @@ void Daemon::Reload() {
     return;
   }
   for (const auto& line : changed) LogInfo("reload: " + line);
+  DaemonConfig fresh_effective;
+  DeclinationRecord fresh_declination;
+  if (!ResolveTrueNorth(fresh, state_path_, &fresh_effective, &fresh_declination, &error)) {
+    LogError("reload: " + config_path_ + ": " + error + "; keeping the running configuration");
+    notifier_.Notify("READY=1");
+    return;
+  }
   const bool sensor_changed = AnyKeyWithPrefix(changed, "sensor.") ||
                               AnyKeyWithPrefix(changed, "frames.use_kernel_mount_matrix");
-  const bool calibration_changed = AnyKeyWithPrefix(changed, "calibration.");
+  // The model's field range ([heading] declination_source = "wmm") is part of
+  // the calibrators' options too.
+  const bool calibration_changed =
+      AnyKeyWithPrefix(changed, "calibration.") ||
+      fresh_effective.calibration.rls.field_min_uT != effective_.calibration.rls.field_min_uT ||
+      fresh_effective.calibration.rls.field_max_uT != effective_.calibration.rls.field_max_uT ||
+      fresh_effective.calibration.buffered.field_min_uT !=
+          effective_.calibration.buffered.field_min_uT ||
+      fresh_effective.calibration.buffered.field_max_uT !=
+          effective_.calibration.buffered.field_max_uT;
   const bool lcm_changed = AnyKeyWithPrefix(changed, "lcm.");
   const bool restart_publisher = lcm_changed || sensor_changed || AnyKeyWithPrefix(changed, "log.");
 
@@ -748,6 +811,8 @@ void Daemon::Reload() {
   const CalibrationSnapshot before = calibrator_->Snapshot();
   const DaemonConfig old = config_;
   config_ = fresh;
+  effective_ = fresh_effective;
+  declination_ = fresh_declination;
   SetLogLevel(config_.log.level);
   {
     std::lock_guard<std::mutex> lock(policy_mutex_);
@@ -781,7 +846,7 @@ void Daemon::Reload() {
   if (new_state_path != state_path_) CheckStateDirectory(dir);
   state_path_ = new_state_path;
   if (calibration_changed || identity_changed) {
-    calibrator_ = MakeCalibrator(config_.calibration);
+    calibrator_ = MakeCalibrator(effective_.calibration);
     if (identity_changed) {
       if (!state_pending_) LoadState();
     } else {
@@ -794,7 +859,7 @@ void Daemon::Reload() {
       }
     }
   }
-  loop_->Reconfigure(LoopSettingsFromConfig(config_), source_.get(), calibrator_.get());
+  loop_->Reconfigure(MakeLoopSettings(), source_.get(), calibrator_.get());
   if (restart_publisher) StartPublisher();
   if (lcm_changed) StartCommands();
   StartMaintenance();

@@ -95,9 +95,21 @@ class Daemon {
   std::unique_ptr<RealtimeHeadingSink> MakeHeadingSink();
   void StartCommands();
   std::string DeviceName() const;
+  // [heading] declination_source: resolves the declination for `config`
+  // (geomag/apply_true_north.h; the clock, else the saved calibration's
+  // date) into *effective (config with the declination and the model's field
+  // range applied) and *declination, logging the summary and any warning.
+  bool ResolveTrueNorth(const DaemonConfig& config, const std::string& state_path,
+                        DaemonConfig* effective, DeclinationRecord* declination,
+                        std::string* error) const;
+  LoopSettings MakeLoopSettings() const;  // LoopSettingsFromConfig(effective_) + declination_
 
   std::string config_path_;
   DaemonConfig config_;
+  // config_ as run: [heading] declination_deg and the calibrators' field
+  // range after ResolveTrueNorth (config_ stays as written, for reload's diff).
+  DaemonConfig effective_;
+  DeclinationRecord declination_;
   std::string state_path_;
   bool watch_ = false;
   // A failed save is warned about once (with the fix), then logged at debug

@@ -314,6 +314,7 @@ void RealtimeLoop::Process(const ImuSample& sensor_sample, int64_t now_us,
   record.disturbed = verdict.disturbed;
   record.sensor_ok = true;
   record.confidence = estimate.confidence;
+  record.declination = settings_.declination;
   have_heading_ = true;
   last_heading_ = record.heading;
   ++samples_;
@@ -338,6 +339,7 @@ void RealtimeLoop::PublishInvalid(int64_t now_us) noexcept {
   record.calibration_state = calibrator_->estimate().state;
   record.confidence = calibrator_->estimate().confidence;
   record.sensor_ok = false;
+  record.declination = settings_.declination;
   have_heading_ = false;
   heading_filter_.Reset();  // the next good sample starts afresh
   vertical_check_.Reset();  // and so does the vertical check's anchor
@@ -441,6 +443,7 @@ void RealtimeLoop::Periodic(int64_t now_us) noexcept {
     status.have_heading = have_heading_;
     status.heading = last_heading_;
     status.calibration_state = calibrator_->estimate().state;
+    status.declination = settings_.declination;
     if (heading_sink_ != nullptr) {
       status.headings_published_in_loop = true;
       status.heading_publish = heading_sink_->statistics();

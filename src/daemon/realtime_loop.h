@@ -82,6 +82,9 @@ struct LoopSettings {
   HeadingOptions heading;
   HeadingFilterOptions heading_filter;
   VerticalFieldMonitorOptions vertical_check;
+  // The resolved declination (already in heading.declination_deg) and its
+  // source, copied into every record; set by the daemon (geomag/true_north.h).
+  DeclinationRecord declination;
 };
 
 LoopSettings LoopSettingsFromConfig(const DaemonConfig& config);

@@ -18,6 +18,14 @@
 
 namespace compassd {
 
+// The declination in use (geomag/true_north.h), resolved once at start-up
+// and on reload, carried unchanged in every heading and status record.
+struct DeclinationRecord {
+  double declination_deg = 0.0;  // true = magnetic + this, east positive
+  uint8_t source = 0;            // DeclinationSource: 0 fixed, 1 World Magnetic Model
+  bool blackout = false;         // the model's H < 2000 nT here: no usable compass heading
+};
+
 // One per processed sample.
 struct HeadingRecord {
   int64_t utime = 0;                  // sample time, µs
@@ -41,6 +49,7 @@ struct HeadingRecord {
   // Already published from the loop (RealtimeHeadingSink); the publisher
   // thread only logs it (the first heading of a run).
   bool published_in_loop = false;
+  DeclinationRecord declination;      // the declination in true_heading_deg
 };
 
 // What a RealtimeHeadingSink reports about its own publishing (read by the
@@ -81,6 +90,7 @@ struct StatusRecord {
   // not see them, so their statistics travel here.
   bool headings_published_in_loop = false;
   HeadingPublishStatistics heading_publish;
+  DeclinationRecord declination;      // the declination in use
 };
 
 }  // namespace compassd

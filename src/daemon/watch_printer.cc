@@ -29,9 +29,11 @@ std::string WatchPrinter::FormatLine(const HeadingRecord& record) {
   int n;
   if (h.valid()) {
     n = std::snprintf(buffer, sizeof buffer,
-                      "heading %5.1f\u00b0 \u00b1 %.1f\u00b0 (true %5.1f\u00b0)  turning %+6.1f\u00b0/s"
-                      "  pitch %6.1f\u00b0  roll %6.1f\u00b0",
+                      "heading %5.1f\u00b0 \u00b1 %.1f\u00b0 (true %5.1f\u00b0, declination %+.1f\u00b0 %s)"
+                      "  turning %+6.1f\u00b0/s  pitch %6.1f\u00b0  roll %6.1f\u00b0",
                       h.magnetic_heading_deg, record.heading_sigma_deg, h.true_heading_deg,
+                      record.declination.declination_deg,
+                      record.declination.source == 1 ? "WMM" : "fixed",
                       record.heading_rate_dps, h.pitch_deg, h.roll_deg);
   } else {
     n = std::snprintf(buffer, sizeof buffer, "heading invalid (%s)",
@@ -44,6 +46,11 @@ std::string WatchPrinter::FormatLine(const HeadingRecord& record) {
                     record.mag_cal_device_uT.norm(),
                     std::string(ToString(record.calibration_state)).c_str(), offset_uT.x(), offset_uT.y(),
                     offset_uT.z(), record.confidence, record.disturbed ? "  DISTURBED" : "");
+  if (n > 0) line.append(buffer, static_cast<std::size_t>(n));
+  n = 0;
+  if (record.declination.blackout) {
+    n = std::snprintf(buffer, sizeof buffer, "  BLACKOUT ZONE (horizontal field < 2000 nT)");
+  }
   if (n > 0) line.append(buffer, static_cast<std::size_t>(n));
   return line;
 }

@@ -180,6 +180,15 @@ class Json {
   std::string body_ = "{";
 };
 
+// heading_t.DECLINATION_* as in [heading] declination_source.
+std::string_view DeclinationSourceName(int8_t source) {
+  switch (source) {
+    case heading_t::DECLINATION_FIXED: return "fixed";
+    case heading_t::DECLINATION_WMM: return "wmm";
+    default: return "unknown";
+  }
+}
+
 std::string HeadingJson(const heading_t& m) {
   return Json("heading")
       .Add("utime", m.utime)
@@ -199,6 +208,9 @@ std::string HeadingJson(const heading_t& m) {
       .Add("disturbed", static_cast<bool>(m.disturbed))
       .Add("sensor_ok", static_cast<bool>(m.sensor_ok))
       .Add("confidence", m.confidence)
+      .Add("declination_deg", m.declination_deg)
+      .Add("declination_source", DeclinationSourceName(m.declination_source))
+      .Add("blackout_zone", static_cast<bool>(m.blackout_zone))
       .str();
 }
 
@@ -247,6 +259,9 @@ std::string StatusJson(const status_t& m) {
       .Add("commands_rejected", m.commands_rejected)
       .Add("last_command_nonce", m.last_command_nonce)
       .Add("version", m.version)
+      .Add("declination_deg", m.declination_deg)
+      .Add("declination_source", DeclinationSourceName(m.declination_source))
+      .Add("blackout_zone", static_cast<bool>(m.blackout_zone))
       .str();
 }
 
@@ -261,13 +276,16 @@ std::string HeadingLine(const heading_t& m) {
                   m.disturbed ? "  DISTURBED" : "");
   } else {
     std::snprintf(text, sizeof text,
-                  "heading %6.1f° ± %.1f° magnetic %6.1f° true  turning %+6.1f°/s  pitch %6.1f°"
-                  "  roll %6.1f°  field %5.1f µT  %s  %s  confidence %.2f%s",
+                  "heading %6.1f° ± %.1f° magnetic %6.1f° true (declination %+.2f° %s)  turning "
+                  "%+6.1f°/s  pitch %6.1f°  roll %6.1f°  field %5.1f µT  %s  %s  confidence "
+                  "%.2f%s%s",
                   m.magnetic_heading_deg, m.heading_sigma_deg, m.true_heading_deg,
+                  m.declination_deg, std::string(DeclinationSourceName(m.declination_source)).c_str(),
                   m.heading_rate_dps, m.pitch_deg, m.roll_deg,
                   m.field_magnitude_uT, std::string(QualityName(m.quality)).c_str(),
                   std::string(StateName(m.calibration_state)).c_str(), m.confidence,
-                  m.disturbed ? "  DISTURBED" : "");
+                  m.disturbed ? "  DISTURBED" : "",
+                  m.blackout_zone ? "  BLACKOUT ZONE (H < 2000 nT)" : "");
   }
   return text;
 }
@@ -288,16 +306,18 @@ std::string CalibrationLine(const calibration_t& m) {
 }
 
 std::string StatusLine(const status_t& m) {
-  char text[400];
+  char text[480];
   std::snprintf(text, sizeof text,
                 "status  compassd %s  up %.0f s  loop %.1f Hz  jitter p99 %.0f µs  overruns %lld  "
                 "samples %lld  sensor %s (%lld errors, %lld rejected)  cpu %.1f %%  publish "
-                "latency p99 %.0f µs max %.0f µs",
+                "latency p99 %.0f µs max %.0f µs  declination %+.2f° (%s)%s",
                 m.version.c_str(), m.uptime_s, m.loop_rate_hz, m.loop_jitter_p99_us,
                 static_cast<long long>(m.overruns), static_cast<long long>(m.samples),
                 m.sensor_ok ? "ok" : "FAILING", static_cast<long long>(m.sensor_errors),
                 static_cast<long long>(m.rejected_samples), m.cpu_percent,
-                m.publish_latency_p99_us, m.publish_latency_max_us);
+                m.publish_latency_p99_us, m.publish_latency_max_us, m.declination_deg,
+                std::string(DeclinationSourceName(m.declination_source)).c_str(),
+                m.blackout_zone ? "  BLACKOUT ZONE" : "");
   return text;
 }
 

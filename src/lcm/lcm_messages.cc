@@ -54,6 +54,9 @@ heading_t ToHeadingMessage(const HeadingRecord& record) {
   msg.disturbed = record.disturbed;
   msg.sensor_ok = record.sensor_ok;
   msg.confidence = record.confidence;
+  msg.declination_deg = record.declination.declination_deg;
+  msg.declination_source = static_cast<int8_t>(record.declination.source);
+  msg.blackout_zone = record.declination.blackout;
   return msg;
 }
 
@@ -102,6 +105,9 @@ status_t ToStatusMessage(const StatusRecord& record, const PublisherStatistics& 
   msg.commands_rejected = ToLcmCount(publisher.commands_rejected);
   msg.last_command_nonce = publisher.last_command_nonce;
   msg.version = version;
+  msg.declination_deg = record.declination.declination_deg;
+  msg.declination_source = static_cast<int8_t>(record.declination.source);
+  msg.blackout_zone = record.declination.blackout;
   return msg;
 }
 

@@ -31,18 +31,29 @@ HeadingRecord ValidRecord() {
   r.heading_rate_dps = -2.25;
   r.calibration_state = CalibrationState::kCalibrated;
   r.confidence = 0.97;
+  r.declination.declination_deg = 2.12;
+  r.declination.source = 1;  // the World Magnetic Model
   return r;
 }
 
 TEST(WatchPrinterTest, LineNamesHeadingAttitudeFieldStateOffsetConfidence) {
   const std::string line = WatchPrinter::FormatLine(ValidRecord());
   EXPECT_EQ(line,
-            "heading 123.4\u00b0 \u00b1 0.5\u00b0 (true 125.6\u00b0)  turning   -2.2\u00b0/s  "
+            "heading 123.4\u00b0 \u00b1 0.5\u00b0 (true 125.6\u00b0, declination +2.1\u00b0 WMM)  "
+            "turning   -2.2\u00b0/s  "
             "pitch   -3.1\u00b0  roll   12.0\u00b0  "
             "field  48.3 \u00b5T  calibrated  offset (45.0, -30.0, 80.0) \u00b5T  conf 0.97");
   HeadingRecord disturbed = ValidRecord();
   disturbed.disturbed = true;
   EXPECT_NE(WatchPrinter::FormatLine(disturbed).find("DISTURBED"), std::string::npos);
+  EXPECT_EQ(WatchPrinter::FormatLine(disturbed).find("BLACKOUT"), std::string::npos);
+  HeadingRecord fixed = ValidRecord();
+  fixed.declination.source = 0;
+  EXPECT_NE(WatchPrinter::FormatLine(fixed).find("declination +2.1\u00b0 fixed)"), std::string::npos);
+  HeadingRecord polar = ValidRecord();
+  polar.declination.blackout = true;
+  EXPECT_NE(WatchPrinter::FormatLine(polar).find("BLACKOUT ZONE (horizontal field < 2000 nT)"),
+            std::string::npos);
 }
 
 TEST(WatchPrinterTest, InvalidHeadingAndFailingSensorSaySo) {

@@ -57,6 +57,24 @@ TEST(LcmMessages, HeadingCopiesEveryFieldInItsUnit) {
   EXPECT_DOUBLE_EQ(m.confidence, 0.875);
 }
 
+TEST(LcmMessages, HeadingAndStatusCarryTheDeclinationAndItsSource) {
+  HeadingRecord record;
+  record.declination.declination_deg = 4.25;
+  record.declination.source = 1;
+  record.declination.blackout = true;
+  const heading_t heading = ToHeadingMessage(record);
+  EXPECT_EQ(heading.declination_deg, 4.25);
+  EXPECT_EQ(heading.declination_source, int8_t{heading_t::DECLINATION_WMM});
+  EXPECT_TRUE(heading.blackout_zone);
+  StatusRecord status;
+  status.declination = record.declination;
+  const status_t message = ToStatusMessage(status, PublisherStatistics{}, "x");
+  EXPECT_EQ(message.declination_deg, 4.25);
+  EXPECT_EQ(message.declination_source, int8_t{heading_t::DECLINATION_WMM});
+  EXPECT_TRUE(message.blackout_zone);
+  EXPECT_EQ(ToHeadingMessage(HeadingRecord{}).declination_source, int8_t{heading_t::DECLINATION_FIXED});
+}
+
 TEST(LcmMessages, HeadingEnumsKeepTheirStableValues) {
   HeadingRecord r = MakeHeadingRecord();
   r.heading.quality = HeadingQuality::kAccelerating;
