@@ -12,6 +12,7 @@ target_include_directories(compassd_geomag PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src>)
 target_link_libraries(compassd_geomag PUBLIC compassd_core)
 target_compile_definitions(compassd_geomag PRIVATE
-  COMPASSD_WMM_FILE="${CMAKE_INSTALL_FULL_DATADIR}/compassd/WMM2025.COF")
+  COMPASSD_WMM_FILE="${CMAKE_INSTALL_FULL_DATADIR}/compassd/WMM2025.COF"
+  COMPASSD_WMM_SOURCE_FILE="${PROJECT_SOURCE_DIR}/config/wmm/WMM2025.COF")
 install(FILES ${PROJECT_SOURCE_DIR}/config/wmm/WMM2025.COF
         DESTINATION ${CMAKE_INSTALL_DATADIR}/compassd)

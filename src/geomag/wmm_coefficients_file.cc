@@ -176,6 +176,13 @@ bool LoadWmmCoefficientsFile(const std::string& path, WmmCoefficients* model, st
   return ParseWmmCoefficients(text, path, model, error);
 }
 
-std::string_view DefaultWmmCoefficientsPath() { return COMPASSD_WMM_FILE; }
+std::string_view DefaultWmmCoefficientsPath() {
+#ifdef COMPASSD_WMM_SOURCE_FILE
+  // Run from the build tree before `cmake --install`: the source tree's copy.
+  static const bool installed = std::ifstream(COMPASSD_WMM_FILE).good();
+  if (!installed) return COMPASSD_WMM_SOURCE_FILE;
+#endif
+  return COMPASSD_WMM_FILE;
+}
 
 }  // namespace compassd

@@ -34,7 +34,9 @@ bool ParseWmmCoefficients(std::string_view text, std::string_view source_name,
 bool LoadWmmCoefficientsFile(const std::string& path, WmmCoefficients* model, std::string* error);
 
 // The coefficient file installed with compassd (COMPASSD_WMM_FILE, fixed
-// at build time: ${CMAKE_INSTALL_FULL_DATADIR}/compassd/WMM2025.COF).
+// at build time: ${CMAKE_INSTALL_FULL_DATADIR}/compassd/WMM2025.COF); when
+// that does not exist (a build run before `cmake --install`), the source
+// tree's config/wmm/WMM2025.COF.
 std::string_view DefaultWmmCoefficientsPath();
 
 }  // namespace compassd
