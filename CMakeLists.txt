@@ -32,6 +32,21 @@ if(COMPASSD_SANITIZE)
   add_link_options(-fsanitize=address,undefined -fno-sanitize-recover=all)
 endif()
 
+# libFuzzer harnesses of the parsers of untrusted input (test/fuzz/README.md):
+# clang only, in a build directory of their own (.ci/fuzz). Every library is
+# instrumented for coverage and built with ASan+UBSan; the harnesses link
+# libFuzzer's main.
+option(COMPASSD_FUZZ "Build the libFuzzer harnesses of test/fuzz (clang; own build dir)" OFF)
+if(COMPASSD_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "COMPASSD_FUZZ needs clang (libFuzzer): -DCMAKE_CXX_COMPILER=clang++ "
+                        "-DCMAKE_C_COMPILER=clang (Debian: clang, libclang-rt-14-dev)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 # ---- Dependencies (all from Debian's packages; see .ci/install-deps) -------
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(Threads REQUIRED)
@@ -45,6 +60,9 @@ add_subdirectory(src)
 if(COMPASSD_BUILD_TESTS)
   enable_testing()
   add_subdirectory(test)
+endif()
+if(COMPASSD_FUZZ)
+  add_subdirectory(test/fuzz)
 endif()
 
 install(FILES config/compassd.toml
