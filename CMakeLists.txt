@@ -15,7 +15,7 @@ endif()
 option(COMPASSD_SANITIZE "Build with -fsanitize=address,undefined" OFF)
 option(COMPASSD_WERROR "Treat warnings as errors (CI and developer builds: .ci/test turns it on; never forced on a user's or packager's build)" OFF)
 option(COMPASSD_BUILD_TESTS "Build the test suite" ON)
-set(COMPASSD_MODULES "core;io;sim;config;lcm;sources;hardware;daemon;tools" CACHE STRING
+set(COMPASSD_MODULES "core;geomag;io;sim;config;lcm;sources;hardware;daemon;tools" CACHE STRING
     "Modules of src/ (and their tests) to build; a subset speeds up work on one module")
 option(COMPASSD_BUILD_BENCHMARKS "Build compass-bench and the Google benchmarks" ON)
 
@@ -30,6 +30,21 @@ if(COMPASSD_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all
                       -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined -fno-sanitize-recover=all)
+endif()
+
+# libFuzzer harnesses of the parsers of untrusted input (test/fuzz/README.md):
+# clang only, in a build directory of their own (.ci/fuzz). Every library is
+# instrumented for coverage and built with ASan+UBSan; the harnesses link
+# libFuzzer's main.
+option(COMPASSD_FUZZ "Build the libFuzzer harnesses of test/fuzz (clang; own build dir)" OFF)
+if(COMPASSD_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "COMPASSD_FUZZ needs clang (libFuzzer): -DCMAKE_CXX_COMPILER=clang++ "
+                        "-DCMAKE_C_COMPILER=clang (Debian: clang, libclang-rt-14-dev)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
 endif()
 
 # ---- Dependencies (all from Debian's packages; see .ci/install-deps) -------
@@ -51,6 +66,9 @@ add_subdirectory(src/man)
 if(COMPASSD_BUILD_TESTS)
   enable_testing()
   add_subdirectory(test)
+endif()
+if(COMPASSD_FUZZ)
+  add_subdirectory(test/fuzz)
 endif()
 
 # The installed config is config/compassd.toml with [sensor] source = "iio"
