@@ -76,6 +76,8 @@ struct ReplaySensorConfig {
   std::string file;                        // path of the CSV file; required for source = "replay"
   ReplayPace pace = ReplayPace::kRecorded;
   bool loop = false;                       // true: restart at the end instead of stopping
+  // When `file` is an LCM log (io/lcm_log_reader.h): the raw_t channel.
+  std::string channel = "COMPASS_RAW";
 };
 
 // [sensor.iio] mode.

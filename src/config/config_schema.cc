@@ -629,6 +629,7 @@ const std::vector<KeySpec>& Schema() {
       String(KEY(sensor.replay.file)),
       Enum(KEY(sensor.replay.pace), PaceNames()),
       Bool(KEY(sensor.replay.loop)),
+      String(KEY(sensor.replay.channel)),
       // [sensor.iio]
       String(KEY(sensor.iio.magnetometer)),
       String(KEY(sensor.iio.accelerometer)),

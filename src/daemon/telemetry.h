@@ -50,6 +50,7 @@ struct HeadingPublishStatistics {
   double latency_max_us = 0.0;
   uint64_t published = 0;       // heading (and raw) messages sent
   uint64_t errors = 0;          // sends that failed (e.g. EAGAIN: dropped)
+  uint64_t raw_sequence = 0;    // raw_t.sequence of the next raw message
 };
 
 // Calibration snapshot, at the calibration publish rate.

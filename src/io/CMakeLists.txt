@@ -9,3 +9,15 @@ add_library(compassd_io
 target_include_directories(compassd_io PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src>)
 target_link_libraries(compassd_io PUBLIC compassd_core Eigen3::Eigen)
+
+# compassd_io_lcmlog: LCM log files (lcm-logger's format) as replay input,
+# read with LCM's own log API; needs the generated types of the lcm module
+# (added after this one: linked by name, resolved at generation).
+if("lcm" IN_LIST COMPASSD_MODULES)
+  add_library(compassd_io_lcmlog
+    lcm_log_reader.cc  # LcmLogReader, ReadLcmLogRecording
+  )
+  target_include_directories(compassd_io_lcmlog PUBLIC
+    $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src>)
+  target_link_libraries(compassd_io_lcmlog PUBLIC compassd_io compassd_lcmtypes)
+endif()

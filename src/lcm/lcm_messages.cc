@@ -105,9 +105,10 @@ status_t ToStatusMessage(const StatusRecord& record, const PublisherStatistics& 
   return msg;
 }
 
-raw_t ToRawMessage(const ImuSample& sample) {
+raw_t ToRawMessage(const ImuSample& sample, int64_t sequence) {
   raw_t msg{};
   msg.utime = sample.utime;
+  msg.sequence = sequence;
   CopyVector(sample.mag_device_uT, msg.mag_device_uT);
   CopyVector(sample.accel_device_mps2, msg.accel_device_mps2);
   return msg;

@@ -47,7 +47,8 @@ heading_t ToHeadingMessage(const HeadingRecord& record);
 calibration_t ToCalibrationMessage(const CalibrationRecord& record);
 status_t ToStatusMessage(const StatusRecord& record, const PublisherStatistics& publisher,
                          const std::string& version);
-raw_t ToRawMessage(const ImuSample& sample);
+// sequence: raw_t.sequence (the count of raw messages sent before this one).
+raw_t ToRawMessage(const ImuSample& sample, int64_t sequence = 0);
 
 // uint64_t → int64_t for LCM (which has no unsigned types), saturating.
 inline int64_t ToLcmCount(uint64_t count) {

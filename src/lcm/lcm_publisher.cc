@@ -132,7 +132,8 @@ bool LcmPublisher::Publish(const StatusRecord& record) {
 
 bool LcmPublisher::PublishRaw(const ImuSample& sample) {
   if (!config_.raw_enabled) return false;
-  return Send(config_.raw_channel, ToRawMessage(sample));
+  const int64_t sequence = static_cast<int64_t>(raw_sequence_++);
+  return Send(config_.raw_channel, ToRawMessage(sample, sequence));
 }
 
 HeadingPublishStatistics LcmPublisher::publish_statistics() const noexcept {
@@ -143,6 +144,7 @@ HeadingPublishStatistics LcmPublisher::publish_statistics() const noexcept {
   s.latency_p99_us = std::min(latency_.Percentile(0.99), s.latency_max_us);
   s.published = published_;
   s.errors = errors_;
+  s.raw_sequence = raw_sequence_;
   return s;
 }
 

@@ -98,6 +98,7 @@ class LcmPublisher {
   void ContinueCounts(const HeadingPublishStatistics& previous) noexcept {
     published_ += previous.published;
     errors_ += previous.errors;
+    raw_sequence_ += previous.raw_sequence;
   }
   const LcmConfig& config() const { return config_; }
   // The numbers a status_t carries besides the StatusRecord.
@@ -131,6 +132,7 @@ class LcmPublisher {
   LatencyHistogram send_;
   uint64_t published_ = 0;
   uint64_t errors_ = 0;
+  uint64_t raw_sequence_ = 0;  // raw_t.sequence of the next PublishRaw()
   bool realtime_ = false;  // never grows buffer_, never logs (MakeRealtime)
   const CommandListener* commands_ = nullptr;
 };

@@ -19,3 +19,9 @@ if("hardware" IN_LIST COMPASSD_MODULES AND
   target_link_libraries(compassd_sources PUBLIC compassd_hardware)
   target_compile_definitions(compassd_sources PRIVATE COMPASSD_HAVE_HARDWARE=1)
 endif()
+
+# LCM logs as replay input when the lcm module is built (io/lcm_log_reader.h).
+if("lcm" IN_LIST COMPASSD_MODULES)
+  target_link_libraries(compassd_sources PUBLIC compassd_io_lcmlog)
+  target_compile_definitions(compassd_sources PRIVATE COMPASSD_HAVE_LCMLOG=1)
+endif()

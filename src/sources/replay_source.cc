@@ -1,5 +1,9 @@
 #include "sources/replay_source.h"
 
+#ifdef COMPASSD_HAVE_LCMLOG
+#include "io/lcm_log_reader.h"
+#endif
+
 #include <sys/stat.h>
 #include <time.h>
 
@@ -31,7 +35,7 @@ ReplaySource::~ReplaySource() { Close(); }
 bool ReplaySource::Open(std::string* error) {
   Close();
   if (config_.file.empty()) {
-    *error = "replay sensor: [sensor.replay] file is not set (give the path of a CSV recording)";
+    *error = "replay sensor: [sensor.replay] file is not set (give the path of a CSV recording or an LCM log)";
     return false;
   }
   struct stat st {};
@@ -53,7 +57,22 @@ bool ReplaySource::Open(std::string* error) {
   }
   if (recording_.rows.empty()) {
     ReplayRecording recording;
-    if (!ReadReplayFile(config_.file, &recording, error)) {
+#ifdef COMPASSD_HAVE_LCMLOG
+    const bool is_log = IsLcmLogFile(config_.file);
+#else
+    const bool is_log = false;
+#endif
+    bool read = false;
+    if (is_log) {
+#ifdef COMPASSD_HAVE_LCMLOG
+      LcmLogRawStatistics statistics;
+      read = ReadLcmLogRecording(config_.file, config_.channel, &recording, &statistics, error);
+      log_lost_samples_ = statistics.lost_samples;
+#endif
+    } else {
+      read = ReadReplayFile(config_.file, &recording, error);
+    }
+    if (!read) {
       *error = "replay sensor: " + *error;
       return false;
     }

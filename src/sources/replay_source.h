@@ -1,6 +1,9 @@
-// compassd — replay of a recorded CSV file ([sensor] source = "replay").
+// compassd — replay of a recorded CSV file or LCM log ([sensor] source =
+// "replay").
 //
-// The file (compassd_io replay format) is read completely at Open(), so
+// The file — compassd_io's CSV replay format, or an LCM log as lcm-logger
+// writes it (io/lcm_log_reader.h: its raw_t messages on [sensor.replay]
+// channel, told apart by the log's sync word) — is read completely at Open(), so
 // Read() only copies a row from memory (no I/O, no allocation in the loop).
 // Pace:
 //   * "recorded": a row is handed out once the time since the first Read()
@@ -47,6 +50,8 @@ class ReplaySource final : public SensorSource {
   const SensorIdentity& identity() const noexcept override { return identity_; }
 
   std::size_t rows() const { return recording_.rows.size(); }
+  // Samples missing from an LCM log (raw_t.sequence gaps); 0 for CSV.
+  int64_t log_lost_samples() const { return log_lost_samples_; }
 
  private:
   ReadResult ReadStreaming(ImuSample* sample) noexcept;
@@ -59,6 +64,7 @@ class ReplaySource final : public SensorSource {
   int64_t time_shift_us_ = 0;   // added to every row (loop = true)
   int64_t start_mono_us_ = -1;  // CLOCK_MONOTONIC at the first Read()
   double rate_hz_ = 0.0;
+  int64_t log_lost_samples_ = 0;
   // Streaming (FIFO) mode.
   bool streaming_ = false;
   std::FILE* stream_ = nullptr;

@@ -45,6 +45,7 @@
 #include "compassd/heading_solver.h"
 #include "compassd/vertical_field_monitor.h"
 #include "io/replay_reader.h"
+#include "tools/plot/plot.h"
 #include "sim/scenario_simulator.h"
 
 #ifdef COMPASSD_BENCH_HAS_CONFIG
@@ -76,7 +77,7 @@ void Usage() {
   std::printf(
       "usage: compass-bench [--out-dir DIR] [--scenario all|paper|cost|extra|broad]\n"
       "                     [--broad-dir DIR] [--seeds N] [--quick] [--config FILE]\n"
-      "  --out-dir DIR    where the PNG plots go (default: .)\n"
+      "  --out-dir DIR    where the PNG plots go (default: .; created if missing)\n"
       "  --scenario S     which part to run (default: all)\n"
       "  --broad-dir DIR  BROAD recordings (default: %s)\n"
       "  --seeds N        simulated runs per point (default 10; --quick: 3)\n"
@@ -106,95 +107,29 @@ const char* ModeName(CalibratorMode mode) {
 }
 
 // ---------------------------------------------------------------- plotting
-struct Series {
-  std::string name;
-  cv::Scalar color;
-  std::vector<cv::Point2d> points;
-  bool markers = true;
-};
-
-struct Plot {
-  std::string title, x_label, y_label;
-  bool log_y = false;
-  std::vector<Series> series;
-  double y_min = NAN, y_max = NAN;
-
-  bool Save(const std::string& path) const {
-    const int width = 960, height = 620, left = 90, right = 30, top = 50, bottom = 70;
-    cv::Mat image(height, width, CV_8UC3, cv::Scalar(255, 255, 255));
-    double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
-    auto ty = [&](double y) { return log_y ? std::log10(std::max(y, 1e-3)) : y; };
-    for (const Series& s : series)
-      for (const cv::Point2d& p : s.points) {
-        if (!std::isfinite(p.y)) continue;
-        x0 = std::min(x0, p.x), x1 = std::max(x1, p.x);
-        y0 = std::min(y0, ty(p.y)), y1 = std::max(y1, ty(p.y));
-      }
-    if (x0 > x1) return false;
-    if (std::isfinite(y_min)) y0 = ty(y_min);
-    if (std::isfinite(y_max)) y1 = ty(y_max);
-    if (log_y) y0 = std::floor(y0), y1 = std::ceil(y1);
-    if (x1 - x0 < 1e-9) x1 = x0 + 1;
-    if (y1 - y0 < 1e-9) y1 = y0 + 1;
-    if (!log_y) y0 = std::min(y0, 0.0);
-    auto px = [&](double x) { return left + (x - x0) / (x1 - x0) * (width - left - right); };
-    auto py = [&](double y) {
-      return height - bottom - (ty(y) - y0) / (y1 - y0) * (height - top - bottom);
-    };
-    const cv::Scalar black(0, 0, 0), grey(220, 220, 220);
-    const int font = cv::FONT_HERSHEY_SIMPLEX;
-    // Grid and ticks.
-    for (int i = 0; i <= 5; ++i) {
-      const double xv = x0 + (x1 - x0) * i / 5.0;
-      const int xp = static_cast<int>(px(xv));
-      cv::line(image, {xp, top}, {xp, height - bottom}, grey, 1);
-      char text[32];
-      std::snprintf(text, sizeof text, "%g", std::round(xv * 100) / 100);
-      cv::putText(image, text, {xp - 15, height - bottom + 22}, font, 0.5, black, 1, cv::LINE_AA);
-    }
-    const int y_ticks = log_y ? static_cast<int>(y1 - y0) : 5;
-    for (int i = 0; i <= y_ticks; ++i) {
-      const double tv = y0 + (y1 - y0) * i / y_ticks;
-      const double yv = log_y ? std::pow(10.0, tv) : tv;
-      const int yp = static_cast<int>(height - bottom - (tv - y0) / (y1 - y0) * (height - top - bottom));
-      cv::line(image, {left, yp}, {width - right, yp}, grey, 1);
-      char text[32];
-      std::snprintf(text, sizeof text, "%g", log_y ? yv : std::round(yv * 100) / 100);
-      cv::putText(image, text, {5, yp + 5}, font, 0.5, black, 1, cv::LINE_AA);
-    }
-    cv::rectangle(image, {left, top}, {width - right, height - bottom}, black, 1);
-    cv::putText(image, title, {left, 30}, font, 0.65, black, 1, cv::LINE_AA);
-    cv::putText(image, x_label, {width / 2 - 80, height - 20}, font, 0.55, black, 1, cv::LINE_AA);
-    cv::putText(image, y_label, {5, top - 10}, font, 0.5, black, 1, cv::LINE_AA);
-    int legend_y = top + 20;
-    for (const Series& s : series) {
-      std::vector<cv::Point> poly;
-      for (const cv::Point2d& p : s.points) {
-        if (!std::isfinite(p.y)) continue;
-        const double yc = std::clamp(py(p.y), double(top), double(height - bottom));
-        poly.emplace_back(static_cast<int>(px(p.x)), static_cast<int>(yc));
-      }
-      if (poly.size() > 1) cv::polylines(image, poly, false, s.color, 2, cv::LINE_AA);
-      if (s.markers)
-        for (const cv::Point& p : poly) cv::circle(image, p, 4, s.color, cv::FILLED, cv::LINE_AA);
-      cv::line(image, {width - right - 230, legend_y - 5}, {width - right - 200, legend_y - 5},
-               s.color, 3);
-      cv::putText(image, s.name, {width - right - 190, legend_y}, font, 0.5, black, 1, cv::LINE_AA);
-      legend_y += 22;
-    }
-    return cv::imwrite(path, image);
-  }
-};
+// The figures are drawn by the tools' plotting layer (tools/plot/plot.h):
+// title, axis labels with units and the legend in boxes that never overlap
+// each other or the data, ticks on round numbers, one look for every tool.
+// Series {name, color, points, markers} and Plot {title, x_label, y_label,
+// log_y, series, y_min, y_max} keep the names they had here.
+using Series = plot::Series;
+using Plot = plot::Figure;
 
 const cv::Scalar kRlsColor(200, 80, 20), kBufferedColor(30, 30, 210), kTruthColor(40, 160, 40);
 
+// Writes the figure into --out-dir, which is created (with its parents)
+// when missing.
 void SavePlot(const Plot& plot, const BenchOptions& options, const std::string& file) {
+  std::string error;
+  if (!plot::MakeDirectories(options.out_dir, &error)) {
+    std::fprintf(stderr, "compass-bench: --out-dir: %s\n", error.c_str());
+    return;
+  }
   const std::string path = options.out_dir + "/" + file;
   if (plot.Save(path)) {
     std::printf("  plot: %s\n", path.c_str());
   } else {
-    std::fprintf(stderr, "compass-bench: could not write %s (does --out-dir exist?)\n",
-                 path.c_str());
+    std::fprintf(stderr, "compass-bench: could not write %s\n", path.c_str());
   }
 }
 
@@ -264,11 +199,13 @@ void RunPaper(const BenchOptions& options) {
               "d_median_uT", "d_max_uT", "d_pre_coil_max");
   for (SimScenario motion : {SimScenario::kPaperA, SimScenario::kPaperB}) {
     Plot plot;
-    plot.title = motion == SimScenario::kPaperA ? "Fig. 6: figure eight (motion A)"
-                                                : "Fig. 7: diagonal swing (motion B)";
-    plot.x_label = "number of motions";
-    plot.y_label = "residual offset d [uT] (mean over seeds, log)";
+    plot.title = motion == SimScenario::kPaperA
+                     ? "Fig. 6: figure eight (motion A), mean and max over seeds"
+                     : "Fig. 7: diagonal swing (motion B), mean and max over seeds";
+    plot.x_label = "number of motions [count]";
+    plot.y_label = "residual offset d [uT]";
     plot.log_y = true;
+    plot.x_integer = true;
     struct Variant {
       CalibratorMode mode;
       int buffer_size;  // 0 = default
@@ -338,9 +275,10 @@ void RunCost(const BenchOptions& options) {
               "fits", "ns/fit(mean)", "fits/sample");
   Plot plot;
   plot.title = "Fig. 8: CPU time per sample";
-  plot.x_label = "buffer size (buffered mode)";
-  plot.y_label = "CPU ns per sample (log)";
+  plot.x_label = "buffer size of the buffered mode [samples]";
+  plot.y_label = "CPU time per sample [ns]";
   plot.log_y = true;
+  plot.x_integer = true;
   Series rls{"rls (no buffer)", kRlsColor, {}};
   Series buffered{"buffered", kBufferedColor, {}};
   double rls_ns = 0;
@@ -883,7 +821,7 @@ void RunBroad(const BenchOptions& options) {
     Plot plot;
     plot.title = "BROAD trial " + trial + ": offset error";
     plot.x_label = "time [s]";
-    plot.y_label = "|true - estimated offset| [uT] (log)";
+    plot.y_label = "|true - estimated offset| [uT]";
     plot.log_y = true;
     plot.y_min = 0.1;
     plot.y_max = 1000;

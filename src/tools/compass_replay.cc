@@ -1,11 +1,16 @@
 // compass-replay — run a calibrator and the heading solver over a recorded
-// CSV file, exactly as the daemon would, and write one output row per input
-// row.
+// CSV file or LCM log, exactly as the daemon would, and write one output row
+// per input sample.
 //
 //   compass-replay [--mode rls|buffered] [--config FILE] [--skip-bad] [--quiet]
-//                  INPUT.csv -o OUTPUT.csv          ("-" = stdin / stdout)
+//                  [--channel NAME] INPUT -o OUTPUT.csv   ("-" = stdin / stdout)
 //
-// Input: the replay format (src/io/replay_format.h). Output columns:
+// Input: the replay format (src/io/replay_format.h), or an LCM log as
+// lcm-logger writes it (src/io/lcm_log_reader.h; told apart by its sync
+// word): its raw_t messages on --channel (default COMPASS_RAW, the daemon's
+// [lcm] raw_channel), time_s = raw_t.utime / 1e6. A bad log (truncated
+// event, wrong type fingerprint, no such channel) is an error naming the
+// file and the event, whatever --skip-bad says. Output columns:
 //   time_s                          as in the input row
 //   offset_{x,y,z}_uT, field_uT     the calibrator's estimate after consuming the row
 //   mag_cal_{x,y,z}_uT              the row's magnetometer corrected by that estimate
@@ -55,6 +60,9 @@
 #include "compassd/heading_solver.h"
 #include "compassd/vertical_field_monitor.h"
 #include "io/csv_writer.h"
+#ifdef COMPASSD_REPLAY_HAS_LCMLOG
+#include "io/lcm_log_reader.h"
+#endif
 #include "io/replay_reader.h"
 #ifdef COMPASSD_REPLAY_HAS_CONFIG
 #include "config/config_loader.h"
@@ -65,7 +73,8 @@ namespace {
 
 constexpr const char kUsage[] =
     "usage: compass-replay [--mode rls|buffered] [--config FILE] [--skip-bad] [--quiet]\n"
-    "                      INPUT.csv -o OUTPUT.csv        (\"-\" = stdin / stdout)\n";
+    "                      [--channel NAME] INPUT.csv|INPUT.lcmlog -o OUTPUT.csv\n"
+    "                      (\"-\" = stdin / stdout)\n";
 
 constexpr const char kHelp[] =
     "\n"
@@ -73,11 +82,13 @@ constexpr const char kHelp[] =
     "recorded CSV file (columns time_s, mag_{x,y,z}_uT, accel_{x,y,z}_mps2; other\n"
     "columns ignored) and writes one row per input row: the offset estimate after\n"
     "that row, the corrected field, heading, pitch, roll, calibration state.\n"
+    "An LCM log (lcm-logger) of the daemon's raw_t channel is read as well.\n"
     "\n"
     "  --mode rls|buffered  calibrator (default: calibration.mode of the config, rls)\n"
     "  --config FILE        the daemon's TOML config ([calibration], [heading],\n"
     "                       [heading.filter] are used)\n"
     "  -o, --output FILE    output CSV (required; - = stdout)\n"
+    "  --channel NAME       raw_t channel of an LCM log input (default COMPASS_RAW)\n"
     "  --skip-bad           skip malformed rows (reported on stderr) instead of failing\n"
     "  --quiet              no summary on stderr\n"
     "  -h, --help           this text\n"
@@ -104,6 +115,7 @@ struct Arguments {
   std::string input;
   std::string output;
   std::string config_path;
+  std::string channel = "COMPASS_RAW";
   bool mode_given = false;
   CalibratorMode mode = CalibratorMode::kRls;
   bool skip_bad = false;
@@ -140,6 +152,9 @@ int ParseArguments(int argc, char** argv, Arguments* args) {
           return UsageError("--mode: '" + value + "' is not a calibrator (rls or buffered)");
         }
         args->mode_given = true;
+      } else if (take_value("--channel")) {
+        if (value.empty()) return UsageError("--channel: empty channel name");
+        args->channel = value;
       } else if (take_value("--config")) {
         args->config_path = value;
       } else if (take_value("--output") || take_value("-o")) {
@@ -204,11 +219,32 @@ int Run(const Arguments& args) {
     return kExitBadInput;
   }
 
-  // Input.
+  // Input: an LCM log (read whole) or CSV (streamed).
   std::ifstream input_file;
   std::istream* input = &std::cin;
   std::string input_name = "<stdin>";
-  if (args.input != "-") {
+  ReplayRecording log_recording;
+#ifdef COMPASSD_REPLAY_HAS_LCMLOG
+  const bool from_log = args.input != "-" && IsLcmLogFile(args.input);
+#else
+  const bool from_log = false;
+#endif
+  if (from_log) {
+#ifdef COMPASSD_REPLAY_HAS_LCMLOG
+    LcmLogRawStatistics log_statistics;
+    if (!ReadLcmLogRecording(args.input, args.channel, &log_recording, &log_statistics,
+                             &error)) {
+      std::cerr << "compass-replay: " << error << "\n";
+      return kExitBadInput;
+    }
+    input_name = args.input;
+    if (!args.quiet && (log_statistics.lost_samples > 0 || log_statistics.restarts > 0)) {
+      std::cerr << "compass-replay: " << input_name << ": " << log_statistics.lost_samples
+                << " raw samples missing (raw_t.sequence gaps), " << log_statistics.restarts
+                << " daemon restarts in the log\n";
+    }
+#endif
+  } else if (args.input != "-") {
     input_file.open(args.input, std::ios::binary);
     if (!input_file) {
       std::cerr << "compass-replay: " << args.input << ": cannot open: " << std::strerror(errno)
@@ -219,7 +255,7 @@ int Run(const Arguments& args) {
     input_name = args.input;
   }
   ReplayReader reader(*input, input_name);
-  if (!reader.Open(&error)) {
+  if (!from_log && !reader.Open(&error)) {
     std::cerr << "compass-replay: " << error << "\n";
     return kExitBadInput;
   }
@@ -255,8 +291,15 @@ int Run(const Arguments& args) {
   VerticalFieldMonitor vertical_check(vertical_check_options);
   int64_t rows = 0, bad_rows = 0, valid_headings = 0;
   ReplayRow row;
+  size_t next_log_row = 0;
+  auto next_row = [&]() {
+    if (!from_log) return reader.Next(&row, &error);
+    if (next_log_row >= log_recording.rows.size()) return ReplayReader::Status::kEnd;
+    row = log_recording.rows[next_log_row++];
+    return ReplayReader::Status::kRow;
+  };
   while (true) {
-    const ReplayReader::Status status = reader.Next(&row, &error);
+    const ReplayReader::Status status = next_row();
     if (status == ReplayReader::Status::kEnd) break;
     if (status == ReplayReader::Status::kError ||
         (status == ReplayReader::Status::kBadRow && !args.skip_bad)) {

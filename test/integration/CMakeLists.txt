@@ -43,3 +43,21 @@ if(TARGET compassd AND TARGET compassctl AND COMPASSD_LCM_TEST_PYTHONPATH)
     LABELS integration TIMEOUT 240
     ENVIRONMENT "PYTHONPATH=${COMPASSD_LCM_TEST_PYTHONPATH};PYTHONDONTWRITEBYTECODE=1")
 endif()
+
+# ---- lcmlog: lcm-logger records a running daemon (sim sensor, no state
+# file); the log lost no raw sample (raw_t.sequence); compass-replay and the
+# daemon's replay source read it back and equal the live run's offsets and
+# headings within rounding; compass-report renders it (owner: lcmlog) ----
+if(TARGET compassd AND TARGET compass-replay AND COMPASSD_LCM_TEST_PYTHONPATH)
+  find_package(Python3 COMPONENTS Interpreter)
+  set(_lcmlog_report "")
+  if(TARGET compass-report)
+    set(_lcmlog_report $<TARGET_FILE:compass-report>)
+  endif()
+  add_test(NAME lcm_log_roundtrip
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/lcm_log_roundtrip_test.py
+                   $<TARGET_FILE:compassd> $<TARGET_FILE:compass-replay> ${_lcmlog_report})
+  set_tests_properties(lcm_log_roundtrip PROPERTIES
+    LABELS integration TIMEOUT 180
+    ENVIRONMENT "PYTHONPATH=${COMPASSD_LCM_TEST_PYTHONPATH};PYTHONDONTWRITEBYTECODE=1")
+endif()

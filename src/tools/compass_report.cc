@@ -1,0 +1,544 @@
+// compass-report — the picture after a field test: figures and a one-page
+// summary from an LCM log of compassd's own channels.
+//
+//   compass-report LOG.lcmlog -o DIR
+//
+// Reads the log (io/lcm_log_reader.h; record one with `lcm-logger`) and
+// writes into DIR (created with its parents):
+//   offset.png       hard-iron offset x, y, z [µT] over time with ±σ
+//                    (calibration_t.offset_uT, offset_sigma_uT)
+//   field.png        the fitted field magnitude [µT] (calibration_t.field_uT)
+//                    and |corrected sample| (heading_t.field_magnitude_uT)
+//   residual.png     the fit's residual RMS [µT] (log axis)
+//   state.png        calibration state timeline and the per-sample
+//                    disturbance flag (heading_t.disturbed)
+//   heading.png      true heading [deg]: filtered (heading_t.true_heading_deg)
+//                    and per sample (magnetic_heading_raw_deg + the
+//                    declination the daemon applied)
+//   heading_sigma.png  the heading's σ [deg]
+//   loop.png         loop rate [Hz] (status_t.loop_rate_hz)
+//   cpu.png          the daemon's CPU [%] (status_t.cpu_percent)
+//   samples.png      the 3-D samples in three projections (x–y, x–z, y–z):
+//                    raw (raw_t, when recorded) around the fitted sphere's
+//                    centre, corrected (heading_t.mag_cal_device_uT) around
+//                    the origin, each with the fitted sphere's outline
+//                    (radius calibration_t.field_uT)
+//   summary.txt      one page: duration, messages, time to calibrated, time
+//                    disturbed, final offset and σ, field, residual, state,
+//                    restarts, lost raw samples, headings, loop rate, CPU
+// Time is seconds since the first compassd message in the log (each
+// message's own utime, the daemon's sample clock). A restart of the daemon
+// (status_t.uptime_s falls) is counted and marked by its time.
+//
+// Channels: the daemon's defaults (COMPASS_HEADING, COMPASS_CALIBRATION,
+// COMPASS_STATUS, COMPASS_RAW); --channels H,C,S,R names others. Exit
+// status: 0 ok, 2 bad command line or log (message naming the file and the
+// event), 1 an output could not be written.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "compassd/calibration_t.hpp"
+#include "compassd/heading_t.hpp"
+#include "compassd/raw_t.hpp"
+#include "compassd/status_t.hpp"
+#include "io/lcm_log_reader.h"
+#include "tools/plot/plot.h"
+
+namespace compassd {
+namespace {
+
+constexpr int kExitOk = 0, kExitWriteFailed = 1, kExitBadInput = 2;
+constexpr const char kUsage[] =
+    "usage: compass-report LOG.lcmlog -o DIR [--channels HEADING,CALIBRATION,STATUS,RAW]\n";
+
+struct Log {
+  std::vector<heading_t> headings;
+  std::vector<calibration_t> calibrations;
+  std::vector<status_t> statuses;
+  std::vector<raw_t> raws;
+  LcmLogRawStatistics counts;
+  int64_t events = 0;
+};
+
+bool ReadLog(const std::string& path, const std::vector<std::string>& channels, Log* log,
+             std::string* error) {
+  LcmLogReader reader(path);
+  if (!reader.Open(error)) return false;
+  LcmLogEvent event;
+  for (;;) {
+    const LcmLogReader::Status status = reader.Next(&event, error);
+    if (status == LcmLogReader::Status::kError) return false;
+    if (status == LcmLogReader::Status::kEnd) break;
+    ++log->events;
+    ++log->counts.channels[event.channel];
+    bool ok = true;
+    if (event.channel == channels[0]) {
+      heading_t m;
+      ok = DecodeLcmLogEvent(path, event, "compassd.heading_t", &m, error);
+      if (ok) log->headings.push_back(m);
+    } else if (event.channel == channels[1]) {
+      calibration_t m;
+      ok = DecodeLcmLogEvent(path, event, "compassd.calibration_t", &m, error);
+      if (ok) log->calibrations.push_back(m);
+    } else if (event.channel == channels[2]) {
+      status_t m;
+      ok = DecodeLcmLogEvent(path, event, "compassd.status_t", &m, error);
+      if (ok) log->statuses.push_back(m);
+    } else if (event.channel == channels[3]) {
+      raw_t m;
+      ok = DecodeLcmLogEvent(path, event, "compassd.raw_t", &m, error);
+      if (ok) log->raws.push_back(m);
+    }
+    if (!ok) return false;
+  }
+  if (log->headings.empty() && log->calibrations.empty() && log->statuses.empty()) {
+    std::string held;
+    for (const auto& [name, count] : log->counts.channels) {
+      held += (held.empty() ? "" : ", ") + name + " (" + std::to_string(count) + ")";
+    }
+    *error = path + ": no compassd message (channels " + channels[0] + ", " + channels[1] +
+             ", " + channels[2] + ") among its " + std::to_string(log->events) + " events" +
+             (held.empty() ? std::string(" (the log is empty)") : "; it holds " + held);
+    return false;
+  }
+  return true;
+}
+
+const char* StateName(int state) {
+  switch (state) {
+    case calibration_t::STATE_UNCALIBRATED: return "uncalibrated";
+    case calibration_t::STATE_CONVERGING: return "converging";
+    case calibration_t::STATE_CALIBRATED: return "calibrated";
+    case calibration_t::STATE_DISTURBED: return "disturbed";
+    default: return "unknown";
+  }
+}
+
+double Wrap360(double deg) {
+  double x = std::fmod(deg, 360.0);
+  return x < 0 ? x + 360.0 : x;
+}
+
+// Breaks a line at 360→0 wraps (a jump of more than 180°) with a NaN point.
+std::vector<cv::Point2d> WithWrapGaps(const std::vector<cv::Point2d>& points) {
+  std::vector<cv::Point2d> out;
+  for (const cv::Point2d& p : points) {
+    if (!out.empty() && std::isfinite(out.back().y) && std::fabs(p.y - out.back().y) > 180.0) {
+      out.push_back({p.x, NAN});
+    }
+    out.push_back(p);
+  }
+  return out;
+}
+
+// At most `limit` points, evenly picked (figures of long logs stay light).
+template <typename T>
+std::vector<size_t> Pick(const std::vector<T>& items, size_t limit) {
+  std::vector<size_t> indices;
+  if (items.empty()) return indices;
+  const size_t stride = std::max<size_t>(1, items.size() / limit);
+  for (size_t i = 0; i < items.size(); i += stride) indices.push_back(i);
+  if (indices.back() != items.size() - 1) indices.push_back(items.size() - 1);
+  return indices;
+}
+
+struct Summary {
+  std::ostringstream text;
+  template <typename V>
+  void Line(const std::string& key, const V& value, const std::string& note = "") {
+    text << key << ": " << value;
+    if (!note.empty()) text << "  (" << note << ")";
+    text << "\n";
+  }
+};
+
+std::string Fixed(double v, int decimals) {
+  char text[64];
+  std::snprintf(text, sizeof text, "%.*f", decimals, v);
+  return text;
+}
+
+int Run(const std::string& path, const std::string& directory,
+        const std::vector<std::string>& channels) {
+  Log log;
+  std::string error;
+  if (!ReadLog(path, channels, &log, &error)) {
+    std::cerr << "compass-report: " << error << "\n";
+    return kExitBadInput;
+  }
+  if (!plot::MakeDirectories(directory, &error)) {
+    std::cerr << "compass-report: " << error << "\n";
+    return kExitWriteFailed;
+  }
+  // Time origin: the first compassd message.
+  int64_t t0 = INT64_MAX, t1 = INT64_MIN;
+  auto extend = [&](int64_t u) { t0 = std::min(t0, u), t1 = std::max(t1, u); };
+  for (const auto& m : log.headings) extend(m.utime);
+  for (const auto& m : log.calibrations) extend(m.utime);
+  for (const auto& m : log.statuses) extend(m.utime);
+  for (const auto& m : log.raws) extend(m.utime);
+  auto seconds = [&](int64_t u) { return 1e-6 * static_cast<double>(u - t0); };
+
+  bool all_written = true;
+  auto save = [&](const plot::Figure& figure, const std::string& file) {
+    const std::string out = directory + "/" + file;
+    if (!figure.Save(out)) {
+      all_written = false;
+    } else {
+      std::printf("  plot: %s\n", out.c_str());
+    }
+  };
+  const std::string time_label = "time since the first message [s]";
+  const cv::Scalar axis_colors[3] = {plot::kRed, plot::kGreen, plot::kBlue};
+
+  // offset.png
+  {
+    plot::Figure f;
+    f.title = "Hard-iron offset estimate with its 1-sigma band";
+    f.x_label = time_label;
+    f.y_label = "offset [uT]";
+    for (int i = 0; i < 3; ++i) {
+      plot::Series mean{std::string("offset ") + "xyz"[i], axis_colors[i], {}, false, true, 2};
+      plot::Series low{"", axis_colors[i], {}, false, true, 1};
+      plot::Series high = low;
+      for (size_t k : Pick(log.calibrations, 4000)) {
+        const calibration_t& c = log.calibrations[k];
+        const double x = seconds(c.utime);
+        const bool known = c.state != calibration_t::STATE_UNCALIBRATED;
+        mean.points.push_back({x, known ? c.offset_uT[i] : NAN});
+        low.points.push_back({x, known ? c.offset_uT[i] - c.offset_sigma_uT[i] : NAN});
+        high.points.push_back({x, known ? c.offset_uT[i] + c.offset_sigma_uT[i] : NAN});
+      }
+      f.series.push_back(mean);
+      f.series.push_back(low);
+      f.series.push_back(high);
+    }
+    f.series.push_back({"+/- 1 sigma (thin lines)", plot::kGrey, {}, false, true, 1});
+    save(f, "offset.png");
+  }
+  // field.png
+  {
+    plot::Figure f;
+    f.title = "Field magnitude: fitted and per corrected sample";
+    f.x_label = time_label;
+    f.y_label = "|B| [uT]";
+    plot::Series samples{"|corrected sample|", plot::kGrey, {}, true, false, 1};
+    for (size_t k : Pick(log.headings, 6000)) {
+      const heading_t& h = log.headings[k];
+      if (h.sensor_ok) samples.points.push_back({seconds(h.utime), h.field_magnitude_uT});
+    }
+    plot::Series fitted{"fitted field", plot::kBlue, {}, false, true, 2};
+    for (size_t k : Pick(log.calibrations, 4000)) {
+      const calibration_t& c = log.calibrations[k];
+      fitted.points.push_back(
+          {seconds(c.utime), c.state != calibration_t::STATE_UNCALIBRATED ? c.field_uT : NAN});
+    }
+    f.series = {samples, fitted};
+    save(f, "field.png");
+  }
+  // residual.png
+  {
+    plot::Figure f;
+    f.title = "Residual RMS of the fit";
+    f.x_label = time_label;
+    f.y_label = "residual RMS [uT]";
+    f.log_y = true;
+    plot::Series r{"residual RMS", plot::kPurple, {}, false, true, 2};
+    for (size_t k : Pick(log.calibrations, 4000)) {
+      const calibration_t& c = log.calibrations[k];
+      r.points.push_back({seconds(c.utime), c.residual_rms_uT > 0 ? c.residual_rms_uT : NAN});
+    }
+    f.series = {r};
+    save(f, "residual.png");
+  }
+  // state.png
+  {
+    plot::Figure f;
+    f.title = "Calibration state and disturbance flags";
+    f.x_label = time_label;
+    f.y_label = "state [-]";
+    f.y_categories = {"uncalibrated", "converging", "calibrated", "disturbed", "sample flagged"};
+    plot::Series state{"calibration state", plot::kBlue, {}, false, true, 2};
+    for (size_t k = 0; k < log.calibrations.size(); ++k) {
+      const calibration_t& c = log.calibrations[k];
+      const double x = seconds(c.utime);
+      if (!state.points.empty()) state.points.push_back({x, state.points.back().y});  // steps
+      state.points.push_back({x, static_cast<double>(std::clamp<int>(c.state, 0, 3))});
+    }
+    plot::Series flags{"heading_t.disturbed", plot::kRed, {}, true, false, 1};
+    for (const heading_t& h : log.headings) {
+      if (h.disturbed) flags.points.push_back({seconds(h.utime), 4.0});
+    }
+    f.series = {state};
+    if (!flags.points.empty()) f.series.push_back(flags);
+    f.x_min = 0.0;
+    f.x_max = seconds(t1);
+    save(f, "state.png");
+  }
+  // heading.png, heading_sigma.png
+  {
+    plot::Figure f;
+    f.title = "True heading: filtered and per sample";
+    f.x_label = time_label;
+    f.y_label = "heading [deg]";
+    f.y_min = 0.0;
+    f.y_max = 360.0;
+    plot::Series raw{"per sample", plot::kGrey, {}, true, false, 1};
+    plot::Series filtered{"filtered", plot::kBlue, {}, false, true, 2};
+    plot::Series sigma{"heading sigma", plot::kOrange, {}, false, true, 2};
+    for (size_t k : Pick(log.headings, 6000)) {
+      const heading_t& h = log.headings[k];
+      const double x = seconds(h.utime);
+      if (h.quality == heading_t::QUALITY_INVALID) {
+        filtered.points.push_back({x, NAN});
+        sigma.points.push_back({x, NAN});
+        continue;
+      }
+      const double declination = h.true_heading_deg - h.magnetic_heading_deg;
+      raw.points.push_back({x, Wrap360(h.magnetic_heading_raw_deg + declination)});
+      filtered.points.push_back({x, Wrap360(h.true_heading_deg)});
+      sigma.points.push_back({x, h.heading_sigma_deg});
+    }
+    filtered.points = WithWrapGaps(filtered.points);
+    f.series = {raw, filtered};
+    save(f, "heading.png");
+    plot::Figure s;
+    s.title = "Heading uncertainty";
+    s.x_label = time_label;
+    s.y_label = "heading sigma [deg]";
+    s.y_min = 0.0;
+    s.series = {sigma};
+    save(s, "heading_sigma.png");
+  }
+  // loop.png, cpu.png
+  {
+    plot::Figure rate, cpu;
+    rate.title = "Realtime loop rate";
+    rate.x_label = time_label;
+    rate.y_label = "loop rate [Hz]";
+    rate.y_min = 0.0;
+    cpu.title = "Daemon CPU use";
+    cpu.x_label = time_label;
+    cpu.y_label = "CPU [%]";
+    cpu.y_min = 0.0;
+    plot::Series r{"status_t.loop_rate_hz", plot::kBlue, {}, true, true, 2};
+    plot::Series c{"status_t.cpu_percent", plot::kOrange, {}, true, true, 2};
+    for (const status_t& s : log.statuses) {
+      r.points.push_back({seconds(s.utime), s.loop_rate_hz});
+      c.points.push_back({seconds(s.utime), s.cpu_percent});
+    }
+    rate.series = {r};
+    cpu.series = {c};
+    save(rate, "loop.png");
+    save(cpu, "cpu.png");
+  }
+  // samples.png: three projections.
+  const calibration_t* last_cal = log.calibrations.empty() ? nullptr : &log.calibrations.back();
+  {
+    const char* axes = "xyz";
+    const int pairs[3][2] = {{0, 1}, {0, 2}, {1, 2}};
+    std::vector<plot::Figure> panels;
+    for (const auto& pair : pairs) {
+      const int a = pair[0], b = pair[1];
+      plot::Figure f;
+      f.title = std::string("Samples, ") + axes[a] + "-" + axes[b] + " projection";
+      f.x_label = std::string("mag ") + axes[a] + " [uT]";
+      f.y_label = std::string("mag ") + axes[b] + " [uT]";
+      f.equal_aspect = true;
+      f.width = 640;
+      f.height = 560;
+      plot::Series raw{"raw", plot::kRed, {}, true, false, 1};
+      for (size_t k : Pick(log.raws, 3000)) {
+        raw.points.push_back({log.raws[k].mag_device_uT[a], log.raws[k].mag_device_uT[b]});
+      }
+      plot::Series corrected{"corrected", plot::kBlue, {}, true, false, 1};
+      for (size_t k : Pick(log.headings, 3000)) {
+        const heading_t& h = log.headings[k];
+        if (!h.sensor_ok) continue;
+        corrected.points.push_back({h.mag_cal_device_uT[a], h.mag_cal_device_uT[b]});
+      }
+      if (!raw.points.empty()) f.series.push_back(raw);
+      if (!corrected.points.empty()) f.series.push_back(corrected);
+      if (last_cal != nullptr && last_cal->field_uT > 0) {
+        plot::Series sphere_raw{"fitted sphere", plot::kBlack, {}, false, true, 1};
+        plot::Series sphere_cal{"", plot::kBlack, {}, false, true, 1};
+        for (int k = 0; k <= 120; ++k) {
+          const double angle = 2 * M_PI * k / 120.0;
+          const double u = last_cal->field_uT * std::cos(angle);
+          const double v = last_cal->field_uT * std::sin(angle);
+          sphere_raw.points.push_back({last_cal->offset_uT[a] + u, last_cal->offset_uT[b] + v});
+          sphere_cal.points.push_back({u, v});
+        }
+        if (!raw.points.empty()) f.series.push_back(sphere_raw);
+        if (!corrected.points.empty()) {
+          if (raw.points.empty()) sphere_cal.name = "fitted sphere";
+          f.series.push_back(sphere_cal);
+        }
+      }
+      panels.push_back(f);
+    }
+    const std::string out = directory + "/samples.png";
+    if (plot::SaveRow(panels, out)) {
+      std::printf("  plot: %s\n", out.c_str());
+    } else {
+      all_written = false;
+    }
+  }
+
+  // summary.txt
+  Summary s;
+  s.text << "compass-report of " << path << "\n\n";
+  s.Line("duration_s", Fixed(seconds(t1), 3), "first to last compassd message");
+  s.Line("events", log.events);
+  s.Line("heading_messages", log.headings.size());
+  s.Line("calibration_messages", log.calibrations.size());
+  s.Line("status_messages", log.statuses.size());
+  s.Line("raw_messages", log.raws.size());
+  int64_t lost = 0, sequence_restarts = 0;
+  for (size_t k = 1; k < log.raws.size(); ++k) {
+    const int64_t step = log.raws[k].sequence - log.raws[k - 1].sequence;
+    if (step > 0) {
+      lost += step - 1;
+    } else {
+      ++sequence_restarts;
+    }
+  }
+  s.Line("raw_samples_lost", lost, "raw_t.sequence gaps");
+  double time_to_calibrated = NAN;
+  for (const calibration_t& c : log.calibrations) {
+    if (c.state == calibration_t::STATE_CALIBRATED) {
+      time_to_calibrated = seconds(c.utime);
+      break;
+    }
+  }
+  s.Line("time_to_calibrated_s",
+         std::isfinite(time_to_calibrated) ? Fixed(time_to_calibrated, 3) : std::string("never"),
+         "first calibration_t in state calibrated");
+  // Time disturbed: heading intervals whose sample was flagged; and time in
+  // state disturbed between calibration messages.
+  double flagged_s = 0.0, state_disturbed_s = 0.0;
+  for (size_t k = 1; k < log.headings.size(); ++k) {
+    const double dt = 1e-6 * static_cast<double>(log.headings[k].utime - log.headings[k - 1].utime);
+    if (log.headings[k].disturbed && dt > 0 && dt < 1.0) flagged_s += dt;
+  }
+  for (size_t k = 1; k < log.calibrations.size(); ++k) {
+    const double dt =
+        1e-6 * static_cast<double>(log.calibrations[k].utime - log.calibrations[k - 1].utime);
+    if (log.calibrations[k - 1].state == calibration_t::STATE_DISTURBED && dt > 0) {
+      state_disturbed_s += dt;
+    }
+  }
+  s.Line("time_disturbed_samples_s", Fixed(flagged_s, 3),
+         "heading_t.disturbed, sum of the sample intervals (gaps over 1 s not counted)");
+  s.Line("time_in_state_disturbed_s", Fixed(state_disturbed_s, 3));
+  if (last_cal != nullptr) {
+    s.Line("final_offset_uT", Fixed(last_cal->offset_uT[0], 3) + " " +
+                                  Fixed(last_cal->offset_uT[1], 3) + " " +
+                                  Fixed(last_cal->offset_uT[2], 3));
+    s.Line("final_offset_sigma_uT", Fixed(last_cal->offset_sigma_uT[0], 3) + " " +
+                                        Fixed(last_cal->offset_sigma_uT[1], 3) + " " +
+                                        Fixed(last_cal->offset_sigma_uT[2], 3));
+    s.Line("final_field_uT", Fixed(last_cal->field_uT, 3));
+    s.Line("final_residual_rms_uT", Fixed(last_cal->residual_rms_uT, 3));
+    s.Line("final_state", StateName(last_cal->state));
+    s.Line("accepted_samples", last_cal->accepted_samples);
+  } else {
+    s.Line("final_offset_uT", "none", "no calibration_t in the log");
+  }
+  int restarts = 0;
+  std::string restart_times;
+  for (size_t k = 1; k < log.statuses.size(); ++k) {
+    if (log.statuses[k].uptime_s < log.statuses[k - 1].uptime_s) {
+      ++restarts;
+      restart_times += (restart_times.empty() ? "" : " ") + Fixed(seconds(log.statuses[k].utime), 1);
+    }
+  }
+  s.Line("restarts", std::max<int64_t>(restarts, sequence_restarts),
+         restart_times.empty() ? "status_t.uptime_s falls, or raw_t.sequence"
+                               : "at " + restart_times + " s");
+  int64_t valid = 0;
+  for (const heading_t& h : log.headings) valid += h.quality != heading_t::QUALITY_INVALID;
+  s.Line("valid_headings", valid);
+  if (!log.statuses.empty()) {
+    double rate = 0, cpu_max = 0, cpu_mean = 0;
+    for (const status_t& st : log.statuses) {
+      rate += st.loop_rate_hz;
+      cpu_mean += st.cpu_percent;
+      cpu_max = std::max(cpu_max, st.cpu_percent);
+    }
+    const double n = static_cast<double>(log.statuses.size());
+    s.Line("mean_loop_rate_hz", Fixed(rate / n, 2));
+    s.Line("mean_cpu_percent", Fixed(cpu_mean / n, 2));
+    s.Line("max_cpu_percent", Fixed(cpu_max, 2));
+    s.Line("daemon_version", log.statuses.back().version);
+  }
+  const std::string summary_path = directory + "/summary.txt";
+  std::ofstream summary(summary_path, std::ios::trunc);
+  summary << s.text.str();
+  summary.close();
+  if (!summary) {
+    std::cerr << "compass-report: " << summary_path << ": cannot write\n";
+    return kExitWriteFailed;
+  }
+  std::printf("  summary: %s\n", summary_path.c_str());
+  std::fputs(s.text.str().c_str(), stdout);
+  return all_written ? kExitOk : kExitWriteFailed;
+}
+
+}  // namespace
+}  // namespace compassd
+
+int main(int argc, char** argv) {
+  std::string log, directory;
+  std::vector<std::string> channels = {"COMPASS_HEADING", "COMPASS_CALIBRATION", "COMPASS_STATUS",
+                                       "COMPASS_RAW"};
+  for (int i = 1; i < argc; ++i) {
+    const std::string_view arg = argv[i];
+    if (arg == "-h" || arg == "--help") {
+      std::cout << compassd::kUsage
+                << "\nFigures (PNG) and summary.txt of a log of compassd's channels into DIR\n"
+                   "(created if missing). See the header of src/tools/compass_report.cc.\n";
+      return compassd::kExitOk;
+    } else if ((arg == "-o" || arg == "--output") && i + 1 < argc) {
+      directory = argv[++i];
+    } else if (arg == "--channels" && i + 1 < argc) {
+      std::vector<std::string> names;
+      std::stringstream list(argv[++i]);
+      std::string name;
+      while (std::getline(list, name, ',')) names.push_back(name);
+      if (names.size() != 4) {
+        std::cerr << "compass-report: --channels needs 4 names: HEADING,CALIBRATION,STATUS,RAW\n"
+                  << compassd::kUsage;
+        return compassd::kExitBadInput;
+      }
+      channels = names;
+    } else if (!arg.empty() && arg[0] == '-') {
+      std::cerr << "compass-report: unknown option or missing value: " << arg << "\n"
+                << compassd::kUsage;
+      return compassd::kExitBadInput;
+    } else if (log.empty()) {
+      log = std::string(arg);
+    } else {
+      std::cerr << "compass-report: more than one log given\n" << compassd::kUsage;
+      return compassd::kExitBadInput;
+    }
+  }
+  if (log.empty() || directory.empty()) {
+    std::cerr << "compass-report: " << (log.empty() ? "no log given" : "no -o DIR given") << "\n"
+              << compassd::kUsage;
+    return compassd::kExitBadInput;
+  }
+  try {
+    return compassd::Run(log, directory, channels);
+  } catch (const std::exception& e) {
+    std::cerr << "compass-report: " << e.what() << "\n";
+    return compassd::kExitWriteFailed;
+  }
+}

@@ -1,0 +1,210 @@
+#include "io/lcm_log_reader.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <string>
+#include <vector>
+
+#include "compassd/heading_t.hpp"
+#include "compassd/raw_t.hpp"
+#include "lcm_log_test_util.h"
+
+namespace compassd {
+namespace {
+
+using testing::Encoded;
+using testing::LogEvent;
+using testing::ReadBytes;
+using testing::WriteBytes;
+using testing::WriteLog;
+
+std::string TempPath(const std::string& name) {
+  return ::testing::TempDir() + "/lcmlog_" + std::to_string(::getpid()) + "_" + name;
+}
+
+raw_t Raw(int64_t utime, int64_t sequence) {
+  raw_t m{};
+  m.utime = utime;
+  m.sequence = sequence;
+  m.mag_device_uT[0] = 10.0 + 1e-3 * static_cast<double>(sequence);
+  m.mag_device_uT[1] = -20.5;
+  m.mag_device_uT[2] = 30.25;
+  m.accel_device_mps2[0] = 0.125;
+  m.accel_device_mps2[1] = -0.5;
+  m.accel_device_mps2[2] = 9.81;
+  return m;
+}
+
+// A log as the daemon + lcm-logger make it: raw, heading, other channels.
+std::vector<LogEvent> DaemonLikeEvents(int samples) {
+  std::vector<LogEvent> events;
+  for (int i = 0; i < samples; ++i) {
+    const int64_t utime = 1'000'000 + 10'000 * i;
+    events.push_back(Encoded("COMPASS_RAW", Raw(utime, i), utime));
+    heading_t h{};
+    h.utime = utime;
+    events.push_back(Encoded("COMPASS_HEADING", h, utime));
+  }
+  return events;
+}
+
+TEST(LcmLogReader, RoundTripThroughLcmsWriter) {
+  const std::string path = TempPath("roundtrip.lcmlog");
+  ASSERT_TRUE(WriteLog(path, DaemonLikeEvents(50)));
+  EXPECT_TRUE(IsLcmLogFile(path));
+  ReplayRecording recording;
+  LcmLogRawStatistics stats;
+  std::string error;
+  ASSERT_TRUE(ReadLcmLogRecording(path, "COMPASS_RAW", &recording, &stats, &error)) << error;
+  ASSERT_EQ(recording.rows.size(), 50u);
+  EXPECT_EQ(stats.events, 100);
+  EXPECT_EQ(stats.raw_messages, 50);
+  EXPECT_EQ(stats.lost_samples, 0);
+  EXPECT_EQ(stats.restarts, 0);
+  EXPECT_EQ(stats.channels.at("COMPASS_HEADING"), 50);
+  for (int i = 0; i < 50; ++i) {
+    const ReplayRow& row = recording.rows[static_cast<size_t>(i)];
+    EXPECT_EQ(row.sample.utime, 1'000'000 + 10'000 * i);
+    EXPECT_DOUBLE_EQ(row.time_s, 1.0 + 0.01 * i);
+    EXPECT_EQ(row.line_number, 2 * i);  // the event's index
+    EXPECT_DOUBLE_EQ(row.sample.mag_device_uT.x(), 10.0 + 1e-3 * i);
+    EXPECT_DOUBLE_EQ(row.sample.accel_device_mps2.z(), 9.81);
+    EXPECT_EQ(recording.extra_values[static_cast<size_t>(i)][0], i);  // sequence
+  }
+  ::unlink(path.c_str());
+}
+
+TEST(LcmLogReader, SequenceGapsAreLostSamplesAndAFallIsARestart) {
+  const std::string path = TempPath("gaps.lcmlog");
+  std::vector<LogEvent> events;
+  const int64_t sequences[] = {0, 1, 2, 5, 6, 0, 1};  // 2 lost, then a restart
+  for (int i = 0; i < 7; ++i) {
+    events.push_back(Encoded("COMPASS_RAW", Raw(1000 + 10 * i, sequences[i])));
+  }
+  ASSERT_TRUE(WriteLog(path, events));
+  ReplayRecording recording;
+  LcmLogRawStatistics stats;
+  std::string error;
+  ASSERT_TRUE(ReadLcmLogRecording(path, "COMPASS_RAW", &recording, &stats, &error)) << error;
+  EXPECT_EQ(stats.lost_samples, 2);
+  EXPECT_EQ(stats.restarts, 1);
+  ::unlink(path.c_str());
+}
+
+std::string ErrorOf(const std::string& path, const std::string& channel = "COMPASS_RAW") {
+  ReplayRecording recording;
+  std::string error;
+  EXPECT_FALSE(ReadLcmLogRecording(path, channel, &recording, nullptr, &error));
+  return error;
+}
+
+TEST(LcmLogReader, TruncatedLastEventNamesTheFileAndTheEvent) {
+  const std::string path = TempPath("whole.lcmlog");
+  ASSERT_TRUE(WriteLog(path, DaemonLikeEvents(3)));  // 6 events
+  const std::string bytes = ReadBytes(path);
+  const std::string cut = TempPath("cut.lcmlog");
+  // Every cut inside the last event (header or body) is reported as event 5.
+  const size_t last_event_bytes = 28 + std::string("COMPASS_HEADING").size() +
+                                  static_cast<size_t>(heading_t().getEncodedSize());
+  for (size_t drop = 1; drop < last_event_bytes; drop += 7) {
+    WriteBytes(cut, bytes.substr(0, bytes.size() - drop));
+    const std::string error = ErrorOf(cut);
+    EXPECT_NE(error.find(cut + ": event 5: truncated"), std::string::npos)
+        << "drop " << drop << ": " << error;
+  }
+  ::unlink(path.c_str());
+  ::unlink(cut.c_str());
+}
+
+TEST(LcmLogReader, WrongFingerprintNamesTheEventChannelAndBothFingerprints) {
+  const std::string path = TempPath("fingerprint.lcmlog");
+  heading_t h{};
+  ASSERT_TRUE(WriteLog(path, {Encoded("COMPASS_RAW", Raw(1, 0)), Encoded("COMPASS_RAW", h)}));
+  const std::string error = ErrorOf(path);
+  EXPECT_NE(error.find(path + ": event 1 (channel COMPASS_RAW): type fingerprint " +
+                       FingerprintText(heading_t::getHash()) + " is not compassd.raw_t's " +
+                       FingerprintText(raw_t::getHash())),
+            std::string::npos)
+      << error;
+  ::unlink(path.c_str());
+}
+
+TEST(LcmLogReader, MissingChannelListsTheChannelsTheLogHolds) {
+  const std::string path = TempPath("channel.lcmlog");
+  heading_t h{};
+  ASSERT_TRUE(WriteLog(path, {Encoded("COMPASS_HEADING", h), Encoded("COMPASS_HEADING", h),
+                              Encoded("OTHER", h)}));
+  const std::string error = ErrorOf(path);
+  EXPECT_NE(error.find(path + ": no event on channel COMPASS_RAW among its 3 events (channels: "
+                              "COMPASS_HEADING (2), OTHER (1))"),
+            std::string::npos)
+      << error;
+  EXPECT_NE(error.find("raw_enabled = true"), std::string::npos) << error;
+  ::unlink(path.c_str());
+}
+
+TEST(LcmLogReader, CorruptBytesBetweenEventsAreAnErrorNotASilentSkip) {
+  const std::string path = TempPath("corrupt.lcmlog");
+  ASSERT_TRUE(WriteLog(path, DaemonLikeEvents(2)));
+  std::string bytes = ReadBytes(path);
+  const size_t first_event = 28 + std::string("COMPASS_RAW").size() +
+                             static_cast<size_t>(raw_t().getEncodedSize());
+  bytes.insert(first_event, "garbage");
+  WriteBytes(path, bytes);
+  const std::string error = ErrorOf(path);
+  EXPECT_NE(error.find(path + ": event 1: no event starts at byte " +
+                       std::to_string(first_event)),
+            std::string::npos)
+      << error;
+  ::unlink(path.c_str());
+}
+
+TEST(LcmLogReader, MessageOfTheWrongLengthIsRejected) {
+  const std::string path = TempPath("length.lcmlog");
+  LogEvent event = Encoded("COMPASS_RAW", Raw(1, 0));
+  event.data.push_back(0);
+  LogEvent short_event = Encoded("COMPASS_RAW", Raw(2, 1));
+  short_event.data.resize(20);
+  ASSERT_TRUE(WriteLog(path, {event}));
+  EXPECT_NE(ErrorOf(path).find("event 0 (channel COMPASS_RAW): message of "), std::string::npos);
+  EXPECT_NE(ErrorOf(path).find("bytes left over"), std::string::npos) << ErrorOf(path);
+  ASSERT_TRUE(WriteLog(path, {short_event}));
+  EXPECT_NE(ErrorOf(path).find("truncated or corrupt"), std::string::npos) << ErrorOf(path);
+  ::unlink(path.c_str());
+}
+
+TEST(LcmLogReader, TimeGoingBackIsRejected) {
+  const std::string path = TempPath("time.lcmlog");
+  ASSERT_TRUE(WriteLog(path, {Encoded("COMPASS_RAW", Raw(100, 0)),
+                              Encoded("COMPASS_RAW", Raw(100, 1))}));
+  EXPECT_NE(ErrorOf(path).find("event 1 (channel COMPASS_RAW): raw_t.utime 100 is not later"),
+            std::string::npos)
+      << ErrorOf(path);
+  ::unlink(path.c_str());
+}
+
+TEST(LcmLogReader, NotALogAndMissingFile) {
+  const std::string path = TempPath("text.csv");
+  WriteBytes(path, "time_s,mag_x_uT\n");
+  EXPECT_FALSE(IsLcmLogFile(path));
+  EXPECT_NE(ErrorOf(path).find(path + ": not an LCM log"), std::string::npos) << ErrorOf(path);
+  WriteBytes(path, "");
+  EXPECT_NE(ErrorOf(path).find("not an LCM log"), std::string::npos);
+  ::unlink(path.c_str());
+  EXPECT_NE(ErrorOf(path).find(path + ": cannot open: No such file"), std::string::npos)
+      << ErrorOf(path);
+}
+
+TEST(LcmLogReader, OtherChannelName) {
+  const std::string path = TempPath("renamed.lcmlog");
+  ASSERT_TRUE(WriteLog(path, {Encoded("ROBOT_RAW", Raw(5, 0))}));
+  ReplayRecording recording;
+  std::string error;
+  ASSERT_TRUE(ReadLcmLogRecording(path, "ROBOT_RAW", &recording, nullptr, &error)) << error;
+  EXPECT_EQ(recording.rows.size(), 1u);
+  ::unlink(path.c_str());
+}
+
+}  // namespace
+}  // namespace compassd

@@ -1,0 +1,154 @@
+// compass-report on a log with known content (written with LCM's own log
+// writer): every figure is a readable PNG, the layout rules hold
+// (COMPASSD_PLOT_CHECK=1), and the summary's numbers are the log's.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "compassd/calibration_t.hpp"
+#include "compassd/heading_t.hpp"
+#include "compassd/raw_t.hpp"
+#include "compassd/status_t.hpp"
+#include "lcm_log_test_util.h"
+
+namespace compassd {
+namespace {
+
+constexpr int64_t kBase = 1'700'000'000'000'000;  // µs since the epoch
+int64_t At(double t_s) { return kBase + static_cast<int64_t>(std::llround(t_s * 1e6)); }
+
+// 20 s: uncalibrated < 2 s, converging < 5 s, calibrated, disturbed 10–13 s,
+// calibrated; samples flagged disturbed 10–11 s; 3 raw samples lost at 7 s; a
+// daemon restart (uptime falls) at 12 s.
+std::string WriteKnownLog() {
+  std::vector<testing::LogEvent> events;
+  int64_t sequence = 0;
+  for (int i = 0; i <= 1000; ++i) {  // 50 Hz
+    const double t = 0.02 * i;
+    if (i % 5 == 0) {  // 10 Hz calibration
+      calibration_t c{};
+      c.utime = At(t);
+      c.state = t < 2 ? 0 : t < 5 ? 1 : (t >= 10 && t < 13) ? 3 : 2;
+      c.offset_uT[0] = 10.0, c.offset_uT[1] = -20.0, c.offset_uT[2] = 30.5;
+      c.offset_sigma_uT[0] = 0.1, c.offset_sigma_uT[1] = 0.2, c.offset_sigma_uT[2] = 0.3;
+      c.field_uT = 48.0;
+      c.residual_rms_uT = 0.5 + 5.0 / (1 + t);
+      c.accepted_samples = i;
+      events.push_back(testing::Encoded("COMPASS_CALIBRATION", c));
+    }
+    if (i % 50 == 0) {  // 1 Hz status
+      status_t s{};
+      s.utime = At(t);
+      s.uptime_s = t < 12 ? t : t - 12;
+      s.loop_rate_hz = 50.0;
+      s.cpu_percent = 1.5;
+      s.version = "test";
+      events.push_back(testing::Encoded("COMPASS_STATUS", s));
+    }
+    const double angle = 0.3 * t;
+    raw_t r{};
+    r.utime = At(t);
+    r.sequence = sequence;
+    sequence += (i == 350) ? 4 : 1;
+    r.mag_device_uT[0] = 10 + 48 * std::cos(angle);
+    r.mag_device_uT[1] = -20 + 48 * std::sin(angle);
+    r.mag_device_uT[2] = 30.5;
+    r.accel_device_mps2[2] = 9.81;
+    events.push_back(testing::Encoded("COMPASS_RAW", r));
+    heading_t h{};
+    h.utime = At(t);
+    h.sensor_ok = true;
+    h.quality = t < 5 ? 0 : 2;
+    h.magnetic_heading_deg = std::fmod(17.2 * t, 360.0);
+    h.true_heading_deg = std::fmod(17.2 * t + 3.0, 360.0);
+    h.magnetic_heading_raw_deg = h.magnetic_heading_deg;
+    h.heading_sigma_deg = 1.0;
+    h.mag_cal_device_uT[0] = 48 * std::cos(angle);
+    h.mag_cal_device_uT[1] = 48 * std::sin(angle);
+    h.field_magnitude_uT = 48.0;
+    h.disturbed = t >= 10 && t < 11 - 1e-9;
+    events.push_back(testing::Encoded("COMPASS_HEADING", h));
+  }
+  const std::string path = ::testing::TempDir() + "/report_" + std::to_string(::getpid()) +
+                           ".lcmlog";
+  EXPECT_TRUE(testing::WriteLog(path, events));
+  return path;
+}
+
+std::map<std::string, std::string> ReadSummary(const std::string& path) {
+  std::map<std::string, std::string> values;
+  std::ifstream in(path);
+  std::string line;
+  while (std::getline(in, line)) {
+    const size_t colon = line.find(": ");
+    if (colon == std::string::npos) continue;
+    std::string value = line.substr(colon + 2);
+    const size_t note = value.find("  (");
+    if (note != std::string::npos) value.resize(note);
+    values[line.substr(0, colon)] = value;
+  }
+  return values;
+}
+
+int Run(const std::string& command) {
+  const int status = std::system(command.c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+TEST(CompassReport, FiguresAndSummaryOfAKnownLog) {
+  const std::string log = WriteKnownLog();
+  const std::string dir = ::testing::TempDir() + "/report_" + std::to_string(::getpid()) +
+                          "/new/folder";
+  ASSERT_EQ(Run("COMPASSD_PLOT_CHECK=1 " COMPASS_REPORT " " + log + " -o " + dir +
+                " > " + dir.substr(0, dir.size() - 11) + ".out 2>&1 || { cat " +
+                dir.substr(0, dir.size() - 11) + ".out; exit 3; }"),
+            0);
+  for (const char* file : {"offset.png", "field.png", "residual.png", "state.png", "heading.png",
+                           "heading_sigma.png", "loop.png", "cpu.png", "samples.png"}) {
+    const cv::Mat image = cv::imread(dir + "/" + file);
+    EXPECT_FALSE(image.empty()) << file;
+    EXPECT_GE(image.cols, 640) << file;
+  }
+  const auto s = ReadSummary(dir + "/summary.txt");
+  EXPECT_EQ(s.at("duration_s"), "20.000");
+  EXPECT_EQ(s.at("time_to_calibrated_s"), "5.000");
+  EXPECT_EQ(s.at("time_in_state_disturbed_s"), "3.000");
+  EXPECT_EQ(s.at("time_disturbed_samples_s"), "1.000");
+  EXPECT_EQ(s.at("final_offset_uT"), "10.000 -20.000 30.500");
+  EXPECT_EQ(s.at("final_offset_sigma_uT"), "0.100 0.200 0.300");
+  EXPECT_EQ(s.at("final_field_uT"), "48.000");
+  EXPECT_EQ(s.at("final_state"), "calibrated");
+  EXPECT_EQ(s.at("restarts"), "1");
+  EXPECT_EQ(s.at("raw_samples_lost"), "3");
+  EXPECT_EQ(s.at("raw_messages"), "1001");
+  EXPECT_EQ(s.at("valid_headings"), "750");
+  EXPECT_EQ(s.at("mean_loop_rate_hz"), "50.00");
+  ::unlink(log.c_str());
+}
+
+TEST(CompassReport, BadLogAndMissingArguments) {
+  const std::string bad = ::testing::TempDir() + "/report_bad_" + std::to_string(::getpid());
+  testing::WriteBytes(bad, "not a log");
+  EXPECT_EQ(Run(COMPASS_REPORT " " + bad + " -o " + bad + ".d 2>/dev/null"), 2);
+  EXPECT_EQ(Run(COMPASS_REPORT " 2>/dev/null"), 2);
+  EXPECT_EQ(Run(COMPASS_REPORT " " + bad + " 2>/dev/null"), 2);
+  // A log without compassd's channels.
+  heading_t h{};
+  ASSERT_TRUE(testing::WriteLog(bad, {testing::Encoded("SOMETHING_ELSE", h)}));
+  EXPECT_EQ(Run(COMPASS_REPORT " " + bad + " -o " + bad + ".d 2>" + bad + ".err"), 2);
+  const std::string err = testing::ReadBytes(bad + ".err");
+  EXPECT_NE(err.find(bad + ": no compassd message"), std::string::npos) << err;
+  EXPECT_NE(err.find("SOMETHING_ELSE (1)"), std::string::npos) << err;
+  ::unlink(bad.c_str());
+}
+
+}  // namespace
+}  // namespace compassd
