@@ -134,6 +134,17 @@ LcmLogReader::Status LcmLogReader::Next(LcmLogEvent* event, std::string* error) 
     return fail("truncated (the event" + where + " needs " + std::to_string(event_bytes) +
                 " bytes, the file has " + std::to_string(left) + " left)");
   }
+  // LCM's reader also refuses an event that is followed by anything but the
+  // next sync word (or the end): name that place as the next event's fault.
+  const int64_t next = at + event_bytes;
+  if (file_size_ - next >= 4) {
+    uint8_t sync[4];
+    if (!ReadAt(fileno(log_->f), next, sync, 4) || BigEndian32(sync) != kSyncWord) {
+      ++next_index_;
+      return fail("no event starts at byte " + std::to_string(next) +
+                  " (no sync word 0xEDA1DA01: the log is corrupt)");
+    }
+  }
   // The event is complete and well-formed: let LCM read it.
   if (std::fseek(log_->f, static_cast<long>(at), SEEK_SET) != 0) {
     return fail(std::string("seek failed: ") + std::strerror(errno));

@@ -52,6 +52,13 @@ def lcm_logger():
     t.fail("lcm-logger not found (Debian: apt-get install liblcm-bin)")
 
 
+def realtime_priority():
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(10))
+    except OSError:
+        os.nice(-10)
+
+
 def write_config(directory, source_lines):
     path = os.path.join(directory, "compassd-%d.toml" % len(os.listdir(directory)))
     state = os.path.join(directory, "state-%d" % len(os.listdir(directory)))
@@ -89,6 +96,14 @@ def read_log(lcm, types, path):
     return raws, headings, calibrations, statuses, recent_sample_times
 
 
+def saved_offset(state_directory):
+    with open(os.path.join(state_directory, "calibration.state")) as f:
+        for line in f:
+            if line.startswith("offset_uT"):
+                return [float(v) for v in line.split("=", 1)[1].replace(",", " ").split()]
+    t.fail("no offset_uT in the state file of " + state_directory)
+
+
 def wrap180(x):
     return (x + 180.0) % 360.0 - 180.0
 
@@ -108,11 +123,16 @@ seed = 7
 rate_hz = %g
 """ % RATE_HZ)
         t.check(not os.listdir(state), "the daemon starts without a state file")
-        # The recorder gets priority over whatever else shares the host (a
-        # starved logger drops datagrams from its socket; seen once on a
-        # 2-core host with builds running: 4 in 2000).
-        logger = subprocess.Popen([lcm_logger(), "-q", "-f", "--lcm-url=" + URL, log],
-                                  preexec_fn=lambda: os.nice(-10))
+        # Debian's lcm-logger (LCM 1.3.1) keeps LCM's default subscription
+        # queue of 30 messages: when its main thread does not run for
+        # 30 / 200 messages per second = 150 ms, LCM drops what arrives (seen
+        # on a 2-core host running builds, load 12: 4, 11 and 5 of ~2400
+        # samples, with 0 failed sends in the daemon). The recorder gets a
+        # real-time priority so that the test checks compassd, not the host's
+        # scheduler.
+        logger_url = URL + "&recv_buf_size=4194304"
+        logger = subprocess.Popen([lcm_logger(), "-q", "-f", "--lcm-url=" + logger_url, log],
+                                  preexec_fn=realtime_priority)
         time.sleep(1.0)  # the logger subscribes before the first message
         daemon = subprocess.Popen([compassd, "--config", config, "--foreground"])
         try:
@@ -212,30 +232,29 @@ rate_hz = %g
                  worst_offset),
               flush=True)
 
-        # (4) The daemon's replay source reads the log.
-        config2, _ = write_config(workdir, """[sensor]
+        # (4) The daemon's replay source reads the log; at the end of the
+        # recording it saves its calibration (the state file keeps every
+        # digit), which must be compass-replay's final offset.
+        config2, state2 = write_config(workdir, """[sensor]
 source = "replay"
 [sensor.replay]
 file = "%s"
 pace = "fast"
 """ % log)
-        lc = lcm.LCM(URL)
-        collector = t.Collector(lc, types)
-        daemon = subprocess.Popen([compassd, "--config", config2, "--foreground"])
-        try:
-            collector.spin(120, lambda: daemon.poll() is not None)
-            collector.spin(1.0)
-        finally:
-            if daemon.poll() is None:
-                daemon.kill()
-        t.check(daemon.wait() == 0 and collector.calibrations,
-                "compassd replays the log (source = replay, pace fast) and exits 0")
-        final = collector.calibrations[-1]
-        difference = max(abs(final.offset_uT[i] - float(last_row["offset_%s_uT" % a]))
+        daemon = subprocess.run([compassd, "--config", config2, "--foreground"],
+                                capture_output=True, text=True, timeout=120)
+        t.check(daemon.returncode == 0, "compassd replays the log (source = replay, pace fast) "
+                "and exits 0" + ("" if daemon.returncode == 0 else ": " + daemon.stderr))
+        saved = saved_offset(state2)
+        difference = max(abs(saved[i] - float(last_row["offset_%s_uT" % a]))
                          for i, a in enumerate("xyz"))
         t.check(difference <= OFFSET_ROUNDING_UT,
-                "the daemon's replay of the log ends with compass-replay's offset (difference "
-                "%.6f uT)" % difference)
+                "the daemon's replay of the log saves compass-replay's final offset (%.4f, %.4f, "
+                "%.4f) uT (difference %.6f uT)" % (*saved, difference))
+        live_saved = saved_offset(state)
+        t.check(max(abs(a - b) for a, b in zip(saved, live_saved)) < 1e-9,
+                "and the live run saved the same offset at SIGTERM (%.6f, %.6f, %.6f) uT"
+                % tuple(live_saved))
 
         # Truncated copy: a clear error naming the file and the event.
         truncated = os.path.join(workdir, "truncated.lcmlog")
@@ -256,6 +275,24 @@ pace = "fast"
             t.check(result.returncode == 0, "compass-report: " + result.stderr.strip())
             t.check(os.path.exists(os.path.join(outdir, "summary.txt")),
                     "compass-report wrote %s" % sorted(os.listdir(outdir)))
+            with open(os.path.join(outdir, "summary.txt")) as f:
+                summary = dict(line.split(": ", 1) for line in f.read().splitlines()
+                               if ": " in line)
+            final = [float(v) for v in summary["final_offset_uT"].split()[:3]]
+            t.check(max(abs(a - b) for a, b in zip(final, calibrations[-1].offset_uT)) <= 0.0005
+                    and summary["raw_samples_lost"].split()[0] == "0"
+                    and int(summary["raw_messages"]) == len(raws),
+                    "the report's summary: final offset %s uT, %s raw samples, %s lost"
+                    % (summary["final_offset_uT"], summary["raw_messages"],
+                       summary["raw_samples_lost"].split()[0]))
+        # COMPASSD_LCMLOG_KEEP=DIR keeps the recorded log (and its report).
+        keep = os.environ.get("COMPASSD_LCMLOG_KEEP")
+        if keep:
+            os.makedirs(keep, exist_ok=True)
+            shutil.copy(log, keep)
+            if report:
+                shutil.copytree(os.path.join(workdir, "report", "nested"),
+                                os.path.join(keep, "report"), dirs_exist_ok=True)
 
 
 if __name__ == "__main__":

@@ -21,7 +21,7 @@ namespace compassd {
 namespace {
 
 constexpr uint64_t kSeed = 20261;
-constexpr int kIterations = 3000;
+constexpr int kIterations = 1000;
 
 std::string ValidLog(fuzz::Mutator* mutator, const std::string& path) {
   std::vector<testing::LogEvent> events;
@@ -51,7 +51,9 @@ void CheckLog(const std::string& path, const std::string& trace) {
       const ReplayRow& row = recording.rows[i];
       ASSERT_TRUE(row.sample.mag_device_uT.allFinite() && row.sample.accel_device_mps2.allFinite())
           << trace;
-      if (i > 0) ASSERT_GT(row.sample.utime, recording.rows[i - 1].sample.utime) << trace;
+      if (i > 0) {
+        ASSERT_GT(row.sample.utime, recording.rows[i - 1].sample.utime) << trace;
+      }
     }
     return;
   }

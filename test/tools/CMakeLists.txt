@@ -17,9 +17,8 @@ if(TARGET compassd_plot)
 endif()
 if(TARGET compass-report)
   compassd_add_test(compass_report_test SOURCES compass_report_test.cc
-                    LIBS compassd_lcmtypes ${COMPASSD_OPENCV_LIBRARIES})
+                    LIBS compassd_lcmtypes compassd_plot)
   target_include_directories(compass_report_test PRIVATE ${PROJECT_SOURCE_DIR}/test/io)
-  target_include_directories(compass_report_test SYSTEM PRIVATE ${COMPASSD_OPENCV_INCLUDE})
   target_compile_definitions(compass_report_test PRIVATE
     COMPASS_REPORT="$<TARGET_FILE:compass-report>")
   add_dependencies(compass_report_test compass-report)

@@ -98,7 +98,7 @@ std::map<std::string, std::string> ReadSummary(const std::string& path) {
   return values;
 }
 
-int Run(const std::string& command) {
+int Shell(const std::string& command) {
   const int status = std::system(command.c_str());
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
@@ -107,7 +107,7 @@ TEST(CompassReport, FiguresAndSummaryOfAKnownLog) {
   const std::string log = WriteKnownLog();
   const std::string dir = ::testing::TempDir() + "/report_" + std::to_string(::getpid()) +
                           "/new/folder";
-  ASSERT_EQ(Run("COMPASSD_PLOT_CHECK=1 " COMPASS_REPORT " " + log + " -o " + dir +
+  ASSERT_EQ(Shell("COMPASSD_PLOT_CHECK=1 " COMPASS_REPORT " " + log + " -o " + dir +
                 " > " + dir.substr(0, dir.size() - 11) + ".out 2>&1 || { cat " +
                 dir.substr(0, dir.size() - 11) + ".out; exit 3; }"),
             0);
@@ -129,7 +129,7 @@ TEST(CompassReport, FiguresAndSummaryOfAKnownLog) {
   EXPECT_EQ(s.at("restarts"), "1");
   EXPECT_EQ(s.at("raw_samples_lost"), "3");
   EXPECT_EQ(s.at("raw_messages"), "1001");
-  EXPECT_EQ(s.at("valid_headings"), "750");
+  EXPECT_EQ(s.at("valid_headings"), "751");  // t = 5.00 s to 20.00 s at 50 Hz
   EXPECT_EQ(s.at("mean_loop_rate_hz"), "50.00");
   ::unlink(log.c_str());
 }
@@ -137,13 +137,13 @@ TEST(CompassReport, FiguresAndSummaryOfAKnownLog) {
 TEST(CompassReport, BadLogAndMissingArguments) {
   const std::string bad = ::testing::TempDir() + "/report_bad_" + std::to_string(::getpid());
   testing::WriteBytes(bad, "not a log");
-  EXPECT_EQ(Run(COMPASS_REPORT " " + bad + " -o " + bad + ".d 2>/dev/null"), 2);
-  EXPECT_EQ(Run(COMPASS_REPORT " 2>/dev/null"), 2);
-  EXPECT_EQ(Run(COMPASS_REPORT " " + bad + " 2>/dev/null"), 2);
+  EXPECT_EQ(Shell(COMPASS_REPORT " " + bad + " -o " + bad + ".d 2>/dev/null"), 2);
+  EXPECT_EQ(Shell(COMPASS_REPORT " 2>/dev/null"), 2);
+  EXPECT_EQ(Shell(COMPASS_REPORT " " + bad + " 2>/dev/null"), 2);
   // A log without compassd's channels.
   heading_t h{};
   ASSERT_TRUE(testing::WriteLog(bad, {testing::Encoded("SOMETHING_ELSE", h)}));
-  EXPECT_EQ(Run(COMPASS_REPORT " " + bad + " -o " + bad + ".d 2>" + bad + ".err"), 2);
+  EXPECT_EQ(Shell(COMPASS_REPORT " " + bad + " -o " + bad + ".d 2>" + bad + ".err"), 2);
   const std::string err = testing::ReadBytes(bad + ".err");
   EXPECT_NE(err.find(bad + ": no compassd message"), std::string::npos) << err;
   EXPECT_NE(err.find("SOMETHING_ELSE (1)"), std::string::npos) << err;

@@ -46,7 +46,7 @@ TEST(PlotTicks, CountsGetIntegerTicks) {
   EXPECT_LT(axis.min, 1.0);  // room for the first marker
   const Axis many = LinearAxis(0.0, 1000.0, true);
   for (double v : Values(many)) EXPECT_EQ(v, std::round(v));
-  EXPECT_LE(many.ticks.size(), 8u);
+  EXPECT_LE(many.ticks.size(), 10u);
   const Axis two = LinearAxis(0.0, 2.0, true);  // never 0.5 steps on a count
   EXPECT_EQ(two.step, 1.0);
 }
@@ -62,9 +62,9 @@ TEST(PlotTicks, StepsAreOneTwoOrFiveTimesAPowerOfTen) {
     EXPECT_LE(axis.min, lo);
     EXPECT_GE(axis.max, hi);
     EXPECT_GE(axis.ticks.size(), 2u);
-    EXPECT_LE(axis.ticks.size(), 8u);
+    EXPECT_LE(axis.ticks.size(), 10u);
   }
-  EXPECT_EQ(Labels(LinearAxis(0.0, 0.9, false)).at(1), "0.2");  // no 0.2000000001
+  EXPECT_EQ(Labels(LinearAxis(0.0, 1.7, false)).at(3), "0.6");  // 3 × 0.2, not 0.6000000000000001
 }
 
 TEST(PlotTicks, LogAxesHaveDecades) {
@@ -216,7 +216,9 @@ TEST(PlotLayout, EveryToolFigureKeepsTheRules) {
     EXPECT_LE(title->rect.br().y, layout.plot_area.y);
     EXPECT_GE(x_label->rect.y, layout.plot_area.br().y);
     EXPECT_LE(y_label->rect.br().x, layout.plot_area.x);
-    if (legend != nullptr) EXPECT_GE(legend->rect.x, layout.plot_area.br().x);
+    if (legend != nullptr) {
+      EXPECT_GE(legend->rect.x, layout.plot_area.br().x);
+    }
   }
 }
 

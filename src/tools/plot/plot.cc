@@ -149,13 +149,14 @@ Axis LogAxis(double lo, double hi, int max_ticks) {
   int e1 = static_cast<int>(std::ceil(std::log10(hi) - 1e-9));
   if (e1 <= e0) e1 = e0 + 1;
   int every = 1;
+  const int first = e0, last = e1;
   for (int candidate : {1, 2, 5, 10, 20, 50}) {
     every = candidate;
+    // Ends on ticks.
+    e0 = static_cast<int>(std::floor(static_cast<double>(first) / every)) * every;
+    e1 = static_cast<int>(std::ceil(static_cast<double>(last) / every)) * every;
     if ((e1 - e0) / every + 1 <= max_ticks) break;
   }
-  // Ends on ticks.
-  e0 = static_cast<int>(std::floor(static_cast<double>(e0) / every)) * every;
-  e1 = static_cast<int>(std::ceil(static_cast<double>(e1) / every)) * every;
   axis.min = std::pow(10.0, e0);
   axis.max = std::pow(10.0, e1);
   axis.step = every;

@@ -23,7 +23,7 @@
 // data are clipped to the plot area.
 //
 // Ticks fall on round numbers:
-//   * linear axes: steps of 1, 2 or 5 × 10^k, at most about 8 ticks, the
+//   * linear axes: steps of 1, 2 or 5 × 10^k, at most 10 ticks, the
 //     axis ends widened to a multiple of the step (0–168.7 s → 0…180 in
 //     steps of 20, never 33.81 / 67.62);
 //   * integer axes (counts: Figure::x_integer): the step is at least 1;
@@ -75,7 +75,7 @@ struct Axis {
 };
 
 // Round-number ticks covering [lo, hi] (see the header comment).
-Axis LinearAxis(double lo, double hi, bool integer, int max_ticks = 8);
+Axis LinearAxis(double lo, double hi, bool integer, int max_ticks = 10);
 Axis LogAxis(double lo, double hi, int max_ticks = 8);  // lo, hi > 0, data units
 
 struct Box {
