@@ -26,8 +26,9 @@
 //   summary.txt      one page: duration, messages, time to calibrated, time
 //                    disturbed, final offset and σ, field, residual, state,
 //                    restarts, lost raw samples, headings, loop rate, CPU
-// Time is seconds since the first compassd message in the log (each
-// message's own utime, the daemon's sample clock). A restart of the daemon
+// Time is seconds since the first compassd message in the log, on the
+// logger's clock (the receive time it wrote with each event): one clock for
+// every channel, whether the daemon read a sensor or replayed a recording. A restart of the daemon
 // (status_t.uptime_s falls) is counted and marked by its time.
 //
 // Channels: the daemon's defaults (COMPASS_HEADING, COMPASS_CALIBRATION,
@@ -63,6 +64,8 @@ struct Log {
   std::vector<calibration_t> calibrations;
   std::vector<status_t> statuses;
   std::vector<raw_t> raws;
+  // Receive time of each message (the logger's clock, µs), in parallel.
+  std::vector<int64_t> heading_us, calibration_us, status_us, raw_us;
   LcmLogRawStatistics counts;
   int64_t events = 0;
 };
@@ -82,19 +85,19 @@ bool ReadLog(const std::string& path, const std::vector<std::string>& channels, 
     if (event.channel == channels[0]) {
       heading_t m;
       ok = DecodeLcmLogEvent(path, event, "compassd.heading_t", &m, error);
-      if (ok) log->headings.push_back(m);
+      if (ok) log->headings.push_back(m), log->heading_us.push_back(event.log_time_us);
     } else if (event.channel == channels[1]) {
       calibration_t m;
       ok = DecodeLcmLogEvent(path, event, "compassd.calibration_t", &m, error);
-      if (ok) log->calibrations.push_back(m);
+      if (ok) log->calibrations.push_back(m), log->calibration_us.push_back(event.log_time_us);
     } else if (event.channel == channels[2]) {
       status_t m;
       ok = DecodeLcmLogEvent(path, event, "compassd.status_t", &m, error);
-      if (ok) log->statuses.push_back(m);
+      if (ok) log->statuses.push_back(m), log->status_us.push_back(event.log_time_us);
     } else if (event.channel == channels[3]) {
       raw_t m;
       ok = DecodeLcmLogEvent(path, event, "compassd.raw_t", &m, error);
-      if (ok) log->raws.push_back(m);
+      if (ok) log->raws.push_back(m), log->raw_us.push_back(event.log_time_us);
     }
     if (!ok) return false;
   }
@@ -177,13 +180,14 @@ int Run(const std::string& path, const std::string& directory,
     std::cerr << "compass-report: " << error << "\n";
     return kExitWriteFailed;
   }
-  // Time origin: the first compassd message.
+  // Time: when the logger received each message (one clock for every
+  // channel: calibration_t and status_t carry the loop's monotonic time,
+  // heading_t and raw_t the sample's, which for a replayed recording is the
+  // recording's), from the first compassd message.
   int64_t t0 = INT64_MAX, t1 = INT64_MIN;
-  auto extend = [&](int64_t u) { t0 = std::min(t0, u), t1 = std::max(t1, u); };
-  for (const auto& m : log.headings) extend(m.utime);
-  for (const auto& m : log.calibrations) extend(m.utime);
-  for (const auto& m : log.statuses) extend(m.utime);
-  for (const auto& m : log.raws) extend(m.utime);
+  for (const auto* times : {&log.heading_us, &log.calibration_us, &log.status_us, &log.raw_us}) {
+    for (int64_t u : *times) t0 = std::min(t0, u), t1 = std::max(t1, u);
+  }
   auto seconds = [&](int64_t u) { return 1e-6 * static_cast<double>(u - t0); };
 
   bool all_written = true;
@@ -210,7 +214,7 @@ int Run(const std::string& path, const std::string& directory,
       plot::Series high = low;
       for (size_t k : Pick(log.calibrations, 4000)) {
         const calibration_t& c = log.calibrations[k];
-        const double x = seconds(c.utime);
+        const double x = seconds(log.calibration_us[k]);
         const bool known = c.state != calibration_t::STATE_UNCALIBRATED;
         mean.points.push_back({x, known ? c.offset_uT[i] : NAN});
         low.points.push_back({x, known ? c.offset_uT[i] - c.offset_sigma_uT[i] : NAN});
@@ -232,13 +236,13 @@ int Run(const std::string& path, const std::string& directory,
     plot::Series samples{"|corrected sample|", plot::kGrey, {}, true, false, 1};
     for (size_t k : Pick(log.headings, 6000)) {
       const heading_t& h = log.headings[k];
-      if (h.sensor_ok) samples.points.push_back({seconds(h.utime), h.field_magnitude_uT});
+      if (h.sensor_ok) samples.points.push_back({seconds(log.heading_us[k]), h.field_magnitude_uT});
     }
     plot::Series fitted{"fitted field", plot::kBlue, {}, false, true, 2};
     for (size_t k : Pick(log.calibrations, 4000)) {
       const calibration_t& c = log.calibrations[k];
       fitted.points.push_back(
-          {seconds(c.utime), c.state != calibration_t::STATE_UNCALIBRATED ? c.field_uT : NAN});
+          {seconds(log.calibration_us[k]), c.state != calibration_t::STATE_UNCALIBRATED ? c.field_uT : NAN});
     }
     f.series = {samples, fitted};
     save(f, "field.png");
@@ -253,7 +257,7 @@ int Run(const std::string& path, const std::string& directory,
     plot::Series r{"residual RMS", plot::kPurple, {}, false, true, 2};
     for (size_t k : Pick(log.calibrations, 4000)) {
       const calibration_t& c = log.calibrations[k];
-      r.points.push_back({seconds(c.utime), c.residual_rms_uT > 0 ? c.residual_rms_uT : NAN});
+      r.points.push_back({seconds(log.calibration_us[k]), c.residual_rms_uT > 0 ? c.residual_rms_uT : NAN});
     }
     f.series = {r};
     save(f, "residual.png");
@@ -268,13 +272,13 @@ int Run(const std::string& path, const std::string& directory,
     plot::Series state{"calibration state", plot::kBlue, {}, false, true, 2};
     for (size_t k = 0; k < log.calibrations.size(); ++k) {
       const calibration_t& c = log.calibrations[k];
-      const double x = seconds(c.utime);
+      const double x = seconds(log.calibration_us[k]);
       if (!state.points.empty()) state.points.push_back({x, state.points.back().y});  // steps
       state.points.push_back({x, static_cast<double>(std::clamp<int>(c.state, 0, 3))});
     }
     plot::Series flags{"heading_t.disturbed", plot::kRed, {}, true, false, 1};
-    for (const heading_t& h : log.headings) {
-      if (h.disturbed) flags.points.push_back({seconds(h.utime), 4.0});
+    for (size_t k = 0; k < log.headings.size(); ++k) {
+      if (log.headings[k].disturbed) flags.points.push_back({seconds(log.heading_us[k]), 4.0});
     }
     f.series = {state};
     if (!flags.points.empty()) f.series.push_back(flags);
@@ -290,12 +294,13 @@ int Run(const std::string& path, const std::string& directory,
     f.y_label = "heading [deg]";
     f.y_min = 0.0;
     f.y_max = 360.0;
+    f.y_step = 90.0;
     plot::Series raw{"per sample", plot::kGrey, {}, true, false, 1};
     plot::Series filtered{"filtered", plot::kBlue, {}, false, true, 2};
     plot::Series sigma{"heading sigma", plot::kOrange, {}, false, true, 2};
     for (size_t k : Pick(log.headings, 6000)) {
       const heading_t& h = log.headings[k];
-      const double x = seconds(h.utime);
+      const double x = seconds(log.heading_us[k]);
       if (h.quality == heading_t::QUALITY_INVALID) {
         filtered.points.push_back({x, NAN});
         sigma.points.push_back({x, NAN});
@@ -330,9 +335,9 @@ int Run(const std::string& path, const std::string& directory,
     cpu.y_min = 0.0;
     plot::Series r{"status_t.loop_rate_hz", plot::kBlue, {}, true, true, 2};
     plot::Series c{"status_t.cpu_percent", plot::kOrange, {}, true, true, 2};
-    for (const status_t& s : log.statuses) {
-      r.points.push_back({seconds(s.utime), s.loop_rate_hz});
-      c.points.push_back({seconds(s.utime), s.cpu_percent});
+    for (size_t k = 0; k < log.statuses.size(); ++k) {
+      r.points.push_back({seconds(log.status_us[k]), log.statuses[k].loop_rate_hz});
+      c.points.push_back({seconds(log.status_us[k]), log.statuses[k].cpu_percent});
     }
     rate.series = {r};
     cpu.series = {c};
@@ -361,7 +366,8 @@ int Run(const std::string& path, const std::string& directory,
       plot::Series corrected{"corrected", plot::kBlue, {}, true, false, 1};
       for (size_t k : Pick(log.headings, 3000)) {
         const heading_t& h = log.headings[k];
-        if (!h.sensor_ok) continue;
+        // Corrected by an estimate worth the name (before, it is the raw).
+        if (!h.sensor_ok || h.calibration_state < calibration_t::STATE_CALIBRATED) continue;
         corrected.points.push_back({h.mag_cal_device_uT[a], h.mag_cal_device_uT[b]});
       }
       if (!raw.points.empty()) f.series.push_back(raw);
@@ -412,9 +418,9 @@ int Run(const std::string& path, const std::string& directory,
   }
   s.Line("raw_samples_lost", lost, "raw_t.sequence gaps");
   double time_to_calibrated = NAN;
-  for (const calibration_t& c : log.calibrations) {
-    if (c.state == calibration_t::STATE_CALIBRATED) {
-      time_to_calibrated = seconds(c.utime);
+  for (size_t k = 0; k < log.calibrations.size(); ++k) {
+    if (log.calibrations[k].state == calibration_t::STATE_CALIBRATED) {
+      time_to_calibrated = seconds(log.calibration_us[k]);
       break;
     }
   }
@@ -425,12 +431,13 @@ int Run(const std::string& path, const std::string& directory,
   // state disturbed between calibration messages.
   double flagged_s = 0.0, state_disturbed_s = 0.0;
   for (size_t k = 1; k < log.headings.size(); ++k) {
+    // Sample intervals on the sample clock.
     const double dt = 1e-6 * static_cast<double>(log.headings[k].utime - log.headings[k - 1].utime);
     if (log.headings[k].disturbed && dt > 0 && dt < 1.0) flagged_s += dt;
   }
   for (size_t k = 1; k < log.calibrations.size(); ++k) {
     const double dt =
-        1e-6 * static_cast<double>(log.calibrations[k].utime - log.calibrations[k - 1].utime);
+        1e-6 * static_cast<double>(log.calibration_us[k] - log.calibration_us[k - 1]);
     if (log.calibrations[k - 1].state == calibration_t::STATE_DISTURBED && dt > 0) {
       state_disturbed_s += dt;
     }
@@ -457,7 +464,7 @@ int Run(const std::string& path, const std::string& directory,
   for (size_t k = 1; k < log.statuses.size(); ++k) {
     if (log.statuses[k].uptime_s < log.statuses[k - 1].uptime_s) {
       ++restarts;
-      restart_times += (restart_times.empty() ? "" : " ") + Fixed(seconds(log.statuses[k].utime), 1);
+      restart_times += (restart_times.empty() ? "" : " ") + Fixed(seconds(log.status_us[k]), 1);
     }
   }
   s.Line("restarts", std::max<int64_t>(restarts, sequence_restarts),

@@ -25,7 +25,8 @@ namespace {
 constexpr int64_t kBase = 1'700'000'000'000'000;  // µs since the epoch
 int64_t At(double t_s) { return kBase + static_cast<int64_t>(std::llround(t_s * 1e6)); }
 
-// 20 s: uncalibrated < 2 s, converging < 5 s, calibrated, disturbed 10–13 s,
+// Logged at the messages' times (the report's clock is the log's receive
+// time). 20 s: uncalibrated < 2 s, converging < 5 s, calibrated, disturbed 10–13 s,
 // calibrated; samples flagged disturbed 10–11 s; 3 raw samples lost at 7 s; a
 // daemon restart (uptime falls) at 12 s.
 std::string WriteKnownLog() {
@@ -42,7 +43,7 @@ std::string WriteKnownLog() {
       c.field_uT = 48.0;
       c.residual_rms_uT = 0.5 + 5.0 / (1 + t);
       c.accepted_samples = i;
-      events.push_back(testing::Encoded("COMPASS_CALIBRATION", c));
+      events.push_back(testing::Encoded("COMPASS_CALIBRATION", c, At(t)));
     }
     if (i % 50 == 0) {  // 1 Hz status
       status_t s{};
@@ -51,7 +52,7 @@ std::string WriteKnownLog() {
       s.loop_rate_hz = 50.0;
       s.cpu_percent = 1.5;
       s.version = "test";
-      events.push_back(testing::Encoded("COMPASS_STATUS", s));
+      events.push_back(testing::Encoded("COMPASS_STATUS", s, At(t)));
     }
     const double angle = 0.3 * t;
     raw_t r{};
@@ -62,7 +63,7 @@ std::string WriteKnownLog() {
     r.mag_device_uT[1] = -20 + 48 * std::sin(angle);
     r.mag_device_uT[2] = 30.5;
     r.accel_device_mps2[2] = 9.81;
-    events.push_back(testing::Encoded("COMPASS_RAW", r));
+    events.push_back(testing::Encoded("COMPASS_RAW", r, At(t)));
     heading_t h{};
     h.utime = At(t);
     h.sensor_ok = true;
@@ -75,7 +76,7 @@ std::string WriteKnownLog() {
     h.mag_cal_device_uT[1] = 48 * std::sin(angle);
     h.field_magnitude_uT = 48.0;
     h.disturbed = t >= 10 && t < 11 - 1e-9;
-    events.push_back(testing::Encoded("COMPASS_HEADING", h));
+    events.push_back(testing::Encoded("COMPASS_HEADING", h, At(t)));
   }
   const std::string path = ::testing::TempDir() + "/report_" + std::to_string(::getpid()) +
                            ".lcmlog";

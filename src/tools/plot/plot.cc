@@ -113,7 +113,7 @@ const std::vector<cv::Scalar>& Palette() {
   return palette;
 }
 
-Axis LinearAxis(double lo, double hi, bool integer, int max_ticks) {
+Axis LinearAxis(double lo, double hi, bool integer, int max_ticks, double fixed_step) {
   Axis axis;
   if (!std::isfinite(lo) || !std::isfinite(hi)) lo = 0.0, hi = 1.0;
   if (hi < lo) std::swap(lo, hi);
@@ -125,6 +125,7 @@ Axis LinearAxis(double lo, double hi, bool integer, int max_ticks) {
   if (integer) step = std::max(step, 1.0);
   auto count = [&](double s) { return std::ceil(hi / s - 1e-9) - std::floor(lo / s + 1e-9) + 1; };
   while (count(step) > max_ticks) step = NextNiceStep(step);
+  if (fixed_step > 0) step = fixed_step;
   axis.step = step;
   if (integer) {
     // Counts: half a step of room so the first and last points are not on the frame.
@@ -170,6 +171,7 @@ Layout Figure::Render(cv::Mat* image) const {
   layout.log_y = log_y;
   layout.x_integer = x_integer;
   layout.y_categorical = !y_categories.empty();
+  layout.y_degrees = y_label.size() >= 5 && y_label.substr(y_label.size() - 5) == "[deg]";
   *image = cv::Mat(height, width, CV_8UC3, kWhite);
 
   // Data ranges.
@@ -229,7 +231,7 @@ Layout Figure::Render(cv::Mat* image) const {
         y_axis.ticks.push_back({static_cast<double>(i), y_categories[i]});
       }
     } else {
-      y_axis = log_y ? LogAxis(ey0, ey1) : LinearAxis(ey0, ey1, false);
+      y_axis = log_y ? LogAxis(ey0, ey1) : LinearAxis(ey0, ey1, false, 10, y_step);
     }
     int y_tick_width = 0;
     for (const Tick& tick : y_axis.ticks) {
@@ -373,7 +375,7 @@ std::vector<std::string> CheckLayout(const Layout& layout, const Figure& figure)
     }
   }
   auto check_axis = [&](const Axis& axis, const char* which, bool log, bool integer,
-                        bool categorical) {
+                        bool categorical, bool degrees) {
     if (axis.ticks.size() < 2) {
       problems.push_back(std::string(which) + " axis has fewer than 2 ticks");
     }
@@ -389,7 +391,9 @@ std::vector<std::string> CheckLayout(const Layout& layout, const Figure& figure)
           problems.push_back(std::string(which) + " tick " + tick.label + " is not a decade");
         }
       } else {
-        if (!IsRoundStep(axis.step)) {
+        const bool angle_step = degrees && (axis.step == 15 || axis.step == 30 ||
+                                            axis.step == 45 || axis.step == 90);
+        if (!IsRoundStep(axis.step) && !angle_step) {
           problems.push_back(std::string(which) + " tick step " + std::to_string(axis.step) +
                              " is not 1, 2 or 5 times a power of ten");
         }
@@ -404,8 +408,8 @@ std::vector<std::string> CheckLayout(const Layout& layout, const Figure& figure)
       }
     }
   };
-  check_axis(layout.x_axis, "x", false, layout.x_integer, false);
-  check_axis(layout.y_axis, "y", layout.log_y, false, layout.y_categorical);
+  check_axis(layout.x_axis, "x", false, layout.x_integer, false, false);
+  check_axis(layout.y_axis, "y", layout.log_y, false, layout.y_categorical, layout.y_degrees);
   bool named = false;
   for (const Series& s : figure.series) named = named || !s.name.empty();
   bool have_legend = false;

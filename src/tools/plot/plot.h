@@ -75,7 +75,8 @@ struct Axis {
 };
 
 // Round-number ticks covering [lo, hi] (see the header comment).
-Axis LinearAxis(double lo, double hi, bool integer, int max_ticks = 10);
+Axis LinearAxis(double lo, double hi, bool integer, int max_ticks = 10,
+                double fixed_step = NAN);
 Axis LogAxis(double lo, double hi, int max_ticks = 8);  // lo, hi > 0, data units
 
 struct Box {
@@ -92,6 +93,7 @@ struct Layout {
   bool log_y = false;
   bool x_integer = false;
   bool y_categorical = false;
+  bool y_degrees = false;  // the y label's unit is [deg]
   int data_points_outside = 0;  // drawn points outside the plot area (must be 0)
 };
 
@@ -103,6 +105,9 @@ struct Figure {
   std::vector<std::string> y_categories;  // non-empty: y is category 0, 1, ... (named ticks)
   std::vector<Series> series;
   double y_min = NAN, y_max = NAN, x_min = NAN, x_max = NAN;  // NaN = from the data
+  // A fixed y tick step (NaN = chosen): e.g. 90 for a heading in [0, 360] deg.
+  // The check accepts 1, 2, 5 × 10^k, and 15, 30, 45, 90 on a [deg] axis.
+  double y_step = NAN;
   int width = 960, height = 620;
 
   // Draws into *image (created width × height). Returns the layout.
