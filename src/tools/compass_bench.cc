@@ -823,8 +823,7 @@ void RunBroad(const BenchOptions& options) {
     plot.x_label = "time [s]";
     plot.y_label = "|true - estimated offset| [uT]";
     plot.log_y = true;
-    plot.y_min = 0.1;
-    plot.y_max = 1000;
+    plot.y_max = 1000;  // the lower end from the data: a curve below a fixed 0.1 would vanish
     for (CalibratorMode mode : {CalibratorMode::kRls, CalibratorMode::kBuffered}) {
       auto cal = Make(options, mode);
       VerticalFieldMonitor vertical_check(options.vertical_check);

@@ -212,6 +212,8 @@ TEST(LcmMessages, RawCopiesDeviceFrameVectors) {
   EXPECT_DOUBLE_EQ(m.accel_device_mps2[0], -0.5);
   EXPECT_DOUBLE_EQ(m.accel_device_mps2[1], 0.25);
   EXPECT_DOUBLE_EQ(m.accel_device_mps2[2], 9.81);
+  EXPECT_EQ(m.sequence, 0);
+  EXPECT_EQ(ToRawMessage(s, 42).sequence, 42);  // the publisher's count (lost samples show)
 }
 
 TEST(LcmMessages, EncodeDecodeRoundTrip) {
