@@ -113,7 +113,11 @@ TEST_F(LcmPublisherTest, PublishesOnTheConfiguredChannelsAtTheConfiguredRates) {
   EXPECT_NEAR(per_channel["S"], 3, 1);
   EXPECT_EQ(events.size(), static_cast<size_t>(per_channel["H"] + per_channel["R"] +
                                                per_channel["C"] + per_channel["S"]));
+  int64_t next_raw_sequence = 0;
   for (const Event& e : events) {
+    if (e.channel == "R") {
+      EXPECT_EQ(DecodeOrFail<raw_t>(e).sequence, next_raw_sequence++);  // 0, 1, 2, ... no gap
+    }
     if (e.channel == "H") {
       const auto m = DecodeOrFail<heading_t>(e);
       EXPECT_EQ(m.quality, +heading_t::QUALITY_GOOD);
@@ -129,6 +133,32 @@ TEST_F(LcmPublisherTest, PublishesOnTheConfiguredChannelsAtTheConfiguredRates) {
       EXPECT_DOUBLE_EQ(DecodeOrFail<raw_t>(e).mag_device_uT[1], 2.0);
     }
   }
+}
+
+TEST_F(LcmPublisherTest, RawSequenceContinuesAcrossARecreatedPublisher) {
+  // A reload of [lcm] recreates the publisher with ContinueCounts(): the
+  // raw_t.sequence of the new one continues, so a log shows no false gap.
+  config_.raw_enabled = true;
+  HeadingPublishStatistics carried;
+  {
+    LcmPublisher first(config_);
+    for (int i = 0; i < 5; ++i) first.PublishRaw(ImuSample{});
+    carried = first.publish_statistics();
+  }
+  EXPECT_EQ(carried.raw_sequence, 5u);
+  {
+    LcmPublisher second(config_);
+    second.ContinueCounts(carried);
+    ImuSample s;
+    s.utime = 1;
+    second.PublishRaw(s);
+  }
+  std::vector<int64_t> sequences;
+  for (const Event& e : ReadLog(path_)) {
+    if (e.channel == config_.raw_channel) sequences.push_back(DecodeOrFail<raw_t>(e).sequence);
+  }
+  ASSERT_FALSE(sequences.empty());
+  EXPECT_EQ(sequences.back(), 5);
 }
 
 TEST_F(LcmPublisherTest, RawIsOffUnlessEnabled) {
