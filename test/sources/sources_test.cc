@@ -11,6 +11,13 @@
 #include "sources/replay_source.h"
 #include "sources/sensor_factory.h"
 #include "sources/sim_source.h"
+#ifdef COMPASSD_SOURCES_TEST_LCMLOG
+#include <vector>
+
+#include "compassd/heading_t.hpp"
+#include "compassd/raw_t.hpp"
+#include "lcm_log_test_util.h"
+#endif
 
 namespace compassd {
 namespace {
@@ -110,6 +117,69 @@ TEST_F(SourcesTest, ReplayRecordedPaceWaitsForTheTimeStamps) {
   EXPECT_EQ(ok, 3);
   EXPECT_GE(NowUs() - start, 400'000) << "not faster than recorded";
 }
+
+#ifdef COMPASSD_SOURCES_TEST_LCMLOG
+// An LCM log (lcm-logger's format) of raw_t is replayed like a CSV file: the
+// samples in order with the recording's times, at either pace; a bad log is
+// an error naming the file and the event.
+TEST_F(SourcesTest, ReplayReadsAnLcmLog) {
+  std::vector<testing::LogEvent> events;
+  for (int i = 0; i < 4; ++i) {
+    raw_t r{};
+    r.utime = 7'000'000 + i * 10'000;
+    r.sequence = i;
+    r.mag_device_uT[0] = i;
+    r.accel_device_mps2[2] = 9.81;
+    events.push_back(testing::Encoded("COMPASS_RAW", r));
+    heading_t h{};
+    events.push_back(testing::Encoded("COMPASS_HEADING", h));
+  }
+  ReplaySensorConfig config;
+  config.file = dir_ + "/run.lcmlog";
+  ASSERT_TRUE(testing::WriteLog(config.file, events));
+  for (ReplayPace pace : {ReplayPace::kFast, ReplayPace::kRecorded}) {
+    config.pace = pace;
+    ReplaySource source(config);
+    std::string error;
+    ASSERT_TRUE(source.Open(&error)) << error;
+    EXPECT_EQ(source.rows(), 4u);
+    EXPECT_NEAR(source.nominal_rate_hz(), 100.0, 1e-6);
+    int got = 0;
+    const int64_t start = NowUs();
+    while (got < 4 && NowUs() - start < 2'000'000) {
+      ImuSample s;
+      const ReadResult result = source.Read(&s);
+      if (result.status == ReadStatus::kOk) {
+        EXPECT_EQ(s.utime, 7'000'000 + got * 10'000);
+        EXPECT_EQ(s.mag_device_uT.x(), got);
+        ++got;
+      } else {
+        ASSERT_EQ(result.status, ReadStatus::kNotReady);
+        usleep(1000);
+      }
+    }
+    EXPECT_EQ(got, 4);
+    if (pace == ReplayPace::kRecorded) {
+      EXPECT_GE(NowUs() - start, 25'000) << "recorded pace";
+    }
+    ImuSample s;
+    EXPECT_EQ(source.Read(&s).status, ReadStatus::kEndOfStream);
+  }
+  config.channel = "OTHER";
+  ReplaySource wrong_channel(config);
+  std::string error;
+  EXPECT_FALSE(wrong_channel.Open(&error));
+  EXPECT_NE(error.find("replay sensor: " + config.file + ": no event on channel OTHER"),
+            std::string::npos)
+      << error;
+  const std::string bytes = testing::ReadBytes(config.file);
+  testing::WriteBytes(config.file, bytes.substr(0, bytes.size() - 3));
+  config.channel = "COMPASS_RAW";
+  ReplaySource truncated(config);
+  EXPECT_FALSE(truncated.Open(&error));
+  EXPECT_NE(error.find(config.file + ": event 7: truncated"), std::string::npos) << error;
+}
+#endif
 
 TEST_F(SourcesTest, ReplayErrorsNameTheFile) {
   ReplaySensorConfig config;
