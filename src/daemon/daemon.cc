@@ -180,11 +180,12 @@ void Daemon::LoadState() {
     case LoadOutcome::kRestored: {
       restored_ = true;
       const CalibrationSnapshot& s = result.state.snapshot;
+      save_sequence_ = result.state.save_sequence;
       LogInfo(Format("restored calibration from %s: mode %s, state %s, offset (%.3f, %.3f, "
-                     "%.3f) uT, field %.3f uT, confidence %.2f",
+                     "%.3f) uT, field %.3f uT, confidence %.2f, save %llu",
                      state_path_.c_str(), ModeName(s.mode).c_str(), StateName(s.state).c_str(),
                      s.offset_uT.x(), s.offset_uT.y(), s.offset_uT.z(), s.field_uT,
-                     s.confidence));
+                     s.confidence, static_cast<unsigned long long>(save_sequence_.load())));
       std::lock_guard<std::mutex> lock(policy_mutex_);
       policy_.MarkSaved(calibrator_->Snapshot(), MonotonicSeconds());
       break;
@@ -197,14 +198,18 @@ void Daemon::LoadState() {
 
 bool Daemon::SaveNow(const CalibrationSnapshot& snapshot, const char* why) {
   std::string error;
-  if (SaveCalibrationState(state_path_, identity_, snapshot, &error)) {
+  const uint64_t sequence = save_sequence_.load() + 1;
+  if (SaveCalibrationState(state_path_, identity_, snapshot, &error, sequence)) {
+    save_sequence_ = sequence;
     {
       std::lock_guard<std::mutex> lock(policy_mutex_);
       policy_.MarkSaved(snapshot, MonotonicSeconds());
     }
-    LogDebug(Format("saved calibration to %s (%s): offset (%.3f, %.3f, %.3f) uT, state %s",
-                    state_path_.c_str(), why, snapshot.offset_uT.x(), snapshot.offset_uT.y(),
-                    snapshot.offset_uT.z(), StateName(snapshot.state).c_str()));
+    LogDebug(Format("saved calibration to %s (%s, save %llu): offset (%.3f, %.3f, %.3f) uT, "
+                    "state %s",
+                    state_path_.c_str(), why, static_cast<unsigned long long>(sequence),
+                    snapshot.offset_uT.x(), snapshot.offset_uT.y(), snapshot.offset_uT.z(),
+                    StateName(snapshot.state).c_str()));
     save_failure_warned_ = false;
     return true;
   }

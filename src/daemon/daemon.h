@@ -104,6 +104,8 @@ class Daemon {
   // level until a save succeeds again; also set when the state directory is
   // found unusable at start.
   std::atomic<bool> save_failure_warned_{false};
+  // The state file's save_sequence of the last save or restore (persistence.h).
+  std::atomic<uint64_t> save_sequence_{0};
   void CheckStateDirectory(const std::string& dir);
 
   std::unique_ptr<SensorSource> source_;

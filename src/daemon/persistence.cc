@@ -163,6 +163,9 @@ std::string FormatStateFile(const PersistedCalibration& state) {
   gmtime_r(&seconds, &tm_utc);
   std::strftime(buffer, sizeof buffer, "%Y-%m-%dT%H:%M:%SZ", &tm_utc);
   out += std::string("saved_utc = ") + buffer + "\n";
+  if (state.format_version >= 2) {
+    out += "save_sequence = " + std::to_string(state.save_sequence) + "\n";
+  }
   const auto mode_index = static_cast<std::size_t>(s.mode);
   out += std::string("mode = ") + (mode_index < kModeNames.size() ? kModeNames[mode_index] : "?") +
          "\n";
@@ -260,13 +263,13 @@ bool ParseStateFile(std::string_view text, PersistedCalibration* state,
   enum Field {
     kVersion, kSource, kMagDevice, kMagChip, kAccelDevice, kAccelChip, kSavedUnix, kSavedUtc,
     kMode, kState, kOffset, kField, kSoftIron, kCovariance, kResidual, kConfidence, kAccepted,
-    kRejectedCount, kFieldCount
+    kRejectedCount, kSaveSequence, kFieldCount
   };
   constexpr std::array<const char*, kFieldCount> kKeys = {
       "format_version", "source", "mag_device", "mag_chip", "accel_device", "accel_chip",
       "saved_unix_s", "saved_utc", "mode", "state", "offset_uT", "field_uT",
       "soft_iron_correction", "covariance", "residual_rms_uT", "confidence",
-      "accepted_samples", "rejected_samples"};
+      "accepted_samples", "rejected_samples", "save_sequence"};
   std::array<bool, kFieldCount> seen{};
   CalibrationSnapshot& s = parsed.snapshot;
   for (std::size_t i = 0; i + 1 < lines.size(); ++i) {
@@ -326,11 +329,17 @@ bool ParseStateFile(std::string_view text, PersistedCalibration* state,
       case kConfidence: ok = ParseDoubleList(value, &s.confidence, 1); break;
       case kAccepted: ok = ParseUint64(value, &s.accepted_samples); break;
       case kRejectedCount: ok = ParseUint64(value, &s.rejected_samples); break;
+      case kSaveSequence:
+        // Added in version 2: a version-1 file with it is not one this
+        // code wrote.
+        ok = parsed.format_version >= 2 && ParseUint64(value, &parsed.save_sequence);
+        break;
       default: break;
     }
     if (!ok) return fail(line_no, "bad value for \"" + std::string(key) + "\"");
   }
   for (int k = 0; k < kFieldCount; ++k) {
+    if (k == kSaveSequence && parsed.format_version < 2) continue;  // version 1 has none
     if (!seen[static_cast<std::size_t>(k)]) {
       return fail(0, std::string("missing key \"") + kKeys[static_cast<std::size_t>(k)] + "\"");
     }
@@ -448,9 +457,11 @@ LoadResult LoadCalibrationState(const std::string& path, const SensorIdentity& e
 }
 
 bool SaveCalibrationState(const std::string& path, const SensorIdentity& sensor,
-                          const CalibrationSnapshot& snapshot, std::string* error) {
+                          const CalibrationSnapshot& snapshot, std::string* error,
+                          uint64_t save_sequence) {
   PersistedCalibration state;
   state.sensor = sensor;
+  state.save_sequence = save_sequence;
   state.snapshot = snapshot;
   timespec now{};
   clock_gettime(CLOCK_REALTIME, &now);

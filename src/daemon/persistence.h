@@ -1,6 +1,6 @@
 // compassd — the calibration state file: format, atomic save, validated load.
 //
-// Format (version 1): human-readable UTF-8 text, one "key = value" per line,
+// Format (version 2; version 1 lacks save_sequence): human-readable UTF-8 text, one "key = value" per line,
 // '#' comment lines, fixed key order, doubles printed with 17 significant
 // digits (exact round trip), the last line "crc32 = xxxxxxxx" holding the
 // CRC-32 (zlib polynomial, lowercase hex) of every byte before that line.
@@ -14,6 +14,7 @@
 //   accel_chip = sim
 //   saved_unix_s = 1797000000.123
 //   saved_utc = 2026-12-13T17:00:00Z
+//   save_sequence = 42                               (version >= 2)
 //   mode = rls
 //   state = calibrated
 //   offset_uT = 12.5 -3.25 40
@@ -35,6 +36,14 @@
 // directory, write, fsync, rename over the old file, fsync the directory:
 // after a crash the path holds either the old or the new complete file) but
 // is detected anyway by the checksum.
+//
+// save_sequence (version 2) counts the saves of one state directory: the
+// daemon writes 1 + the sequence it restored (0 when it started fresh) and
+// increments it on every save, so two files tell which save is newer even
+// when the wall clock stepped back (no RTC at boot) — the power-cut tests
+// (test/systemd/) name "the last save" and "the one before it" by it. A
+// version-1 file (no such line) still restores, as sequence 0; a version-2
+// file must have it.
 #ifndef COMPASSD_DAEMON_PERSISTENCE_H_
 #define COMPASSD_DAEMON_PERSISTENCE_H_
 
@@ -48,17 +57,20 @@
 
 namespace compassd {
 
-inline constexpr int kStateFormatVersion = 1;
+inline constexpr int kStateFormatVersion = 2;
 inline constexpr const char* kStateFileName = "calibration.state";
 
 struct PersistedCalibration {
   int format_version = kStateFormatVersion;
   SensorIdentity sensor;
   double saved_unix_s = 0.0;  // wall time of the save (CLOCK_REALTIME)
+  uint64_t save_sequence = 0;  // 1, 2, ... per save (format version >= 2; 0 for version 1)
   CalibrationSnapshot snapshot;
 };
 
 // Serialises (format above). Newlines in identity strings become spaces.
+// A state.format_version of 1 writes the version-1 layout (no
+// save_sequence line), for the compatibility tests.
 std::string FormatStateFile(const PersistedCalibration& state);
 
 enum class StateFileProblem : uint8_t {
@@ -102,9 +114,11 @@ struct LoadResult {
 LoadResult LoadCalibrationState(const std::string& path, const SensorIdentity& expected_sensor,
                                 Calibrator* calibrator);
 
-// Saves the snapshot for sensor to path (atomic, see above).
+// Saves the snapshot for sensor to path (atomic, see above) as save number
+// save_sequence (see the format notes).
 bool SaveCalibrationState(const std::string& path, const SensorIdentity& sensor,
-                          const CalibrationSnapshot& snapshot, std::string* error);
+                          const CalibrationSnapshot& snapshot, std::string* error,
+                          uint64_t save_sequence = 0);
 
 // When to save: the offset moved by at least min_offset_change_uT or the
 // state changed, and at least save_interval_s passed since the last save

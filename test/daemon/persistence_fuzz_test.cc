@@ -245,10 +245,11 @@ TEST_F(PersistenceFuzz, AppendedGarbageAndOtherVersionsAreRejected) {
     EXPECT_FALSE(ParseStateFile(text + garbage, &state, &problem, &error)) << fuzz::Escape(garbage);
     EXPECT_FALSE(error.empty());
   }
-  for (const char* version : {"0", "2", "3", "1000000", "1000001", "-1", "+1", "1.0", "", "x",
+  for (const char* version : {"0", "1", "3", "1000000", "1000001", "-1", "+1", "1.0", "", "x",
                               "99999999999999999999", "18446744073709551617"}) {
     std::string edited = text;
-    edited.replace(edited.find("format_version = 1"), 18, std::string("format_version = ") + version);
+    // ("1": a version-1 file has no save_sequence line, so this one is corrupt.)
+    edited.replace(edited.find("format_version = 2"), 18, std::string("format_version = ") + version);
     edited = Rechecksum(edited);
     SCOPED_TRACE(std::string("format_version = ") + version);
     PersistedCalibration state;
@@ -256,7 +257,7 @@ TEST_F(PersistenceFuzz, AppendedGarbageAndOtherVersionsAreRejected) {
     std::string error;
     EXPECT_FALSE(ParseStateFile(edited, &state, &problem, &error));
     const std::string_view v(version);
-    const bool future = v == "2" || v == "3" || v == "1000000";
+    const bool future = v == "3" || v == "1000000";
     EXPECT_EQ(problem, future ? StateFileProblem::kFutureVersion : StateFileProblem::kCorrupt)
         << error;
     EXPECT_FALSE(error.empty());
@@ -391,7 +392,8 @@ TEST_F(PersistenceFuzz, RechecksummedMutationsAreRejectedOrValid) {
       EXPECT_EQ(problem, StateFileProblem::kNone);
       EXPECT_TRUE(SnapshotFinite(state.snapshot));
       EXPECT_TRUE(std::isfinite(state.saved_unix_s));
-      EXPECT_EQ(state.format_version, 1);
+      EXPECT_GE(state.format_version, 1);
+      EXPECT_LE(state.format_version, kStateFormatVersion);
       // "Parses completely": no value carries bytes the parser skipped.
       for (const char* key : {"offset_uT", "field_uT", "soft_iron_correction", "covariance",
                               "residual_rms_uT", "confidence", "saved_unix_s",
@@ -411,7 +413,7 @@ TEST_F(PersistenceFuzz, RechecksummedMutationsAreRejectedOrValid) {
       const std::vector<std::string> versions = ValuesOf(text, "format_version");
       const bool future = !versions.empty() && versions[0].size() < 8 &&
                           versions[0].find_first_not_of("0123456789") == std::string::npos &&
-                          std::atoi(versions[0].c_str()) > 1;
+                          std::atoi(versions[0].c_str()) > kStateFormatVersion;
       if (problem == StateFileProblem::kFutureVersion) {
         EXPECT_TRUE(future) << error;
       } else {

@@ -124,7 +124,7 @@ TEST_F(PersistenceTest, FormatIsVersionedReadableAndRoundTripsExactly) {
   ASSERT_EQ(snapshot_.state, CalibrationState::kCalibrated) << "precondition: a real calibration";
   const std::string text = GoodFile();
   EXPECT_EQ(text.rfind("# compassd calibration state", 0), 0u);
-  EXPECT_NE(text.find("\nformat_version = 1\n"), std::string::npos);
+  EXPECT_NE(text.find("\nformat_version = 2\n"), std::string::npos);
   EXPECT_NE(text.find("\nmode = rls\n"), std::string::npos);
   EXPECT_NE(text.find("\nstate = calibrated\n"), std::string::npos);
   EXPECT_NE(text.find("\nsaved_utc = 2026-12-11T14:40:00Z"), std::string::npos) << text;
@@ -263,8 +263,53 @@ TEST_F(PersistenceTest, DuplicateKeyIsQuarantined) {
 TEST_F(PersistenceTest, FutureVersionIsQuarantined) {
   // A newer format may change anything, even the checksum: the version
   // decides first.
-  std::string bad = Replace(GoodFile(), "format_version = 1\n", "format_version = 2\n");
+  std::string bad = Replace(GoodFile(), "format_version = 2\n", "format_version = 3\n");
   ExpectQuarantined(bad, StateFileProblem::kFutureVersion, "newer than this compassd");
+}
+
+// save_sequence (format version 2): written, parsed, carried by the save.
+TEST_F(PersistenceTest, SaveSequenceRoundTrips) {
+  std::string error;
+  ASSERT_TRUE(SaveCalibrationState(path_, SimIdentity(), snapshot_, &error, 41)) << error;
+  const std::string text = ReadFile(path_);
+  EXPECT_NE(text.find("\nsave_sequence = 41\n"), std::string::npos) << text;
+  PersistedCalibration parsed;
+  StateFileProblem problem;
+  ASSERT_TRUE(ParseStateFile(text, &parsed, &problem, &error)) << error;
+  EXPECT_EQ(parsed.format_version, 2);
+  EXPECT_EQ(parsed.save_sequence, 41u);
+  auto calibrator = MakeCalibrator(CalibratorOptions{});
+  const LoadResult result = LoadCalibrationState(path_, SimIdentity(), calibrator.get());
+  ASSERT_EQ(result.outcome, LoadOutcome::kRestored) << result.message;
+  EXPECT_EQ(result.state.save_sequence, 41u);
+}
+
+// A file written by a version-1 compassd (no save_sequence line) still
+// restores, as sequence 0; the same layout claiming version 2 does not.
+TEST_F(PersistenceTest, VersionOneFileStillRestores) {
+  PersistedCalibration old;
+  old.format_version = 1;
+  old.sensor = SimIdentity();
+  old.snapshot = snapshot_;
+  old.saved_unix_s = 1797000000.5;
+  old.save_sequence = 7;  // not written in version 1
+  const std::string v1 = FormatStateFile(old);
+  ASSERT_EQ(v1.find("save_sequence"), std::string::npos) << v1;
+  ASSERT_NE(v1.find("\nformat_version = 1\n"), std::string::npos);
+  WriteFile(path_, v1);
+  auto calibrator = MakeCalibrator(CalibratorOptions{});
+  const LoadResult result = LoadCalibrationState(path_, SimIdentity(), calibrator.get());
+  ASSERT_EQ(result.outcome, LoadOutcome::kRestored) << result.message;
+  EXPECT_EQ(result.state.format_version, 1);
+  EXPECT_EQ(result.state.save_sequence, 0u);
+  EXPECT_TRUE(calibrator->estimate().offset_uT.isApprox(snapshot_.offset_uT, 1e-12));
+
+  const std::string mislabelled =
+      Rechecksum(Replace(v1, "format_version = 1\n", "format_version = 2\n"));
+  ExpectQuarantined(mislabelled, StateFileProblem::kCorrupt, "missing key \"save_sequence\"");
+  const std::string v1_with_sequence = Rechecksum(
+      Replace(v1, "mode = rls\n", "save_sequence = 3\nmode = rls\n"));
+  ExpectQuarantined(v1_with_sequence, StateFileProblem::kCorrupt, "save_sequence");
 }
 
 TEST_F(PersistenceTest, ForeignSensorIsQuarantined) {
