@@ -24,7 +24,7 @@ endfunction()
 # daemon module is.
 set(_areas ${COMPASSD_MODULES})
 if("daemon" IN_LIST COMPASSD_MODULES)
-  list(APPEND _areas integration kernel)
+  list(APPEND _areas integration kernel systemd)
 endif()
 if(COMPASSD_BUILD_BENCHMARKS)
   list(APPEND _areas bench)

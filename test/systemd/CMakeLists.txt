@@ -1,0 +1,36 @@
+# systemd VM suite (label "systemd"): Debian 12 booted with systemd as PID 1
+# on a persistent ext4 disk, the compassd package installed in it with apt;
+# see systemd_vm.py. Needs .ci/kernel-deps and .ci/systemd-vm-deps (the
+# kernel and the mmdebstrap root file system in $COMPASSD_KERNEL_CACHE).
+#   ctest --test-dir build -L systemd --output-on-failure
+
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+
+# Loads state files the daemon's way (the dm-log-writes crash-state replay).
+add_executable(state_check state_check.cc)
+target_link_libraries(state_check PRIVATE compassd_daemon)
+
+# The suite: three boots of one disk (install, reload, watchdog | reboot,
+# dm-log-writes recording of COMPASSD_SYSTEMD_LOGWRITES_SAVES saves and its
+# replay, power cut | power-cut check, upgrade, purge). The package is the
+# build tree's own (cpack -G DEB, the daemon package); without a CPack
+# configuration the test is skipped (77). Full count of the replay:
+#   cmake -DCOMPASSD_SYSTEMD_LOGWRITES_SAVES=500 ... && ctest -L systemd
+set(COMPASSD_SYSTEMD_LOGWRITES_SAVES 100 CACHE STRING
+    "Saves the systemd VM suite records with dm-log-writes (the issue's full count: 500)")
+if(TARGET vm_i2c_player AND TARGET compassd AND TARGET compassctl)
+  add_test(NAME systemd.suite
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/systemd_vm.py
+                   --cpack-build-dir ${PROJECT_BINARY_DIR}
+                   --player $<TARGET_FILE:vm_i2c_player>
+                   --state-check $<TARGET_FILE:state_check>
+                   --saves ${COMPASSD_SYSTEMD_LOGWRITES_SAVES}
+                   --kernel-cache ${COMPASSD_KERNEL_CACHE}
+                   --work-dir ${CMAKE_CURRENT_BINARY_DIR}/vm/run)
+  set_tests_properties(systemd.suite PROPERTIES
+    LABELS systemd TIMEOUT 1800 SKIP_RETURN_CODE 77
+    # One VM at a time (shared with the kernel suite).
+    RESOURCE_LOCK compassd_vm)
+else()
+  message(STATUS "systemd: VM suite not registered: needs vm_i2c_player, compassd, compassctl")
+endif()
