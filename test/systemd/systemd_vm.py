@@ -170,7 +170,9 @@ def build_disk(args, kernel, work):
     os.makedirs(os.path.join(stage, "root/packages"), exist_ok=True)
     for deb in args.deb:
         put_file(stage, f"/root/packages/{os.path.basename(deb)}", deb, 0o644)
-    put(stage, "/var/lib/compassd-vmtest/stage", "install\n")
+    if args.debug_script:
+        put_file(stage, f"{lib}/debug.sh", args.debug_script, 0o755)
+    put(stage, "/var/lib/compassd-vmtest/stage", "debug\n" if args.debug_script else "install\n")
     disk = os.path.join(work, "disk.img")
     if os.path.exists(disk):
         os.unlink(disk)
@@ -330,6 +332,9 @@ def main():
     ap.add_argument("--between", type=int, default=1,
                     help="replayed states per interval between two flush/FUA marks")
     ap.add_argument("--state-check", required=True, help="the state_check binary")
+    ap.add_argument("--debug-script",
+                    help="one boot that runs this bash script in the guest (guest.sh's helpers "
+                         "sourced; the package files in /root/packages) instead of the suite")
     args = ap.parse_args()
     args.rootfs = args.rootfs or os.path.join(args.kernel_cache, "rootfs-bookworm", "rootfs")
     if args.cpack_build_dir:
@@ -361,7 +366,8 @@ def main():
 
     failures = []
     last_saves = []
-    for i, (stage, expected) in enumerate(BOOTS, start=1):
+    boots = [("debug", ["debug"])] if args.debug_script else BOOTS
+    for i, (stage, expected) in enumerate(boots, start=1):
         extra = f"compassd_vmtest.boot={i} compassd_vmtest.saves={args.saves}"
         if last_saves:
             extra += f" compassd_vmtest.last_save={last_saves[-1]}"

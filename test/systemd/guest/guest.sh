@@ -14,6 +14,8 @@ stage=$(cat "$stage_file")
 TRUTH="25 -40 15"
 note "stage $stage, boot $(sed -n 's/.*compassd_vmtest.boot=\([0-9]*\).*/\1/p' /proc/cmdline)," \
      "uptime $(cut -d' ' -f1 /proc/uptime) s"
+note "$(systemd-analyze time 2>&1 | head -n 1)"
+systemd-analyze blame --no-pager 2>/dev/null | head -n 6 | sed 's/^/  blame| /'
 
 scenario() {
   local name=$1 t0 rc
@@ -306,7 +308,7 @@ scenario_purge() {
   systemctl daemon-reload
   left=""
   systemctl cat compassd.service > /dev/null 2>&1 && left="$left unit"
-  [ -n "$(systemctl list-unit-files 'compassd*' --no-legend)" ] && left="$left unit-file"
+  [ -n "$(systemctl list-unit-files compassd.service --no-legend)" ] && left="$left unit-file"
   pgrep -x compassd > /dev/null && left="$left process"
   getent passwd compassd > /dev/null && left="$left user"
   for p in /var/lib/compassd /var/lib/private/compassd /etc/compassd /usr/sbin/compassd \
@@ -331,6 +333,10 @@ case "$stage" in
   powercut)
     for s in powercut upgrade purge; do scenario "$s" || status=1; done
     echo done > "$stage_file"; sync
+    systemctl poweroff ;;
+  debug)  # systemd_vm.py --debug-script FILE: one boot running FILE
+    bash /usr/lib/compassd-vmtest/debug.sh || status=1
+    echo "COMPASSD-SYSVM-RESULT: $([ $status -eq 0 ] && echo PASS || echo FAIL) debug 0"
     systemctl poweroff ;;
   *) note "stage '$stage': nothing to do"; systemctl poweroff ;;
 esac
