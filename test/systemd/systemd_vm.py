@@ -59,7 +59,7 @@ OOPS_RE = re.compile(r"\] (Oops: .*|BUG: .*|Kernel panic - .*)")
 
 # The scenarios each boot must report, in order.
 BOOTS = [
-    ("install", ["install", "reload_good", "reload_bad", "watchdog"]),
+    ("install", ["install", "reload_good", "reload_bad", "lcm_command", "watchdog"]),
     ("reboot", ["reboot", "logwrites_record"]),
     ("powercut", ["powercut", "upgrade", "purge"]),
 ]
@@ -323,7 +323,8 @@ def main():
     ap.add_argument("--rootfs", help="default: <kernel-cache>/rootfs-bookworm/rootfs")
     ap.add_argument("--work-dir", required=True)
     ap.add_argument("--disk-mb", type=int, default=1024)
-    ap.add_argument("--boot-timeout", type=int, default=420, help="seconds per boot")
+    ap.add_argument("--boot-timeout", type=int, default=900,
+                    help="seconds per boot (boot 2 includes the dm-log-writes recording)")
     ap.add_argument("--cut-after-saves", type=int, default=4,
                     help="power cut this many saves into the frequent-save phase (+ up to 1 s)")
     ap.add_argument("--seed", type=int, default=None, help="random seed of the cut moment")
@@ -405,7 +406,7 @@ def main():
                     f"({saves} saves recorded, {args.saves} asked)")
                 if verdict != "PASS":
                     failures.append("logwrites_replay")
-        if b.oops or (stage == "reboot" and b.armed_at is None):
+        if b.oops or b.detail.startswith("timed out") or (stage == "reboot" and b.armed_at is None):
             log(f"boot {i} did not get far enough; stopping")
             break
     log(f"total {time.time() - t0:.1f} s; " +

@@ -99,8 +99,9 @@ scenario_install() {
   wait_until 90 calibrated_near_truth ||
     fail "no calibrated offset within 2 µT of ($TRUTH) within 90 s: $(compassctl status 2>&1)"
   compassctl --timeout 20 status || fail "compassctl status: not healthy"
-  compassctl --timeout 30 save > /dev/null || fail "compassctl save"
-  [ -s "$state" ] || fail "no $state after compassctl save"
+  # The first save follows the first accepted sample (then every
+  # save_interval_s when the offset moved).
+  wait_until 60 test -s "$state" || fail "no $state within 60 s"
   note "state: $(ls -l /var/lib/compassd/ "$state" | tr '\n' ' ')"
   [ "$(stat -c %u "$state")" = "$uid" ] || fail "state file not owned by the dynamic user"
   exposure=$(systemd-analyze security compassd.service --no-pager 2>&1 |
@@ -142,7 +143,6 @@ scenario_reload_bad() {
 
 scenario_watchdog() {
   local pid seq c new
-  compassctl --timeout 30 save > /dev/null || fail "compassctl save"
   seq=$(state_value save_sequence)
   pid=$(main_pid)
   c=$(cursor)
@@ -155,8 +155,19 @@ scenario_watchdog() {
   journalctl --no-pager -o cat --after-cursor="$c" -u compassd | grep -qi "watchdog timeout" ||
     fail "the journal does not name the watchdog"
   wait_until 30 sh -c "journalctl -u compassd --no-pager -o cat --after-cursor='$c' | grep -q 'restored calibration from .*save $seq'" ||
-    fail "the restarted daemon (pid $new) did not restore save $seq: $(journal_since "$c" | grep -i calibration | tail -n 3)"
+    fail "the restarted daemon (pid $new) did not restore save $seq (the file on disk at SIGSTOP): $(journal_since "$c" | grep -i calibration | tail -n 3)"
   note "restarted as pid $new, NRestarts=$(systemctl show -p NRestarts --value compassd), restored save $seq"
+}
+
+# compassctl's commands reach the daemon under its sandbox: `save` is
+# acknowledged and writes a newer save.
+scenario_lcm_command() {
+  local seq c
+  seq=$(state_value save_sequence)
+  c=$(cursor)
+  compassctl --timeout 30 save ||
+    fail "compassctl save not acknowledged: $(journal_since "$c" | grep -i -m 3 'command\|LCM' ; journalctl -b -u compassd -o cat --no-pager | grep -m 3 -i 'self test\|command channel')"
+  [ "$(state_value save_sequence)" -gt "$seq" ] || fail "compassctl save acknowledged, but no newer save than $seq"
 }
 
 # ---- boot 2 ---------------------------------------------------------------
@@ -282,7 +293,6 @@ scenario_powercut() {
 scenario_upgrade() {
   local sum seq deb
   sum=$(md5sum < /etc/compassd/compassd.toml)
-  compassctl --timeout 30 save > /dev/null || fail "compassctl save"
   seq=$(state_value save_sequence)
   deb=$(ls /root/packages/*.deb | tr '\n' ' ')
   local c
@@ -322,7 +332,7 @@ scenario_purge() {
 status=0
 case "$stage" in
   install)
-    for s in install reload_good reload_bad watchdog; do scenario "$s" || status=1; done
+    for s in install reload_good reload_bad lcm_command watchdog; do scenario "$s" || status=1; done
     echo reboot > "$stage_file"; sync
     note "systemctl reboot"
     systemctl reboot ;;
