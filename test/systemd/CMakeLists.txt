@@ -13,8 +13,10 @@ target_link_libraries(state_check PRIVATE compassd_daemon)
 # The suite: three boots of one disk (install, reload, watchdog | reboot,
 # dm-log-writes recording of COMPASSD_SYSTEMD_LOGWRITES_SAVES saves and its
 # replay, power cut | power-cut check, upgrade, purge). The package is the
-# build tree's own (cpack -G DEB, the daemon package); without a CPack
-# configuration the test is skipped (77). Full count of the replay:
+# daemon package (compassd_*.deb) of the package test's Release build in
+# <build>/deb (label package, run before this one in .ci/test), else
+# cpack -G DEB of this tree; without a CPack configuration the test is
+# skipped (77). Full count of the replay:
 #   cmake -DCOMPASSD_SYSTEMD_LOGWRITES_SAVES=500 ... && ctest -L systemd
 set(COMPASSD_SYSTEMD_LOGWRITES_SAVES 100 CACHE STRING
     "Saves the systemd VM suite records with dm-log-writes (the issue's full count: 500)")

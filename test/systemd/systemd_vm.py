@@ -195,8 +195,17 @@ def build_initrd(kernel, work):
 
 
 def cpack_daemon_package(build_dir, work):
-    """The daemon's .deb, built by CPack from the build tree (the package a
-    user installs: compassd, compassctl, the unit, sysusers and udev files)."""
+    """The daemon's .deb (the package a user installs: compassd, compassctl,
+    the unit, sysusers and udev files): the package test's, else built by
+    CPack from this build tree."""
+    # The packagers' Release build that the package test (label package,
+    # test/packaging) leaves in <build>/deb, when it ran first (as in .ci/test).
+    made = os.path.join(build_dir, "deb")
+    if os.path.isdir(made):
+        for name in sorted(os.listdir(made)):
+            if name.startswith("compassd_") and name.endswith(".deb"):
+                log(f"package: {os.path.join(made, name)} (the package test's Release build)")
+                return [os.path.join(made, name)]
     config = os.path.join(build_dir, "CPackConfig.cmake")
     if not os.path.exists(config):
         vm_harness.skip(f"{build_dir} has no CPackConfig.cmake: the tree builds no package yet")
