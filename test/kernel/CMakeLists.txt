@@ -11,6 +11,28 @@ set(COMPASSD_KERNEL_CACHE "/work/kernel-cache" CACHE PATH
 # Plays a whole motion into the i2c-stub chips from one process (vm_i2c_player.cc).
 add_executable(vm_i2c_player vm_i2c_player.cc)
 
+# A cross build boots its own architecture's kernel: arm64 (aarch64) runs
+# the scenarios below in qemu-system-aarch64 -M virt on Debian's arm64
+# kernel (.ci/kernel-deps-arm64), with the initramfs's libraries from the
+# cross sysroot. The polled-IIO calibration and LCM publishing scenarios are
+# the arm64 set: the target-specific parts a board has (the arm64 kernel's
+# IIO drivers and i2c core, compassd's IIO source and LCM on the target's
+# libraries); the rest repeat those parts with other chips, or need gpio-sim,
+# which the harness builds for the amd64 kernels only. Other cross targets
+# (armhf) register no VM scenario.
+set(_vm_target_args "")
+set(_vm_target_scenarios "")
+if(CMAKE_CROSSCOMPILING)
+  if(CMAKE_SYSTEM_PROCESSOR STREQUAL "aarch64")
+    set(_vm_target_args --arch arm64 --sysroot ${CMAKE_SYSROOT})
+    set(_vm_target_scenarios boot_smoke compassd_sim_lcm iio_polled_mag3110)
+  else()
+    message(STATUS "kernel: no VM scenarios for ${CMAKE_SYSTEM_PROCESSOR} "
+                   "(the native build and arm64 have them)")
+    return()
+  endif()
+endif()
+
 # compassd_add_vm_test(SCENARIO [BINARIES target...] [FILES dest=src...]
 #                      [LABELS label...])
 # Registers test kernel.SCENARIO for scenarios/SCENARIO.sh with CTest label
@@ -20,6 +42,9 @@ add_executable(vm_i2c_player vm_i2c_player.cc)
 # build tree, gpio-sim.ko and the unpacked vmlinux).
 function(compassd_add_vm_test scenario)
   cmake_parse_arguments(ARG "" "DISABLED_REASON" "BINARIES;FILES;LABELS" ${ARGN})
+  if(_vm_target_args AND NOT scenario IN_LIST _vm_target_scenarios)
+    return()
+  endif()
   if(NOT ARG_LABELS)
     set(ARG_LABELS kernel)
   endif()
@@ -28,6 +53,9 @@ function(compassd_add_vm_test scenario)
   string(REGEX MATCH "[0-9]+" vm_timeout "${timeout_line}")
   if(NOT vm_timeout)
     set(vm_timeout 120)
+  endif()
+  if(_vm_target_args)
+    math(EXPR vm_timeout "${vm_timeout} * 2")  # vm_harness.py's arm64 timeout_factor
   endif()
   math(EXPR ctest_timeout "${vm_timeout} + 120")
   set(args)
@@ -43,7 +71,7 @@ function(compassd_add_vm_test scenario)
                    --kernel-cache ${COMPASSD_KERNEL_CACHE}
                    --work-dir ${CMAKE_CURRENT_BINARY_DIR}/vm
                    --shared-dir ${CMAKE_SOURCE_DIR}/../shared
-                   ${args})
+                   ${_vm_target_args} ${args})
   set_tests_properties(kernel.${scenario} PROPERTIES
     LABELS "${ARG_LABELS}" TIMEOUT ${ctest_timeout} SKIP_RETURN_CODE 77
     # One VM at a time: the scenarios' timing (data-ready edges, sample
@@ -66,9 +94,11 @@ compassd_add_vm_test(iio_motion_readback)
 # The scenario panics on purpose; the test passes only on the harness's
 # "NO VERDICT" line (exit 1) quoting it, never on a PASS.
 compassd_add_vm_test(harness_kernel_panic)
+if(TEST kernel.harness_kernel_panic)
 set_tests_properties(kernel.harness_kernel_panic PROPERTIES
   PASS_REGULAR_EXPRESSION
     "harness_kernel_panic: NO VERDICT the guest kernel died: Kernel panic - not syncing: sysrq triggered crash")
+endif()
 
 # Scenarios that run compassd inside the VM and read what it publishes with
 # compassctl. They need a compassd that publishes over LCM and, for the

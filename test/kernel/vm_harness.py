@@ -26,6 +26,15 @@ What one run does (`vm_harness.py --scenario S.sh ...`):
      that /init prints; no such line (timeout, panic) is a failure, and a
      panic is named in it (the harness_kernel_panic scenario checks that).
 
+Targets (--arch): amd64 (default; everything above) and arm64, which boots
+Debian's arm64 kernel (kernel link <link>-arm64, e.g. linux-6.1-arm64,
+unpacked by .ci/kernel-deps-arm64 together with the target's busybox,
+i2c-tools, libgpiod tools and mawk) under qemu-system-aarch64 -M virt. For
+arm64 every ELF comes from the target's Debian packages or the cross build:
+busybox and the real tools from the kernel's extracted tree, compassd's
+shared libraries (readelf's DT_NEEDED, not ldd, which cannot load a foreign
+binary) from that tree and the cross sysroot (--sysroot).
+
 Exit codes: 0 pass, 1 fail, 77 skipped (qemu or the kernel missing: run
 .ci/kernel-deps), 2 harness misuse.
 """
@@ -62,6 +71,97 @@ REAL_TOOLS = {
     # busybox-static's awk has no math (sqrt, atan2): Debian's mawk instead
     "awk": "/usr/bin/mawk",
 }
+
+
+class Target:
+    """What differs between the VM architectures: the QEMU system emulator
+    and machine, the serial console, where the initramfs's busybox, real
+    tools and shared libraries come from."""
+
+    def __init__(self, arch, kernel_root=None, sysroot=None):
+        self.arch = arch
+        self.native = arch == "amd64"
+        if self.native:
+            self.qemu = "qemu-system-x86_64"
+            self.package = "qemu-system-x86"
+            self.console = "ttyS0"
+            self.machine = []
+            self.triplet = "x86_64-linux-gnu"
+            self.timeout_factor = 1
+        elif arch == "arm64":
+            self.qemu = "qemu-system-aarch64"
+            self.package = "qemu-system-arm"
+            self.console = "ttyAMA0"
+            # -cpu max with QEMU's cheap implementation-defined pointer
+            # authentication (the architected QARMA one is slow under TCG).
+            # -cpu cortex-a72 (a Pi 4's core) hung QEMU 7.2 at the guest's
+            # timer set-up ("NR_IRQS: 64" the last line, 90 s).
+            self.machine = ["-M", "virt", "-cpu", "max,pauth-impdef=on"]
+            self.triplet = "aarch64-linux-gnu"
+            # An emulated arm64 guest boots slower than an emulated x86-64
+            # one (no PVH shortcut, a gzip'd Image; boot_smoke: /init at 33 s
+            # guest uptime on a loaded host): the scenarios' own timeouts,
+            # set for amd64, are doubled.
+            self.timeout_factor = 2
+        else:
+            raise SystemExit(f"vm-harness: unknown --arch {arch} (amd64 or arm64)")
+        # Roots searched for the target's busybox, tools and libraries, in
+        # order ("/" for the host's own on amd64).
+        self.roots = ["/"] if self.native else [r for r in (kernel_root, sysroot) if r]
+
+    def kernel_link(self, link):
+        return link if self.native else f"{link}-{self.arch}"
+
+    def find(self, path):
+        """A target file by its absolute path, in the first root having it."""
+        for root in self.roots:
+            cand = os.path.join(root, path.lstrip("/"))
+            if os.path.lexists(cand):
+                return cand
+        return None
+
+    def libraries(self, elf):
+        """(target path, host file) of every shared library ELF needs,
+        transitively, and of its dynamic loader."""
+        if self.native:
+            out = subprocess.run(["ldd", elf], capture_output=True, text=True)
+            libs = []
+            for line in out.stdout.splitlines():
+                m = re.search(r"(/\S+)\s+\(0x", line)
+                if m and os.path.exists(m.group(1)):
+                    libs.append((m.group(1), os.path.realpath(m.group(1))))
+            return libs
+        found, todo = {}, [elf]
+        libdirs = [f"/lib/{self.triplet}", f"/usr/lib/{self.triplet}", "/lib", "/usr/lib"]
+        while todo:
+            cur = todo.pop()
+            text = subprocess.run(["readelf", "-dlW", cur], capture_output=True,
+                                  text=True, check=True).stdout
+            interp = re.search(r"Requesting program interpreter: (\S+)\]", text)
+            wanted = []
+            if interp:
+                wanted.append(interp.group(1))
+            for name in re.findall(r"\(NEEDED\)\s+Shared library: \[(\S+)\]", text):
+                wanted += [os.path.join(d, name) for d in libdirs]
+            seen_names = set()
+            for path in wanted:
+                name = os.path.basename(path)
+                if name in seen_names or path in found:
+                    continue
+                host = self.find(path)
+                if host and os.path.exists(host):
+                    seen_names.add(name)
+                    found[path] = os.path.realpath(host)
+                    todo.append(found[path])
+            for name in re.findall(r"\(NEEDED\)\s+Shared library: \[(\S+)\]", text):
+                if name not in seen_names and not any(
+                        os.path.basename(p) == name for p in found):
+                    raise SystemExit(f"vm-harness: {cur} needs {name}, not in "
+                                     f"{self.roots} (run .ci/cross-sysroot {self.arch})")
+        return sorted(found.items())
+
+    def strip_tool(self):
+        return shutil.which("strip" if self.native else f"{self.triplet}-strip")
 
 
 def log(msg):
@@ -147,7 +247,8 @@ class Kernel:
 class Initramfs:
     """A staging tree written out as a newc cpio archive."""
 
-    def __init__(self, root):
+    def __init__(self, root, target):
+        self.target = target
         shutil.rmtree(root, ignore_errors=True)
         os.makedirs(root)
         self.root = root
@@ -175,26 +276,30 @@ class Initramfs:
     def add_binary(self, src, dst, strip=False):
         """An ELF with the shared libraries ldd resolves, at their paths;
         strip drops debug info (a RelWithDebInfo compassd is ~35 MB)."""
-        if strip and shutil.which("strip"):
-            subprocess.run(["strip", "--strip-debug", "-o", self.dest(dst), src],
+        strip_tool = self.target.strip_tool()
+        if strip and strip_tool:
+            subprocess.run([strip_tool, "--strip-debug", "-o", self.dest(dst), src],
                            check=True)
             os.chmod(self.dest(dst), 0o755)
         else:
             self.add_file(src, dst, 0o755)
-        out = subprocess.run(["ldd", src], capture_output=True, text=True)
-        for line in out.stdout.splitlines():
-            m = re.search(r"(/\S+)\s+\(0x", line)
-            if m and os.path.exists(m.group(1)):
-                lib = m.group(1)
-                if not os.path.exists(self.dest(lib)):
-                    self.add_file(os.path.realpath(lib), lib, 0o755)
+        for lib, host in self.target.libraries(src):
+            if not os.path.exists(self.dest(lib)):
+                self.add_file(host, lib, 0o755)
 
     def add_busybox(self):
-        bb = "/bin/busybox"
-        if not os.path.exists(bb):
-            skip("/bin/busybox missing (apt-get install busybox-static)")
+        bb = self.target.find("/bin/busybox")
+        if not bb or not os.path.exists(bb):
+            skip(f"/bin/busybox missing in {self.target.roots} (apt-get install "
+                 "busybox-static; arm64: .ci/kernel-deps-arm64)")
         self.add_file(bb, "/bin/busybox", 0o755)
-        applets = subprocess.run([bb, "--list-full"], capture_output=True,
+        # The applet list comes from the host's busybox-static (the same
+        # Debian package and configuration as the target's, which the host
+        # cannot run).
+        lister = bb if self.target.native else "/bin/busybox"
+        if not os.path.exists(lister):
+            skip("/bin/busybox missing (apt-get install busybox-static)")
+        applets = subprocess.run([lister, "--list-full"], capture_output=True,
                                  text=True, check=True).stdout.split()
         for full in applets:
             name = os.path.basename(full)
@@ -355,10 +460,11 @@ def build_gpio_sim(kernel, work_root, kernel_cache):
 
 
 def boot(kernel_image, initrd, timeout_s, log_path, tcg_thread="single",
-         append_extra=""):
-    qemu = shutil.which("qemu-system-x86_64")
+         append_extra="", target=None):
+    target = target or Target("amd64")
+    qemu = shutil.which(target.qemu)
     if not qemu:
-        skip("qemu-system-x86_64 missing (apt-get install qemu-system-x86)")
+        skip(f"{target.qemu} missing (apt-get install {target.package})")
     # Two vCPUs on ONE host thread (thread=single), not multi-threaded TCG.
     # The guest kernel rewrites its own code at boot (static keys such as
     # __sched_clock_stable and timers_nohz_active, patched through int3 by
@@ -371,11 +477,14 @@ def boot(kernel_image, initrd, timeout_s, log_path, tcg_thread="single",
     # [--tcg-thread multi]`: thread=multi oopsed 2 boots in 120,
     # thread=single none in 180. With one thread a store to translated code
     # invalidates it before the other vCPU runs again, as on hardware. The
-    # scenarios keep an SMP guest.
-    cmd = ["nice", "-n", "10", qemu, "-accel", f"tcg,thread={tcg_thread}",
-           "-cpu", "max", "-smp", "2", "-m", "512", "-nographic", "-no-reboot",
+    # scenarios keep an SMP guest. The arm64 guest keeps the same one thread,
+    # so the scenarios' timing sees the same kind of machine.
+    cpu = ["-cpu", "max"] if target.native else []
+    cmd = ["nice", "-n", "10", qemu] + target.machine + [
+           "-accel", f"tcg,thread={tcg_thread}"] + cpu + [
+           "-smp", "2", "-m", "512", "-nographic", "-no-reboot",
            "-nic", "none", "-kernel", kernel_image, "-initrd", initrd,
-           "-append", "console=ttyS0 oops=panic panic=-1 quiet loglevel=4 "
+           "-append", f"console={target.console} oops=panic panic=-1 quiet loglevel=4 "
                       "rdinit=/init " + append_extra]
     log("boot: " + " ".join(shlex.quote(c) for c in cmd))
     t0 = time.time()
@@ -433,6 +542,12 @@ def main():
     ap.add_argument("--file", action="append", default=[],
                     help="DEST=SRC: a file copied into the initramfs at DEST")
     ap.add_argument("--kernel", help="override the scenario's kernel link")
+    ap.add_argument("--arch", choices=["amd64", "arm64"], default="amd64",
+                    help="the VM's architecture; arm64 boots <kernel link>-arm64 "
+                         "(.ci/kernel-deps-arm64) under qemu-system-aarch64 -M virt")
+    ap.add_argument("--sysroot",
+                    help="arm64: the cross build's sysroot (.ci/cross-sysroot arm64), "
+                         "where the packed binaries' shared libraries are found")
     ap.add_argument("--boots", type=int, default=1,
                     help="boot the same initramfs N times and count the outcomes "
                          "(a failed boot's console is kept as console.<i>.log)")
@@ -449,17 +564,22 @@ def main():
     scenario = os.path.abspath(args.scenario)
     name = os.path.basename(scenario).removesuffix(".sh")
     d = parse_directives(scenario)
-    kernel = Kernel(args.kernel_cache, args.kernel or d["kernel"])
+    target = Target(args.arch)
+    kernel = Kernel(args.kernel_cache, target.kernel_link(args.kernel or d["kernel"]))
+    if not target.native:
+        target = Target(args.arch, kernel.root, args.sysroot)
     binaries = dict(b.split("=", 1) for b in args.binary)
     work = os.path.join(os.path.abspath(args.work_dir), name)
     os.makedirs(work, exist_ok=True)
 
     t0 = time.time()
-    fs = Initramfs(os.path.join(work, "root"))
+    fs = Initramfs(os.path.join(work, "root"), target)
     fs.add_busybox()
     for tool, path in REAL_TOOLS.items():
-        if os.path.exists(path):
-            fs.add_binary(path, os.path.join(os.path.dirname(path), tool))
+        host = target.find(path)
+        if host and os.path.exists(host):
+            fs.add_binary(host if target.native else os.path.realpath(host),
+                          os.path.join(os.path.dirname(path), tool))
     for need in d["needs"]:
         if need == "gpio-sim":
             continue
@@ -472,6 +592,9 @@ def main():
         dst, src = spec.split("=", 1)
         fs.add_file(src, dst)
     fs.add_modules(kernel, d["modules"])
+    if "gpio-sim" in d["needs"] and not target.native:
+        raise SystemExit(f"vm-harness: gpio-sim is built for the amd64 kernels only "
+                         f"(scenario {name}, --arch {args.arch})")
     if "gpio-sim" in d["needs"]:
         fs.add_extra_module(kernel, build_gpio_sim(kernel, os.path.abspath(args.work_dir),
                                                 args.kernel_cache))
@@ -492,15 +615,19 @@ def main():
     initrd = os.path.join(work, "initramfs.cpio")
     size = fs.write(initrd)
     t_build = time.time() - t0
+    d["timeout"] *= target.timeout_factor
     log(f"initramfs {size/1e6:.1f} MB built in {t_build:.1f} s; kernel "
         f"{kernel.release}; timeout {d['timeout']} s")
 
-    image = uncompressed_kernel(kernel, os.path.abspath(args.work_dir))
+    # arm64: Debian's vmlinuz is a gzip'd Image, which QEMU unpacks on the
+    # host at load time (no in-guest decompression to save).
+    image = (uncompressed_kernel(kernel, os.path.abspath(args.work_dir)) if target.native
+             else kernel.vmlinuz)
     outcomes = {"PASS": 0, "FAIL": 0, "kernel died": 0, "no verdict": 0}
     for i in range(1, args.boots + 1):
         console = os.path.join(work, "console.log")
         verdict, detail, t_vm, t_init = boot(image, initrd, d["timeout"], console,
-                                             args.tcg_thread)
+                                             args.tcg_thread, target=target)
         init_s = f"{t_init:.1f} s" if t_init is not None else "never"
         if verdict != "PASS" and args.boots > 1:
             kept = os.path.join(work, f"console.{i}.log")
