@@ -26,6 +26,17 @@ add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor
 if(COMPASSD_WERROR)
   add_compile_options(-Werror)
 endif()
+# No contraction of a*b+c into fused multiply-adds (GCC's default for C++
+# is -ffp-contract=fast): aarch64 has FMA in its base ISA and GCC fuses there
+# by default, while x86-64's and armhf's (VFPv3-D16) baselines have none, so
+# the same source rounded differently per target. The calibrator's gates
+# compare residuals against thresholds, so one rounding can flip a marginal
+# accept/reject and the runs drift apart; without contraction every target
+# evaluates the same IEEE-754 operations in the same order, and compass-bench
+# prints the x86-64 figures on arm64 and armhf (.ci/cross-test compares them).
+# On x86-64 and armhf this changes no instruction.
+add_compile_options($<$<COMPILE_LANG_AND_ID:CXX,GNU,Clang>:-ffp-contract=off>
+                    $<$<COMPILE_LANG_AND_ID:C,GNU,Clang>:-ffp-contract=off>)
 if(COMPASSD_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all
                       -fno-omit-frame-pointer)

@@ -9,4 +9,8 @@ set(CMAKE_SYSTEM_PROCESSOR armv7l)
 set(COMPASSD_CROSS_ARCH armhf)
 set(COMPASSD_CROSS_TRIPLET arm-linux-gnueabihf)
 set(COMPASSD_CROSS_QEMU_CPU arm)
+# GCC notes that the ABI of some std::vector iterators changed in GCC 7.1
+# (-Wpsabi) on every armhf file that passes one; nothing of ours crosses
+# that boundary to GCC < 7 code.
+set(CMAKE_CXX_FLAGS_INIT -Wno-psabi)
 include(${CMAKE_CURRENT_LIST_DIR}/debian-cross.cmake)
