@@ -189,6 +189,17 @@ struct FramesConfig {
 
 // ---- [lcm] -----------------------------------------------------------------
 
+// Who may send commands (reset, save, mode) on command_channel
+// (lcm/command_listener.h): "off" nobody (no listener); "local" only this
+// host (enforced by a kernel socket filter on the datagram's origin);
+// "authenticated" this host, and other hosts with a valid HMAC made with
+// the key in command_key_file.
+enum class CommandPolicy : uint8_t {
+  kOff = 0,            // "off"
+  kLocal = 1,          // "local"
+  kAuthenticated = 2,  // "authenticated"
+};
+
 struct LcmConfig {
   // LCM provider URL: udpm://, memq://, file://, tcpq://, mpudpm://.
   std::string url = "udpm://239.255.76.67:7667?ttl=0";
@@ -202,6 +213,14 @@ struct LcmConfig {
   double heading_rate_hz = 0.0;              // 0 = every sample; else [0, 1000]
   double calibration_rate_hz = 1.0;          // (0, 100]
   double status_rate_hz = 1.0;               // (0, 100]
+  // Command channel access (issue 14): see CommandPolicy above.
+  CommandPolicy commands = CommandPolicy::kLocal;
+  // Key for "authenticated": "" = $CREDENTIALS_DIRECTORY/command.key (systemd
+  // LoadCredential=) when set, else /etc/compassd/command.key. Absolute path.
+  std::string command_key_file;
+  // A signed command's utime (the daemon's clock from status_t) must be at
+  // most this old, s, [1, 3600]; also how long nonces are remembered.
+  double command_window_s = 10.0;
 };
 
 // ---- [persistence] ---------------------------------------------------------
@@ -258,6 +277,7 @@ std::string_view ToString(ReplayPace pace);
 std::string_view ToString(IioMode mode);
 std::string_view ToString(GpioEdge edge);
 std::string_view ToString(LogLevel level);
+std::string_view ToString(CommandPolicy policy);
 
 }  // namespace compassd
 

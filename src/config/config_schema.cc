@@ -65,6 +65,13 @@ const EnumNames<CalibratorMode>& CalibratorModeNames() {
   return names;
 }
 
+const EnumNames<CommandPolicy>& CommandPolicyNames() {
+  static const EnumNames<CommandPolicy> names = {{"off", CommandPolicy::kOff},
+                                                 {"local", CommandPolicy::kLocal},
+                                                 {"authenticated", CommandPolicy::kAuthenticated}};
+  return names;
+}
+
 template <typename E>
 std::string_view NameOf(const EnumNames<E>& names, E value) {
   for (const auto& [name, v] : names) {
@@ -80,6 +87,7 @@ std::string_view ToString(ReplayPace pace) { return NameOf(PaceNames(), pace); }
 std::string_view ToString(IioMode mode) { return NameOf(IioModeNames(), mode); }
 std::string_view ToString(GpioEdge edge) { return NameOf(EdgeNames(), edge); }
 std::string_view ToString(LogLevel level) { return NameOf(LogLevelNames(), level); }
+std::string_view ToString(CommandPolicy policy) { return NameOf(CommandPolicyNames(), policy); }
 
 namespace config_internal {
 
@@ -726,6 +734,9 @@ const std::vector<KeySpec>& Schema() {
       Number(KEY(lcm.heading_rate_hz), Closed(0, 1000), " (0 = every sample)"),
       Number(KEY(lcm.calibration_rate_hz), OpenClosed(0, 100)),
       Number(KEY(lcm.status_rate_hz), OpenClosed(0, 100)),
+      Enum(KEY(lcm.commands), CommandPolicyNames()),
+      String(KEY(lcm.command_key_file), EmptyOrAbsolutePath),
+      Number(KEY(lcm.command_window_s), Closed(1, 3600)),
       // [persistence]
       String(KEY(persistence.state_directory), EmptyOrAbsolutePath),
       Number(KEY(persistence.save_interval_s), Closed(1, 86400), " (flash wear: not below 1)"),
@@ -848,6 +859,32 @@ const std::vector<CrossCheck>& CrossChecks() {
       {{"lcm.heading_channel", "lcm.calibration_channel", "lcm.status_channel", "lcm.raw_channel",
         "lcm.command_channel"},
        [](const DaemonConfig& c, std::string_view) { return CheckDistinctChannels(c.lcm); }},
+      // Commands must never be accepted unauthenticated from the network:
+      // "local" needs a transport whose datagrams' origin the kernel filter
+      // can tell (udpm://) or that cannot leave the process (memq://).
+      {{"lcm.commands", "lcm.url"},
+       [](const DaemonConfig& c, std::string_view) -> std::string {
+         if (c.lcm.commands != CommandPolicy::kLocal) return "";
+         const std::string_view url = c.lcm.url;
+         if (url.starts_with("udpm://") || url.starts_with("memq://")) return "";
+         return "\"local\" cannot be enforced with lcm.url = " + QuoteString(url) +
+                ": only udpm:// (a kernel filter keeps other hosts' datagrams out) and memq:// "
+                "can tell this host's commands from the network's, so unauthenticated "
+                "commands could come from anyone who reaches it; set lcm.commands = "
+                "\"authenticated\" (signed commands only) or \"off\"";
+       }},
+      // A signed command carries the daemon's clock from a status_t: the
+      // window must cover a status period and the way back.
+      {{"lcm.command_window_s", "lcm.status_rate_hz", "lcm.commands"},
+       [](const DaemonConfig& c, std::string_view) -> std::string {
+         if (c.lcm.commands != CommandPolicy::kAuthenticated) return "";
+         const double minimum_s = 2.0 / c.lcm.status_rate_hz;
+         if (c.lcm.command_window_s >= minimum_s) return "";
+         return "must be at least two status periods (2 / lcm.status_rate_hz = " +
+                FormatDouble(minimum_s) + " s) with lcm.commands = \"authenticated\": a "
+                "signed command carries the time of the last status_t its sender heard, got " +
+                FormatDouble(c.lcm.command_window_s);
+       }},
   };
   return checks;
 }

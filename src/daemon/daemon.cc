@@ -15,6 +15,7 @@
 #include <cstdarg>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <string>
 #include <vector>
@@ -258,6 +259,31 @@ std::unique_ptr<RealtimeHeadingSink> Daemon::MakeHeadingSink() {
 
 void Daemon::StartCommands() {
 #ifdef COMPASSD_HAVE_LCM
+  // [lcm] commands (issue 14): off = no listener; authenticated needs the key.
+  if (config_.lcm.commands == CommandPolicy::kOff) {
+    LogInfo("commands off (lcm.commands = \"off\"): reset, save and mode are not accepted");
+    return;
+  }
+  CommandAuthOptions auth;
+  auth.policy = config_.lcm.commands;
+  auth.window_us = static_cast<int64_t>(config_.lcm.command_window_s * 1e6);
+  if (auth.policy == CommandPolicy::kAuthenticated) {
+    std::string key_file = config_.lcm.command_key_file;
+    if (key_file.empty()) {
+      const char* credentials = std::getenv("CREDENTIALS_DIRECTORY");
+      key_file = credentials != nullptr && *credentials != '\0'
+                     ? std::string(credentials) + "/command.key"
+                     : std::string(kDefaultCommandKeyFile);
+    }
+    std::string key_error;
+    auth.has_key = ReadCommandKeyFile(key_file, &auth.key, &key_error);
+    if (auth.has_key) {
+      LogInfo("commands: this host's, and signed ones from the network (key " + key_file + ")");
+    } else {
+      LogWarning("commands from the network refused (no key): " + key_error +
+                 "; commands from this host are accepted");
+    }
+  }
   try {
     commands_ = std::make_unique<CommandListener>(
         config_.lcm.url, config_.lcm.command_channel,
@@ -276,7 +302,8 @@ void Daemon::StartCommands() {
               supervisor_wake_.Notify();
               break;
           }
-        });
+        },
+        auth);
     commands_->Start();
   } catch (const std::exception& e) {
     LogWarning(std::string("command channel disabled: ") + e.what());

@@ -138,10 +138,15 @@ add_library(compassd_lcm
   rate_limiter.cc         # per-channel rate limiting
   lcm_publisher.cc        # LcmPublisher
   command_listener.cc     # command channel: strict validation, reset/save/mode
+  command_auth.cc         # command key file, HMAC-SHA-256 (libsodium), instance id
 )
 target_include_directories(compassd_lcm PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src>)
 target_link_libraries(compassd_lcm PUBLIC compassd_core compassd_lcmtypes Threads::Threads)
+# libsodium (Debian: libsodium-dev) for the command channel's MAC.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(COMPASSD_SODIUM REQUIRED IMPORTED_TARGET GLOBAL libsodium)
+target_link_libraries(compassd_lcm PRIVATE PkgConfig::COMPASSD_SODIUM)
 target_compile_definitions(compassd_lcm PRIVATE
   COMPASSD_VERSION_STRING="${PROJECT_VERSION}")
 # The Python types are what the tests' clients decode with: generate them
@@ -152,6 +157,33 @@ add_dependencies(compassd_lcm compassd_lcmtypes_python)
 add_executable(compassctl compassctl.cc)
 target_link_libraries(compassctl PRIVATE compassd_lcm)
 install(TARGETS compassctl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+# The command key (issue 14, lcm/command_auth.h): `cmake --install` into the
+# running system (no DESTDIR) creates /etc/compassd/command.key when it is
+# missing -- 32 random bytes, mode 0640, group "compass" (compassd.sysusers;
+# run systemd-sysusers first, else root's group) -- with the compassctl just
+# installed. An existing key is kept. Package builds (DESTDIR set) skip it:
+# the package's postinst runs `compassctl create-key` on the target. The
+# unit hands the key to the daemon (LoadCredential=); restart it after a
+# new key.
+option(COMPASSD_INSTALL_COMMAND_KEY
+       "cmake --install (without DESTDIR, as root) creates /etc/compassd/command.key" ON)
+if(COMPASSD_INSTALL_COMMAND_KEY)
+  install(CODE "
+    set(_compassctl \"${CMAKE_INSTALL_FULL_BINDIR}/compassctl\")
+    if(NOT \"\$ENV{DESTDIR}\" STREQUAL \"\")
+      message(STATUS \"command key: not created under DESTDIR (the package's postinst runs: compassctl create-key)\")
+    elseif(NOT EXISTS /etc/compassd/command.key)
+      file(MAKE_DIRECTORY /etc/compassd)
+      execute_process(COMMAND \${_compassctl} create-key /etc/compassd/command.key
+                      RESULT_VARIABLE _rc)
+      if(NOT _rc EQUAL 0)
+        message(WARNING \"command key: compassctl create-key failed (run it as root)\")
+      endif()
+    else()
+      message(STATUS \"command key: /etc/compassd/command.key exists, kept\")
+    endif()")
+endif()
 
 # ---- compass-spy --------------------------------------------------------------
 # A shell script: runs lcm.spy.Spy from lcm.jar directly (Debian 12's

@@ -2,14 +2,20 @@
 //
 //   compassctl watch [--json] [--count N] [--rate HZ]
 //   compassctl status [--json]
-//   compassctl reset | save | mode rls|buffered [--no-wait]
+//   compassctl reset | save | mode rls|buffered [--no-wait] [--key FILE]
+//   compassctl create-key [FILE] [--force] [--group NAME]
 //
 // watch prints live heading / calibration / status lines (or one JSON object
 // per line with --json); status prints one snapshot and exits 0 when the
 // daemon is healthy, 1 with the reason when it is not, 2 when no daemon was
 // heard within --timeout; reset, save and mode send a command_t on the
 // command channel and wait until a status_t echoes its nonce
-// (status_t.last_command_nonce), exit 2 if none does within --timeout.
+// (status_t.last_command_nonce), exit 2 if none does within --timeout, 3
+// with the daemon's reason when it refuses the command
+// (status_t.last_rejected_nonce / last_command_rejection). With --key (or
+// $COMPASSCTL_KEY_FILE) the command is signed (lcm/command_auth.h): the
+// daemon's instance id and clock are taken from a status_t first.
+// create-key writes a new random command key (root; see command_auth.h).
 #include <lcm/lcm.h>
 
 #include <chrono>
@@ -30,6 +36,7 @@
 #include "compassd/heading_t.hpp"
 #include "compassd/status_t.hpp"
 #include "config/config.h"
+#include "lcm/command_auth.h"
 #include "lcm/lcm_handle.h"
 
 namespace compassd {
@@ -40,6 +47,8 @@ constexpr int kExitUnhealthy = 1;
 constexpr int kExitNoDaemon = 2;
 constexpr int kExitUsage = 64;
 constexpr int kExitUnavailable = 69;
+constexpr int kExitRefused = 3;
+constexpr int kExitKeyUnreadable = 77;  // sysexits.h EX_NOPERM
 
 constexpr const char* kUsage = R"(usage: compassctl [options] <command>
 
@@ -57,7 +66,12 @@ commands:
   save               persist the current calibration now
   mode rls|buffered  switch the calibration method
                      (reset, save and mode wait until the daemon's status
-                     acknowledges the command; exit 2 if it does not)
+                     acknowledges the command; exit 2 if it does not, 3
+                     with the daemon's reason if it refuses it)
+  create-key [FILE]  write a new random command key to FILE (default
+                     /etc/compassd/command.key), mode 0640, group compass;
+                     keeps an existing one unless --force; run as root,
+                     then restart compassd (the daemon reads it at start)
 
 options:
   --url URL          LCM URL (default: $LCM_DEFAULT_URL or compassd's default
@@ -68,13 +82,19 @@ options:
   --rate HZ          watch: at most HZ heading lines per second (default 5;
                      0 = every message)
   --no-wait          reset/save/mode: send and exit without waiting
+  --key FILE         reset/save/mode: sign the command with this key
+                     (default: $COMPASSCTL_KEY_FILE; unsigned without),
+                     needed from another host when compassd has
+                     [lcm] commands = "authenticated"
+  --force, --group NAME   create-key: replace an existing key; its group
   --heading-channel NAME, --calibration-channel NAME,
   --status-channel NAME, --command-channel NAME
                      channel names, if [lcm] in compassd.toml changes them
   -h, --help         this text
 
 exit status: 0 ok/healthy, 1 unhealthy, 2 no daemon heard / no
-acknowledgement, 64 usage error, 69 LCM unavailable
+acknowledgement, 3 command refused by compassd, 64 usage error, 69 LCM
+unavailable, 77 the key file cannot be read
 )";
 
 struct Options {
@@ -86,6 +106,9 @@ struct Options {
   long count = 0;
   double rate_hz = 5.0;
   bool wait = true;
+  std::string key_file;  // sign with this key ("" = unsigned)
+  bool force = false;    // create-key
+  std::string group = kCommandKeyGroup;
 };
 
 std::string_view StateName(int state) {
@@ -246,6 +269,16 @@ std::string StatusJson(const status_t& m) {
       .Add("commands_accepted", m.commands_accepted)
       .Add("commands_rejected", m.commands_rejected)
       .Add("last_command_nonce", m.last_command_nonce)
+      .Add("command_instance_id", m.command_instance_id)
+      .Add("commands_rejected_not_local", m.commands_rejected_not_local)
+      .Add("commands_rejected_bad_mac", m.commands_rejected_bad_mac)
+      .Add("commands_rejected_wrong_instance", m.commands_rejected_wrong_instance)
+      .Add("commands_rejected_stale", m.commands_rejected_stale)
+      .Add("commands_rejected_replayed", m.commands_rejected_replayed)
+      .Add("commands_rejected_old_version", m.commands_rejected_old_version)
+      .Add("commands_rejected_invalid", m.commands_rejected_invalid)
+      .Add("last_rejected_nonce", m.last_rejected_nonce)
+      .Add("last_command_rejection", m.last_command_rejection)
       .Add("version", m.version)
       .str();
 }
@@ -299,6 +332,26 @@ std::string StatusLine(const status_t& m) {
                 static_cast<long long>(m.rejected_samples), m.cpu_percent,
                 m.publish_latency_p99_us, m.publish_latency_max_us);
   return text;
+}
+
+// The command channel's counters (issue 14), one line.
+std::string CommandsLine(const status_t& m) {
+  char text[400];
+  std::snprintf(text, sizeof text,
+                "commands  %s  accepted %lld  refused %lld (not local %lld, bad mac %lld, wrong "
+                "instance %lld, stale %lld, replayed %lld, old version %lld, invalid %lld)",
+                m.command_instance_id == 0 ? "off" : "on", static_cast<long long>(m.commands_accepted),
+                static_cast<long long>(m.commands_rejected),
+                static_cast<long long>(m.commands_rejected_not_local),
+                static_cast<long long>(m.commands_rejected_bad_mac),
+                static_cast<long long>(m.commands_rejected_wrong_instance),
+                static_cast<long long>(m.commands_rejected_stale),
+                static_cast<long long>(m.commands_rejected_replayed),
+                static_cast<long long>(m.commands_rejected_old_version),
+                static_cast<long long>(m.commands_rejected_invalid));
+  std::string line = text;
+  if (!m.last_command_rejection.empty()) line += "\n          last refused: " + m.last_command_rejection;
+  return line;
 }
 
 // Why a status snapshot is unhealthy; empty when healthy.
@@ -406,6 +459,7 @@ int Status(lcm_t* lcm, const Options& o) {
                             .c_str());
   } else {
     std::printf("%s\n", StatusLine(*r.status).c_str());
+    std::printf("%s\n", CommandsLine(*r.status).c_str());
     if (r.calibration) std::printf("%s\n", CalibrationLine(*r.calibration).c_str());
     if (r.heading) std::printf("%s\n", HeadingLine(*r.heading).c_str());
     std::printf("%s\n", why.empty() ? "healthy" : ("UNHEALTHY: " + why).c_str());
@@ -474,6 +528,14 @@ int Watch(lcm_t* lcm, const Options& o) {
 }
 
 int SendCommand(lcm_t* lcm, const Options& o) {
+  CommandKey key{};
+  if (!o.key_file.empty()) {
+    std::string error;
+    if (!ReadCommandKeyFile(o.key_file, &key, &error)) {
+      std::fprintf(stderr, "compassctl: %s\n", error.c_str());
+      return kExitKeyUnreadable;
+    }
+  }
   Receiver r;
   lcm_subscribe(lcm, o.lcm.status_channel.c_str(), OnStatus, &r);
   command_t cmd{};
@@ -483,13 +545,35 @@ int SendCommand(lcm_t* lcm, const Options& o) {
   do {
     cmd.nonce = static_cast<int64_t>(generator() >> 1);
   } while (cmd.nonce == 0);
-  cmd.utime = std::chrono::duration_cast<std::chrono::microseconds>(
-                  std::chrono::system_clock::now().time_since_epoch())
-                  .count();
+  cmd.utime = 0;
+  cmd.instance_id = 0;
+  cmd.auth = command_t::AUTH_NONE;
+  std::memset(cmd.mac, 0, sizeof cmd.mac);
   cmd.command = o.command;
   cmd.argument = o.argument;
+  int64_t not_local_before = -1;
+  if (!o.key_file.empty() || o.wait) {
+    // A signed command names the daemon's instance and carries its clock;
+    // and the counters before sending tell a refusal that names no nonce
+    // (a datagram the daemon's kernel filter emptied: "not local").
+    if (!HandleUntil(lcm, o.timeout_s, [&] { return r.status.has_value(); })) {
+      std::fprintf(stderr, "%s\n", NoDaemon(o).c_str());
+      return kExitNoDaemon;
+    }
+    if (r.status->command_instance_id == 0) {
+      std::fprintf(stderr, "compassctl: compassd has commands off ([lcm] commands = \"off\")\n");
+      return kExitRefused;
+    }
+    not_local_before = r.status->commands_rejected_not_local;
+    if (!o.key_file.empty()) {
+      cmd.utime = r.status->utime;
+      cmd.instance_id = r.status->command_instance_id;
+      cmd.auth = command_t::AUTH_HMAC_SHA256;
+    }
+  }
   std::vector<uint8_t> buffer(static_cast<size_t>(cmd.getEncodedSize()));
   cmd.encode(buffer.data(), 0, static_cast<int>(buffer.size()));
+  if (cmd.auth == command_t::AUTH_HMAC_SHA256) SignCommandEncoding(key, buffer.data(), buffer.size());
   if (lcm_publish(lcm, o.lcm.command_channel.c_str(), buffer.data(),
                   static_cast<unsigned>(buffer.size())) != 0) {
     std::fprintf(stderr, "compassctl: could not send on \"%s\" via \"%s\"\n",
@@ -500,11 +584,30 @@ int SendCommand(lcm_t* lcm, const Options& o) {
     std::printf("sent %s (nonce %lld)\n", o.command.c_str(), static_cast<long long>(cmd.nonce));
     return kExitOk;
   }
+  bool refused = false;
   const bool acknowledged = HandleUntil(lcm, o.timeout_s, [&] {
-    return r.status.has_value() && r.status->last_command_nonce == cmd.nonce;
-  });
+    if (!r.status.has_value()) return false;
+    if (not_local_before < 0) not_local_before = r.status->commands_rejected_not_local;
+    refused = r.status->last_rejected_nonce == cmd.nonce;
+    return refused || r.status->last_command_nonce == cmd.nonce;
+  }) && !refused;
+  if (refused) {
+    std::fprintf(stderr, "compassctl: compassd refused '%s': %s\n", o.command.c_str(),
+                 r.status->last_command_rejection.c_str());
+    return kExitRefused;
+  }
   if (!acknowledged) {
     if (r.status) {
+      if (r.status->commands_rejected_not_local > not_local_before && not_local_before >= 0) {
+        std::fprintf(stderr,
+                     "compassctl: compassd refused '%s' as not local (status_t."
+                     "commands_rejected_not_local rose): it accepts %s from this host; %s\n",
+                     o.command.c_str(), o.key_file.empty() ? "unsigned commands only" : "nothing",
+                     o.key_file.empty() ? "sign with --key FILE if its [lcm] commands is "
+                                          "\"authenticated\""
+                                        : "its [lcm] commands is \"local\"");
+        return kExitRefused;
+      }
       std::fprintf(stderr,
                    "compassctl: compassd is running but did not acknowledge '%s' within %.1f s "
                    "(it ignored %lld commands so far: see its log, journalctl -u compassd)\n",
@@ -520,11 +623,28 @@ int SendCommand(lcm_t* lcm, const Options& o) {
                             .Add("command", o.command)
                             .Add("argument", o.argument)
                             .Add("nonce", cmd.nonce)
+                            .Add("signed", cmd.auth == command_t::AUTH_HMAC_SHA256)
                             .str()
                             .c_str());
   } else {
-    std::printf("%s%s%s: acknowledged by compassd\n", o.command.c_str(),
-                o.argument.empty() ? "" : " ", o.argument.c_str());
+    std::printf("%s%s%s: acknowledged by compassd%s\n", o.command.c_str(),
+                o.argument.empty() ? "" : " ", o.argument.c_str(),
+                cmd.auth == command_t::AUTH_HMAC_SHA256 ? " (signed)" : "");
+  }
+  return kExitOk;
+}
+
+int CreateKey(const Options& o) {
+  const std::string path = o.argument.empty() ? std::string(kDefaultCommandKeyFile) : o.argument;
+  std::string note;
+  std::string error;
+  if (!CreateCommandKeyFile(path, o.group, o.force, &note, &error)) {
+    std::fprintf(stderr, "compassctl: %s\n", error.c_str());
+    return kExitKeyUnreadable;
+  }
+  if (!note.empty()) std::fprintf(stderr, "compassctl: %s\n", note.c_str());
+  if (note.find("left as it is") == std::string::npos) {
+    std::printf("wrote a new command key to %s (restart compassd to use it)\n", path.c_str());
   }
   return kExitOk;
 }
@@ -577,6 +697,12 @@ int Main(int argc, char** argv) {
       o.json = true;
     } else if (key == "--no-wait") {
       o.wait = false;
+    } else if (key == "--force") {
+      o.force = true;
+    } else if (key == "--key") {
+      if (!take(&o.key_file) || o.key_file.empty()) return Usage("--key needs a file");
+    } else if (key == "--group") {
+      if (!take(&o.group) || o.group.empty()) return Usage("--group needs a group name");
     } else if (key == "--url") {
       if (!take(&o.lcm.url)) return Usage("--url needs a value");
     } else if (key == "--timeout") {
@@ -613,6 +739,16 @@ int Main(int argc, char** argv) {
   }
   if (positional.empty()) return Usage("no command given (watch, status, reset, save, mode)");
   o.command = positional[0];
+  if (o.command == "create-key") {
+    if (positional.size() > 2) return Usage("create-key takes at most one file");
+    if (positional.size() == 2) o.argument = positional[1];
+    return CreateKey(o);
+  }
+  if (o.key_file.empty()) {
+    if (const char* env = std::getenv("COMPASSCTL_KEY_FILE"); env != nullptr && *env != '\0') {
+      o.key_file = env;
+    }
+  }
   const size_t want_args = o.command == "mode" ? 2 : 1;
   if (o.command != "watch" && o.command != "status" && o.command != "reset" &&
       o.command != "save" && o.command != "mode") {

@@ -101,6 +101,16 @@ status_t ToStatusMessage(const StatusRecord& record, const PublisherStatistics& 
   msg.commands_accepted = ToLcmCount(publisher.commands_accepted);
   msg.commands_rejected = ToLcmCount(publisher.commands_rejected);
   msg.last_command_nonce = publisher.last_command_nonce;
+  msg.command_instance_id = publisher.command_instance_id;
+  msg.commands_rejected_not_local = ToLcmCount(publisher.commands_rejected_not_local);
+  msg.commands_rejected_bad_mac = ToLcmCount(publisher.commands_rejected_bad_mac);
+  msg.commands_rejected_wrong_instance = ToLcmCount(publisher.commands_rejected_wrong_instance);
+  msg.commands_rejected_stale = ToLcmCount(publisher.commands_rejected_stale);
+  msg.commands_rejected_replayed = ToLcmCount(publisher.commands_rejected_replayed);
+  msg.commands_rejected_old_version = ToLcmCount(publisher.commands_rejected_old_version);
+  msg.commands_rejected_invalid = ToLcmCount(publisher.commands_rejected_invalid);
+  msg.last_rejected_nonce = publisher.last_rejected_nonce;
+  msg.last_command_rejection = publisher.last_command_rejection;
   msg.version = version;
   return msg;
 }

@@ -41,6 +41,17 @@ struct PublisherStatistics {
   uint64_t commands_accepted = 0;
   uint64_t commands_rejected = 0;
   int64_t last_command_nonce = 0;
+  // Command channel access (issue 14): status_t's fields of the same names.
+  int64_t command_instance_id = 0;
+  uint64_t commands_rejected_not_local = 0;
+  uint64_t commands_rejected_bad_mac = 0;
+  uint64_t commands_rejected_wrong_instance = 0;
+  uint64_t commands_rejected_stale = 0;
+  uint64_t commands_rejected_replayed = 0;
+  uint64_t commands_rejected_old_version = 0;
+  uint64_t commands_rejected_invalid = 0;
+  int64_t last_rejected_nonce = 0;
+  std::string last_command_rejection;
 };
 
 heading_t ToHeadingMessage(const HeadingRecord& record);

@@ -153,6 +153,29 @@ PublisherStatistics LcmPublisher::statistics() const {
   s.publish_latency_p99_us = own.latency_p99_us;
   s.published_messages = own.published;
   s.publish_errors = own.errors;
+  // Per-reason counters, instance id and last rejection: the process's
+  // (one listener at a time; a reload makes a new one).
+  const CommandStatistics detail = ProcessCommandStatistics();
+  const auto reason = [&](CommandRejection why) {
+    return commands_ != nullptr ? commands_->rejected(why)
+                                : detail.rejected_by_reason[static_cast<size_t>(why)];
+  };
+  s.command_instance_id = commands_ != nullptr ? commands_->instance_id() : detail.instance_id;
+  s.commands_rejected_not_local = reason(CommandRejection::kNotLocal);
+  s.commands_rejected_bad_mac = reason(CommandRejection::kBadMac);
+  s.commands_rejected_wrong_instance = reason(CommandRejection::kWrongInstance);
+  s.commands_rejected_stale = reason(CommandRejection::kStale);
+  s.commands_rejected_replayed = reason(CommandRejection::kDuplicateNonce);
+  s.commands_rejected_old_version = reason(CommandRejection::kOldVersion);
+  s.commands_rejected_invalid =
+      reason(CommandRejection::kWrongSize) + reason(CommandRejection::kWrongFingerprint) +
+      reason(CommandRejection::kMalformed) + reason(CommandRejection::kUnknownCommand) +
+      reason(CommandRejection::kBadArgument);
+  s.last_rejected_nonce = detail.last_rejected_nonce;
+  if (detail.last_rejection >= 0) {
+    s.last_command_rejection =
+        DescribeRejection(static_cast<CommandRejection>(detail.last_rejection));
+  }
   if (commands_ != nullptr) {
     s.commands_accepted = commands_->accepted();
     s.commands_rejected = commands_->rejected();

@@ -2,6 +2,8 @@
 
 #include <dirent.h>
 #include <fcntl.h>
+#include <linux/if_packet.h>
+#include <net/if.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
@@ -101,6 +103,69 @@ std::vector<sock_filter> LcmChannelFilterProgram(std::string_view channel) {
 
 bool AttachLcmChannelFilter(int socket_fd, std::string_view channel, std::string* error) {
   std::vector<sock_filter> program = LcmChannelFilterProgram(channel);
+  if (program.empty()) {
+    *error = "invalid channel name";
+    return false;
+  }
+  sock_fprog fprog{};
+  fprog.len = static_cast<unsigned short>(program.size());
+  fprog.filter = program.data();
+  if (::setsockopt(socket_fd, SOL_SOCKET, SO_ATTACH_FILTER, &fprog, sizeof fprog) != 0) {
+    *error = std::string("setsockopt(SO_ATTACH_FILTER): ") + std::strerror(errno);
+    return false;
+  }
+  return true;
+}
+
+std::vector<sock_filter> LcmCommandFilterProgram(std::string_view channel,
+                                                 bool allow_signed_from_network,
+                                                 int loopback_ifindex) {
+  std::vector<sock_filter> program = LcmChannelFilterProgram(channel);
+  if (program.empty()) return {};
+  // LcmChannelFilterProgram ends "accept; drop", every check jumping to the
+  // drop on a mismatch. Replace the accept by the origin test, then move
+  // the drop (and re-aim the jumps) to the new end.
+  program.resize(program.size() - 2);
+  const size_t checks_end = program.size();
+  const uint32_t header_bytes = kChannelOffset + static_cast<uint32_t>(channel.size()) + 1;
+  // Index of the accept/truncate/drop returns, known once the body is laid out.
+  const size_t body = 2 /*pkttype*/ + 2 /*ifindex*/ + (allow_signed_from_network ? 2 : 0);
+  const size_t truncate = checks_end + body;
+  const size_t accept = truncate + 1;
+  const size_t drop = accept + 1;
+  auto jump_to = [&](size_t target) {
+    return static_cast<uint8_t>(target - program.size() - 1);
+  };
+  program.push_back(Statement(BPF_LD | BPF_W | BPF_ABS,
+                              static_cast<uint32_t>(SKF_AD_OFF + SKF_AD_PKTTYPE)));
+  program.push_back(sock_filter{BPF_JMP | BPF_JEQ | BPF_K, jump_to(accept), 0, PACKET_LOOPBACK});
+  program.push_back(Statement(BPF_LD | BPF_W | BPF_ABS,
+                              static_cast<uint32_t>(SKF_AD_OFF + SKF_AD_IFINDEX)));
+  program.push_back(sock_filter{BPF_JMP | BPF_JEQ | BPF_K, jump_to(accept), 0,
+                                static_cast<uint32_t>(loopback_ifindex)});
+  if (allow_signed_from_network) {
+    program.push_back(Statement(BPF_LD | BPF_B | BPF_ABS, header_bytes + 32));
+    // auth == 0 (unsigned): truncate; else accept
+    program.push_back(sock_filter{BPF_JMP | BPF_JEQ | BPF_K, 0, jump_to(accept), 0});
+  }
+  program.push_back(Statement(BPF_RET | BPF_K, header_bytes));  // empty payload
+  program.push_back(Statement(BPF_RET | BPF_K, 0xFFFFFFFFu));   // the whole datagram
+  program.push_back(Statement(BPF_RET | BPF_K, 0));             // drop
+  for (size_t at = 0; at < checks_end; ++at) {
+    if (BPF_CLASS(program[at].code) == BPF_JMP) program[at].jf = static_cast<uint8_t>(drop - at - 1);
+  }
+  return program;
+}
+
+bool AttachLcmCommandFilter(int socket_fd, std::string_view channel,
+                            bool allow_signed_from_network, std::string* error) {
+  const unsigned loopback = ::if_nametoindex("lo");
+  if (loopback == 0) {
+    *error = std::string("no loopback interface \"lo\": ") + std::strerror(errno);
+    return false;
+  }
+  std::vector<sock_filter> program =
+      LcmCommandFilterProgram(channel, allow_signed_from_network, static_cast<int>(loopback));
   if (program.empty()) {
     *error = "invalid channel name";
     return false;

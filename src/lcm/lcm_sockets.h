@@ -56,6 +56,37 @@ std::vector<sock_filter> LcmChannelFilterProgram(std::string_view channel);
 // failure; the socket then receives every channel, as without a filter.
 bool AttachLcmChannelFilter(int socket_fd, std::string_view channel, std::string* error);
 
+// The command listener's filter: LcmChannelFilterProgram's channel match,
+// then a test of where the datagram comes from, because LCM does not tell
+// the receiver who sent a message and the command policy must (issue 14).
+//
+// A datagram is from this host when the kernel marks it so, which no other
+// host can cause:
+//   * pkt_type PACKET_LOOPBACK (SKF_AD_PKTTYPE): the copy of a multicast
+//     datagram this host sent, looped back to its own listeners by
+//     ip_mc_output() -> dev_loopback_xmit() (whatever interface the
+//     multicast route names: lo with ttl=0, or a LAN interface), or
+//   * arrived on the loopback interface (SKF_AD_IFINDEX equals
+//     loopback_ifindex): lo carries only this host's own packets (the
+//     kernel drops martian packets with a loopback source from elsewhere).
+// Not a source address test: any host can forge a UDP source address; it
+// cannot set these. A datagram from elsewhere is passed whole only when
+// `allow_signed_from_network` and the command_t's auth byte (payload
+// offset kCommandAuthOffset, after the channel's NUL) is non-zero, i.e. it
+// claims a MAC, which the listener then checks. Any other datagram from
+// elsewhere is cut to its LCM header and channel (an empty payload): the
+// listener sees an empty message and counts it as "not local". So an
+// unsigned command the listener receives came from this host.
+//
+// A datagram too short for a load is dropped by the kernel (no command_t
+// is that short).
+std::vector<sock_filter> LcmCommandFilterProgram(std::string_view channel,
+                                                 bool allow_signed_from_network,
+                                                 int loopback_ifindex);
+// Attaches it; the loopback interface's index is looked up ("lo").
+bool AttachLcmCommandFilter(int socket_fd, std::string_view channel,
+                            bool allow_signed_from_network, std::string* error);
+
 }  // namespace compassd
 
 #endif  // COMPASSD_LCM_LCM_SOCKETS_H_

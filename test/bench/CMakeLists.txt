@@ -30,3 +30,9 @@ endif()
 # Plain executable (no Google Benchmark): a 100 Hz timer loop, optionally
 # with one LCM-sized multicast send per cycle; daemon_footprint.py runs it.
 add_executable(loop_floor loop_floor.cc)
+
+# --- the command listener's verification cost per command (owner: auth) ---
+if(TARGET compassd_lcm)
+  add_executable(command_auth_benchmark command_auth_benchmark.cc)
+  target_link_libraries(command_auth_benchmark PRIVATE compassd_lcm benchmark::benchmark)
+endif()

@@ -43,3 +43,18 @@ if(TARGET compassd AND TARGET compassctl AND COMPASSD_LCM_TEST_PYTHONPATH)
     LABELS integration TIMEOUT 240
     ENVIRONMENT "PYTHONPATH=${COMPASSD_LCM_TEST_PYTHONPATH};PYTHONDONTWRITEBYTECODE=1")
 endif()
+
+# ---- auth: who may command (issue 14) — the real daemon in one network
+# namespace, a Python LCM client and compassctl in another, joined by a veth
+# pair (a "LAN"); unsigned / wrongly signed / replayed / stale / version-1
+# commands refused and counted, signed ones accepted only under
+# "authenticated" (root: network namespaces; setpriv for the unreadable key) ----
+if(TARGET compassd AND TARGET compassctl AND COMPASSD_LCM_TEST_PYTHONPATH)
+  find_package(Python3 COMPONENTS Interpreter)
+  add_test(NAME command_auth
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/command_auth_test.py
+                   $<TARGET_FILE:compassd> $<TARGET_FILE:compassctl>)
+  set_tests_properties(command_auth PROPERTIES
+    LABELS integration TIMEOUT 120
+    ENVIRONMENT "PYTHONPATH=${COMPASSD_LCM_TEST_PYTHONPATH};PYTHONDONTWRITEBYTECODE=1")
+endif()

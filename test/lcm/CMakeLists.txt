@@ -11,6 +11,8 @@ compassd_add_test(lcm_sockets_test SOURCES lcm_sockets_test.cc LIBS compassd_lcm
 compassd_add_test(lcm_command_listener_fuzz_test SOURCES command_listener_fuzz_test.cc
                   LIBS compassd_lcm)
 target_include_directories(lcm_command_listener_fuzz_test PRIVATE ${PROJECT_SOURCE_DIR}/test)
+# The reference MAC (libsodium's one-shot HMAC) of the fuzz test's oracle.
+target_link_libraries(lcm_command_listener_fuzz_test PRIVATE PkgConfig::COMPASSD_SODIUM)
 
 # ---- LCM over real UDP multicast, in a network namespace (label integration:
 # needs root and iproute2, like the daemon tests; no daemon involved) --------

@@ -90,6 +90,69 @@ TEST(LcmChannelFilterTest, PassesOnlyTheChannelsShortMessages) {
   EXPECT_EQ(got[1], LcmDatagram("LC02", "COMPASS_COMMAND", ""));
 }
 
+// ---- the command listener's origin filter (issue 14) -------------------------
+
+bool AttachProgram(int fd, std::vector<sock_filter> program) {
+  sock_fprog fprog{};
+  fprog.len = static_cast<unsigned short>(program.size());
+  fprog.filter = program.data();
+  return ::setsockopt(fd, SOL_SOCKET, SO_ATTACH_FILTER, &fprog, sizeof fprog) == 0;
+}
+
+// A command_t-sized payload whose auth byte (offset 32) is `auth`.
+std::string CommandPayload(char auth) {
+  std::string payload(80, '\x01');
+  payload[32] = auth;
+  return payload;
+}
+
+TEST(LcmCommandFilterTest, ThisHostsDatagramsPassWhole) {
+  // Loopback unicast arrives on lo: from this host.
+  for (const bool signed_from_network : {false, true}) {
+    LoopbackPair pair;
+    std::string error;
+    ASSERT_TRUE(AttachLcmCommandFilter(pair.receiver(), "COMPASS_COMMAND", signed_from_network,
+                                       &error))
+        << error;
+    pair.Send(LcmDatagram("LC02", "COMPASS_COMMAND", CommandPayload(0)));
+    pair.Send(LcmDatagram("LC02", "COMPASS_HEADING", CommandPayload(0)));
+    pair.Send(LcmDatagram("LC03", "COMPASS_COMMAND", CommandPayload(1)));
+    const std::vector<std::string> got = pair.Drain();
+    ASSERT_EQ(got.size(), 1u);
+    EXPECT_EQ(got[0], LcmDatagram("LC02", "COMPASS_COMMAND", CommandPayload(0)));
+  }
+}
+
+TEST(LcmCommandFilterTest, OtherHostsDatagramsAreEmptiedUnlessSignedAndAllowed) {
+  // The same program with a loopback index no interface has: lo's
+  // datagrams now count as another host's (pkt_type is PACKET_HOST for
+  // unicast), so the kernel runs the other branch. The real other host is
+  // test/integration/command_auth_test.py (two namespaces, a veth).
+  const std::string empty = LcmDatagram("LC02", "COMPASS_COMMAND", "");
+  {
+    LoopbackPair pair;
+    ASSERT_TRUE(AttachProgram(pair.receiver(), LcmCommandFilterProgram("COMPASS_COMMAND", true, -7)));
+    pair.Send(LcmDatagram("LC02", "COMPASS_COMMAND", CommandPayload(0)));   // unsigned
+    pair.Send(LcmDatagram("LC02", "COMPASS_COMMAND", CommandPayload(1)));   // claims a MAC
+    pair.Send(LcmDatagram("LC02", "COMPASS_COMMAND", std::string(20, 'x')));  // too short
+    pair.Send(LcmDatagram("LC02", "COMPASS_STATUS", CommandPayload(1)));    // another channel
+    const std::vector<std::string> got = pair.Drain();
+    ASSERT_EQ(got.size(), 2u);
+    EXPECT_EQ(got[0], empty);
+    EXPECT_EQ(got[1], LcmDatagram("LC02", "COMPASS_COMMAND", CommandPayload(1)));
+  }
+  {
+    LoopbackPair pair;
+    ASSERT_TRUE(AttachProgram(pair.receiver(), LcmCommandFilterProgram("COMPASS_COMMAND", false, -7)));
+    pair.Send(LcmDatagram("LC02", "COMPASS_COMMAND", CommandPayload(0)));
+    pair.Send(LcmDatagram("LC02", "COMPASS_COMMAND", CommandPayload(1)));
+    const std::vector<std::string> got = pair.Drain();
+    ASSERT_EQ(got.size(), 2u);
+    EXPECT_EQ(got[0], empty);
+    EXPECT_EQ(got[1], empty);
+  }
+}
+
 TEST(LcmChannelFilterTest, EveryNameLengthMatchesExactly) {
   // Lengths 1..9 cover every remainder of the word/half/byte loads; 63 is
   // LCM's maximum.

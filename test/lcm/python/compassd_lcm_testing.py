@@ -101,13 +101,29 @@ class Collector:
         return until() if until is not None else True
 
 
-def encode_command(types, command, argument="", nonce=None):
+def encode_command(types, command, argument="", nonce=None, key=None, instance_id=0,
+                   utime=0):
+    """An unsigned command_t (what this host may send), or with `key` (32
+    bytes) one signed as src/lcm/types/command_t.lcm documents: HMAC-SHA-256
+    over the whole encoding with the 32 mac bytes zero. A signed command
+    needs the daemon's status_t.command_instance_id and a recent
+    status_t.utime."""
+    import hashlib
+    import hmac
     msg = types.command_t()
-    msg.utime = int(time.time() * 1e6)
+    msg.utime = utime
     msg.nonce = nonce if nonce is not None else random.randint(1, (1 << 62))
+    msg.instance_id = instance_id
+    msg.auth = types.command_t.AUTH_NONE if key is None else types.command_t.AUTH_HMAC_SHA256
+    msg.mac = bytes(32)
     msg.command = command
     msg.argument = argument
-    return msg.nonce, msg.encode()
+    data = msg.encode()
+    if key is not None:
+        msg.mac = hmac.new(key, data, hashlib.sha256).digest()
+        data = msg.encode()
+        assert data[33:65] == msg.mac  # the documented offset of mac
+    return msg.nonce, data
 
 
 def garbage_commands(types):
@@ -116,7 +132,7 @@ def garbage_commands(types):
     _, valid = encode_command(types, "reset", nonce=99)
     heading = types.heading_t().encode()
     bad_length = bytearray(valid)
-    bad_length[24:28] = struct.pack(">i", 0)  # the lcm-gen 1.3.1 decoder trap
+    bad_length[65:69] = struct.pack(">i", 0)  # the lcm-gen 1.3.1 decoder trap
     return [
         bytes(rng.getrandbits(8) for _ in range(40)),     # random bytes
         valid[:20],                                       # truncated
