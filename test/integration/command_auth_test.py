@@ -78,6 +78,9 @@ def lan_client():
         return until()
 
     def fresh_status():
+        # What queued while this client was idle is old: drain it first.
+        while lc.handle_timeout(0) > 0:
+            pass
         n = len(statuses)
         spin(5, lambda: len(statuses) > n)
         return statuses[-1] if statuses else None
@@ -115,7 +118,8 @@ def lan_client():
             spin(2, lambda: nonce in captured)
             if nonce in captured:
                 lc.publish("COMPASS_COMMAND", captured[nonce])
-            reply = {"replayed": nonce in captured}
+            reply = {"replayed": nonce in captured,
+                     "hex": captured[nonce].hex() if nonce in captured else ""}
         print(json.dumps(reply), flush=True)
         spin(0.05, lambda: False)
 
@@ -314,8 +318,9 @@ def run_phases(compassd, compassctl, dev, lan, work):
                 % (out.strip(), err.strip()))
         captured_nonce = json.loads(out)["nonce"]
         before = client.ask(action="status")
-        t.check(client.ask(action="replay", nonce=captured_nonce)["replayed"],
-                "the LAN captured the device's signed command")
+        replay = client.ask(action="replay", nonce=captured_nonce)
+        t.check(replay["replayed"], "the LAN captured the device's signed command")
+        capture_hex = replay["hex"]
         s = wait_counter(client, "commands_rejected_replayed", 1)
         t.check(s["commands_accepted"] == before["commands_accepted"],
                 "authenticated: the replayed capture is refused (replayed %d)"
@@ -354,7 +359,7 @@ def run_phases(compassd, compassctl, dev, lan, work):
         s = wait_counter(client, "commands_rejected_not_local", 0, 15)
         t.check(s["command_instance_id"] not in (0, first_instance),
                 "a restart draws a new instance id")
-        client.ask(action="replay", nonce=captured_nonce)
+        client.ask(action="raw", hex=capture_hex)
         s = wait_counter(client, "commands_rejected_wrong_instance", 1)
         t.check(s["commands_accepted"] == 0,
                 "after a restart the replayed capture is refused (wrong_instance %d)"
