@@ -861,15 +861,19 @@ const std::vector<CrossCheck>& CrossChecks() {
        [](const DaemonConfig& c, std::string_view) { return CheckDistinctChannels(c.lcm); }},
       // Commands must never be accepted unauthenticated from the network:
       // "local" needs a transport whose datagrams' origin the kernel filter
-      // can tell (udpm://) or that cannot leave the process (memq://).
+      // can tell (udpm://), that cannot leave the process (memq://) or that
+      // is a file on this host (file://).
       {{"lcm.commands", "lcm.url"},
        [](const DaemonConfig& c, std::string_view) -> std::string {
          if (c.lcm.commands != CommandPolicy::kLocal) return "";
          const std::string_view url = c.lcm.url;
-         if (url.starts_with("udpm://") || url.starts_with("memq://")) return "";
+         if (url.starts_with("udpm://") || url.starts_with("memq://") ||
+             url.starts_with("file://")) {
+           return "";  // file://: a log on this host
+         }
          return "\"local\" cannot be enforced with lcm.url = " + QuoteString(url) +
-                ": only udpm:// (a kernel filter keeps other hosts' datagrams out) and memq:// "
-                "can tell this host's commands from the network's, so unauthenticated "
+                ": only udpm:// (a kernel filter keeps other hosts' datagrams out), memq:// and "
+                "file:// can tell this host's commands from the network's, so unauthenticated "
                 "commands could come from anyone who reaches it; set lcm.commands = "
                 "\"authenticated\" (signed commands only) or \"off\"";
        }},

@@ -248,7 +248,7 @@ CommandListener::CommandListener(const std::string& url, const std::string& chan
       handler_(std::move(handler)),
       auth_(auth),
       instance_id_(NewCommandInstanceId()),
-      origin_is_local_(url.rfind("memq://", 0) == 0) {
+      origin_is_local_(url.rfind("memq://", 0) == 0 || url.rfind("file://", 0) == 0) {
   InitCommandCrypto();
   std::string error;
   if (!ValidateChannelName(channel, &error)) throw std::runtime_error("[lcm] command_channel: " + error);

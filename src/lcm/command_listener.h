@@ -51,7 +51,9 @@
 // Without the kernel filter (another provider than udpm:// and memq://, or
 // the filter cannot be attached) the origin is unknown and every unsigned
 // command counts as "not local" (fail closed); memq:// never leaves the
-// process, so everything on it is local.
+// process and file:// is a log on this host, so everything on them is
+// local. `compassd --check-config` refuses "local" with the others
+// (tcpq://, mpudpm://), naming the line.
 //
 // Nonce cache: kNonceCacheSize entries (nonce, arrival time). A nonce stays
 // for window_us (after that its utime is stale anyway, so a replay is

@@ -419,8 +419,29 @@ TEST(LcmUrl, SchemesAndUdpmForm) {
   for (const std::string url :
        {"memq://", "file:///tmp/log.lcm?mode=w", "udpm://239.1.2.3:1?ttl=1&recv_buf_size=4096",
         "udpm://", "tcpq://localhost:7700", "mpudpm://"}) {
-    EXPECT_EQ(Parse("[lcm]\nurl = \"" + url + "\"\n").lcm.url, url);
+    // tcpq:// and mpudpm:// cannot keep commands host-only (issue 14).
+    const bool enforceable = !url.starts_with("tcpq://") && !url.starts_with("mpudpm://");
+    EXPECT_EQ(Parse("[lcm]\nurl = \"" + url + "\"\n" +
+                    (enforceable ? "" : "commands = \"authenticated\"\n"))
+                  .lcm.url,
+              url);
   }
+}
+
+TEST(LcmCommands, PolicyThatCannotBeHostOnlyIsRefusedNamingTheLine) {
+  EXPECT_THAT(ErrorOf("[lcm]\nurl = \"tcpq://localhost:7700\"\ncommands = \"local\"\n"),
+              StartsWith("t.toml:3: lcm.commands: \"local\" cannot be enforced with lcm.url = "
+                         "\"tcpq://localhost:7700\""));
+  EXPECT_THAT(ErrorOf("[lcm]\n\nurl = \"mpudpm://\"\n"),  // the default "local"
+              StartsWith("t.toml:3: lcm.url: \"local\" cannot be enforced"));
+  EXPECT_EQ(Parse("[lcm]\nurl = \"tcpq://localhost:7700\"\ncommands = \"off\"\n").lcm.commands,
+            CommandPolicy::kOff);
+  EXPECT_THAT(ErrorOf("[lcm]\ncommands = \"open\"\n"), StartsWith("t.toml:2: lcm.commands: "));
+  EXPECT_THAT(ErrorOf("[lcm]\nstatus_rate_hz = 0.5\ncommands = \"authenticated\"\n"
+                      "command_window_s = 2.0\n"),
+              StartsWith("t.toml:4: lcm.command_window_s: must be at least two status periods"));
+  EXPECT_THAT(ErrorOf("[lcm]\ncommand_key_file = \"command.key\"\n"),
+              StartsWith("t.toml:2: lcm.command_key_file: must be an absolute path"));
 }
 
 TEST(LcmChannel, NamesMustBePrintableAndDistinct) {

@@ -166,6 +166,8 @@ const std::vector<BadValue>& BadValues() {
       {"lcm.calibration_rate_hz", "101", "must be in (0, 100], got 101.0"},
       {"lcm.status_rate_hz", "0", "must be in (0, 100], got 0.0"},
       {"lcm.status_rate_hz", "101", "must be in (0, 100], got 101.0"},
+      {"lcm.command_window_s", "0.5", "must be in [1, 3600], got 0.5"},
+      {"lcm.command_window_s", "3601", "must be in [1, 3600], got 3601.0"},
       {"persistence.save_interval_s", "0.5", "must be in [1, 86400] (flash wear: not below 1), got 0.5"},
       {"persistence.save_interval_s", "86401", "must be in [1, 86400] (flash wear: not below 1), got 86401.0"},
       {"persistence.min_offset_change_uT", "-0.1", "must be in [0, 100], got -0.1"},
