@@ -11,6 +11,13 @@
 // window every 200 commands (cache: 256 entries). Ratios to BM_UnsignedLocal
 // are what to read; run:
 //   build/test/bench/command_auth_benchmark --benchmark_repetitions=3
+// or, for instruction counts that a busy machine does not disturb (Ir of
+// HandleMessage divided by its call count, both in callgrind_annotate
+// --tree=caller --inclusive=yes):
+//   valgrind --tool=callgrind --toggle-collect='compassd::CommandListener::\
+//     HandleMessage(void const*, unsigned long, long)' \
+//     build/test/bench/command_auth_benchmark --benchmark_filter='^BM_SignedAccepted$' \
+//     --benchmark_min_time=0.02
 #include <cstring>
 #include <vector>
 
