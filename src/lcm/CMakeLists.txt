@@ -170,7 +170,7 @@ option(COMPASSD_INSTALL_COMMAND_KEY
        "cmake --install (without DESTDIR, as root) creates /etc/compassd/command.key" ON)
 if(COMPASSD_INSTALL_COMMAND_KEY)
   install(CODE "
-    set(_compassctl \"${CMAKE_INSTALL_FULL_BINDIR}/compassctl\")
+    set(_compassctl \"\${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_BINDIR}/compassctl\")
     if(NOT \"\$ENV{DESTDIR}\" STREQUAL \"\")
       message(STATUS \"command key: not created under DESTDIR (the package's postinst runs: compassctl create-key)\")
     elseif(NOT EXISTS /etc/compassd/command.key)
