@@ -55,6 +55,12 @@ struct CalibrationEstimate {
   uint64_t accepted_samples = 0;  // samples that updated the estimate
   uint64_t rejected_samples = 0;  // samples gated out (disturbance, implausible)
   uint64_t skipped_samples = 0;   // samples that carried no new information
+  // Soft-iron stage (compassd/soft_iron_calibrator.h): the fraction of the
+  // direction bins holding samples, [0, 1] (0 without the stage), and
+  // whether soft_iron_correction is a learnt or configured W (not identity
+  // by default).
+  double soft_iron_coverage = 0.0;
+  bool soft_iron_adopted = false;
 
   // The corrected field for a raw sample.
   Eigen::Vector3d Correct(const Eigen::Vector3d& mag_device_uT) const {
@@ -83,6 +89,8 @@ struct CalibrationSnapshot {
   CalibrationState state = CalibrationState::kUncalibrated;
   uint64_t accepted_samples = 0;
   uint64_t rejected_samples = 0;
+  // Soft-iron coverage when the snapshot was taken (state file version 2).
+  double soft_iron_coverage = 0.0;
 };
 
 // CPU cost bookkeeping for the paper's comparison (Fig. 8), measured with the

@@ -10,6 +10,7 @@
 #ifndef COMPASSD_CALIBRATOR_H_
 #define COMPASSD_CALIBRATOR_H_
 
+#include <cstdint>
 #include <string>
 
 #include <Eigen/Core>
@@ -43,6 +44,10 @@ class Calibrator {
   virtual bool Restore(const CalibrationSnapshot& snapshot, std::string* error) = 0;
 
   virtual CalibratorCost cost() const noexcept { return {}; }
+
+  // How many times the estimate re-learnt the offset (a real change of the
+  // hard iron replaced it). The soft-iron stage forgets its samples then.
+  virtual uint64_t relearn_count() const noexcept { return 0; }
 };
 
 }  // namespace compassd

@@ -1,5 +1,7 @@
 // compassd — choice of calibrator and its tuning: the [calibration] table.
 //
+// [calibration.soft_iron] maps onto SoftIronOptions (the soft-iron stage).
+//
 // mode selects the calibrator ("rls", the paper's sequential method and the
 // default, or "buffered", the conventional batch fit kept for comparison);
 // the [calibration.rls] and [calibration.buffered] tables map one to one
@@ -17,6 +19,7 @@
 #include "compassd/calibration.h"
 #include "compassd/calibrator.h"
 #include "compassd/rls_calibrator.h"
+#include "compassd/soft_iron_estimator.h"
 
 namespace compassd {
 
@@ -24,6 +27,11 @@ struct CalibratorOptions {
   CalibratorMode mode = CalibratorMode::kRls;
   RlsCalibratorOptions rls;
   BufferedCalibratorOptions buffered;
+  // [calibration.soft_iron]: with enabled (the default) or a known
+  // correction, MakeCalibrator wraps the selected calibrator in a
+  // SoftIronCalibrator (compassd/soft_iron_calibrator.h); with neither,
+  // the selected calibrator runs alone (a sphere).
+  SoftIronOptions soft_iron;
 
   bool Validate(std::string* error) const;
 };

@@ -282,7 +282,7 @@ class RlsCalibrator final : public Calibrator {
   // Estimated magnetometer noise σ per axis, µT (0 before 3 samples).
   double noise_sigma_uT() const noexcept;
   bool relearning() const noexcept { return challenger_active_; }
-  uint64_t relearn_count() const noexcept { return relearn_count_; }
+  uint64_t relearn_count() const noexcept override { return relearn_count_; }
 
  private:
   // Exponentially weighted mean square of residuals, each clipped at a cap

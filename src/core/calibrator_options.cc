@@ -2,7 +2,10 @@
 #include "compassd/calibrator_options.h"
 
 #include <stdexcept>
+#include <utility>
 #include <string>
+
+#include "compassd/soft_iron_calibrator.h"
 
 namespace compassd {
 
@@ -15,15 +18,24 @@ bool CalibratorOptions::Validate(std::string* error) const {
   }
   // Both tables are checked, whichever mode is selected: a typo in the
   // unused one is still a typo, and the mode can be switched on reload.
-  return rls.Validate(error) && buffered.Validate(error);
+  return rls.Validate(error) && buffered.Validate(error) && soft_iron.Validate(error);
 }
 
 std::unique_ptr<Calibrator> MakeCalibrator(const CalibratorOptions& options) {
   std::string error;
   if (!options.Validate(&error)) throw std::invalid_argument(error);
-  if (options.mode == CalibratorMode::kBuffered)
-    return std::make_unique<BufferedCalibrator>(options.buffered);
-  return std::make_unique<RlsCalibrator>(options.rls);
+  std::unique_ptr<Calibrator> sphere;
+  double field_min_uT = options.rls.field_min_uT, field_max_uT = options.rls.field_max_uT;
+  if (options.mode == CalibratorMode::kBuffered) {
+    sphere = std::make_unique<BufferedCalibrator>(options.buffered);
+    field_min_uT = options.buffered.field_min_uT;
+    field_max_uT = options.buffered.field_max_uT;
+  } else {
+    sphere = std::make_unique<RlsCalibrator>(options.rls);
+  }
+  if (!options.soft_iron.enabled && !options.soft_iron.use_known_correction) return sphere;
+  return std::make_unique<SoftIronCalibrator>(std::move(sphere), options.soft_iron,
+                                              field_min_uT, field_max_uT);
 }
 
 }  // namespace compassd

@@ -43,6 +43,7 @@
 #include "compassd/calibrator_options.h"
 #include "compassd/heading_filter.h"
 #include "compassd/heading_solver.h"
+#include "compassd/soft_iron_calibrator.h"  // for tools/bench_soft_iron.h
 #include "compassd/vertical_field_monitor.h"
 #include "io/replay_reader.h"
 #include "sim/scenario_simulator.h"
@@ -74,7 +75,7 @@ struct BenchOptions {
 
 void Usage() {
   std::printf(
-      "usage: compass-bench [--out-dir DIR] [--scenario all|paper|cost|extra|broad]\n"
+      "usage: compass-bench [--out-dir DIR] [--scenario all|paper|cost|extra|broad|softiron]\n"
       "                     [--broad-dir DIR] [--seeds N] [--quick] [--config FILE]\n"
       "  --out-dir DIR    where the PNG plots go (default: .)\n"
       "  --scenario S     which part to run (default: all)\n"
@@ -1059,6 +1060,8 @@ void RunBroad(const BenchOptions& options) {
   PrintNorthCheck(north);
 }
 
+#include "tools/bench_soft_iron.h"  // RunSoftIronSim: the soft-iron rows
+
 bool ParseArgs(int argc, char** argv, BenchOptions* options) {
   bool seeds_given = false;
   for (int i = 1; i < argc; ++i) {
@@ -1083,9 +1086,9 @@ bool ParseArgs(int argc, char** argv, BenchOptions* options) {
       options->scenario = v;
       if (options->scenario != "all" && options->scenario != "paper" &&
           options->scenario != "cost" && options->scenario != "extra" &&
-          options->scenario != "broad") {
-        std::fprintf(stderr, "compass-bench: --scenario must be all, paper, cost, extra or "
-                             "broad, got '%s'\n", v);
+          options->scenario != "broad" && options->scenario != "softiron") {
+        std::fprintf(stderr, "compass-bench: --scenario must be all, paper, cost, extra, broad or "
+                             "softiron, got '%s'\n", v);
         return false;
       }
     } else if (arg == "--broad-dir") {
@@ -1151,6 +1154,7 @@ int main(int argc, char** argv) {
     if (s == "all" || s == "cost") compassd::RunCost(options);
     if (s == "all" || s == "extra") compassd::RunExtra(options);
     if (s == "all" || s == "broad") compassd::RunBroad(options);
+    if (s == "all" || s == "softiron") compassd::RunSoftIronSim(options);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "compass-bench: %s\n", e.what());
     return 1;

@@ -19,3 +19,6 @@ compassd_add_test(heading_filter_test SOURCES heading_filter_test.cc
 # --- vertical field check ---
 compassd_add_test(vertical_field_monitor_test SOURCES vertical_field_monitor_test.cc
                   LIBS compassd_core compassd_counting_allocator)
+
+# --- soft-iron stage (owner: softiron) ---
+compassd_add_test(soft_iron_estimator_test SOURCES soft_iron_estimator_test.cc LIBS compassd_core)

@@ -1,0 +1,196 @@
+// compass-bench: the soft-iron rows (`--scenario softiron`). Included by
+// compass_bench.cc inside its anonymous namespace, after its helpers
+// (Make, Scenario, RunSamples, WrapDeg, Concatenate, RandomOffset, Plot,
+// SavePlot), which it uses as they are.
+//
+// Simulated soft iron: W_dev = I + (E + Eᵀ)/2 with every entry of E uniform
+// in [−a, a] (the simulator's soft_iron matrix S: mag = S·B + c); the true
+// correction is S⁻¹ (symmetric). For a = 0, 0.05, 0.15 and 20 seeds each:
+// 3 figures of eight (paper_a), then the slow tilted 360° turn; heading RMS
+// over the turn, per sample and through the daemon's heading filter, for the
+// stage on (the defaults), the sphere alone ([calibration.soft_iron]
+// enabled = false) and the true correction; plus when W was first adopted
+// and ‖W/∛det W − I‖_F. Flat-only motion: 20 slow flat turns from a fresh
+// start with a = 0.15 (the stage must not adopt). The plot: raw samples and
+// corrected ones (stage on) of one a = 0.15 run, |·| against time, with the
+// sphere's radius.
+#ifndef COMPASSD_TOOLS_BENCH_SOFT_IRON_H_
+#define COMPASSD_TOOLS_BENCH_SOFT_IRON_H_
+
+#include "compassd/soft_iron_calibrator.h"
+
+struct SoftIronRun {
+  double heading_raw_rms_deg = NAN, heading_filtered_rms_deg = NAN;
+  double truth_raw_rms_deg = NAN, truth_filtered_rms_deg = NAN;
+  double first_adoption_s = NAN;
+  double first_adoption_figures = NAN;
+  double deviation = NAN;          // ‖W/∛det W − I‖_F at the end
+  double error_to_truth_W = NAN;   // ‖W − W_true‖_F at the end
+  double offset_error_uT = NAN;
+};
+
+Eigen::Matrix3d RandomSoftIron(double a, uint64_t seed) {
+  std::mt19937_64 rng(seed * 7919 + 17);
+  std::uniform_real_distribution<double> u(-a, a);
+  Eigen::Matrix3d e;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) e(r, c) = u(rng);
+  return Eigen::Matrix3d::Identity() + 0.5 * (e + e.transpose());
+}
+
+const SoftIronCalibrator* AsSoftIron(const Calibrator& cal) {
+  return dynamic_cast<const SoftIronCalibrator*>(&cal);
+}
+
+SoftIronRun RunSoftIronSeed(const BenchOptions& options, bool stage_on, double a, uint64_t seed,
+                            std::vector<cv::Point2d>* raw_norm = nullptr,
+                            std::vector<cv::Point2d>* cal_norm = nullptr) {
+  std::mt19937_64 offset_rng(900 + seed);
+  const Eigen::Vector3d offset = RandomOffset(&offset_rng);
+  const Eigen::Matrix3d s = RandomSoftIron(a, seed);
+  const Eigen::Matrix3d w_true = s.inverse();
+  SimScenarioOptions fig = Scenario(SimScenario::kPaperA, 3, 900 + seed, offset);
+  fig.coil_rest_s = 0.0;
+  fig.device.soft_iron = s;
+  SimScenarioOptions turn = Scenario(SimScenario::kTiltedTurn, 1, 900 + seed, offset);
+  turn.device.soft_iron = s;
+  ScenarioSimulator sim_fig(fig), sim_turn(turn);
+  // The figures only: the carry into the (empty) coil is cut off.
+  std::vector<SimSample> first = sim_fig.GenerateAll();
+  for (const SimPhase& phase : sim_fig.phases())
+    if (phase.label.rfind("carry", 0) == 0)
+      first.erase(std::remove_if(first.begin(), first.end(),
+                                 [&](const SimSample& x) { return x.time_s >= phase.start_s; }),
+                  first.end());
+  const std::vector<SimSample> samples = Concatenate(first, sim_turn.GenerateAll());
+  const double figures_start = first.front().time_s + 1.0;  // after the start rest
+  const double turn_start = first.back().time_s + 2.0 + 1.0;  // after the tilt-up
+  BenchOptions o = options;
+  o.calibrator.soft_iron.enabled = stage_on;
+  auto cal = Make(o, CalibratorMode::kRls);
+  HeadingFilter est_filter(options.heading_filter), tru_filter(options.heading_filter);
+  VerticalFieldMonitor monitor(options.vertical_check);  // the daemon's pipeline
+  double sum = 0, sum_truth = 0, sum_raw = 0, sum_truth_raw = 0;
+  int n = 0;
+  for (const SimSample& x : samples) {
+    AddMonitored(cal.get(), &monitor, x.time_s, x.imu.mag_device_uT, x.imu.accel_device_mps2);
+    const Eigen::Vector3d est_mag = cal->estimate().Correct(x.imu.mag_device_uT);
+    const Eigen::Vector3d tru_mag = w_true * (x.imu.mag_device_uT - x.truth.offset_uT);
+    if (raw_norm != nullptr && cal_norm != nullptr) {
+      raw_norm->emplace_back(x.time_s, (x.imu.mag_device_uT - x.truth.offset_uT).norm());
+      cal_norm->emplace_back(x.time_s, est_mag.norm());
+    }
+    const HeadingSolution est = SolveHeading(est_mag, x.imu.accel_device_mps2, options.heading);
+    const HeadingSolution tru = SolveHeading(tru_mag, x.imu.accel_device_mps2, options.heading);
+    const FilteredHeading est_f = est_filter.Update(x.time_s, est, est_mag, x.imu.accel_device_mps2);
+    const FilteredHeading tru_f = tru_filter.Update(x.time_s, tru, tru_mag, x.imu.accel_device_mps2);
+    if (x.time_s < turn_start || !est.valid() || !tru.valid()) continue;
+    const double e = WrapDeg(est_f.magnetic_heading_deg - x.truth.heading_deg);
+    const double et = WrapDeg(tru_f.magnetic_heading_deg - x.truth.heading_deg);
+    const double er = WrapDeg(est.magnetic_heading_deg - x.truth.heading_deg);
+    const double etr = WrapDeg(tru.magnetic_heading_deg - x.truth.heading_deg);
+    sum += e * e, sum_truth += et * et, sum_raw += er * er, sum_truth_raw += etr * etr, ++n;
+  }
+  SoftIronRun run;
+  if (n > 0) {
+    run.heading_filtered_rms_deg = std::sqrt(sum / n);
+    run.truth_filtered_rms_deg = std::sqrt(sum_truth / n);
+    run.heading_raw_rms_deg = std::sqrt(sum_raw / n);
+    run.truth_raw_rms_deg = std::sqrt(sum_truth_raw / n);
+  }
+  const Eigen::Matrix3d w = cal->estimate().soft_iron_correction;
+  run.deviation = SoftIronDeviation(w);
+  run.error_to_truth_W = (w - w_true / std::cbrt(w_true.determinant())).norm();
+  run.offset_error_uT = (cal->estimate().offset_uT - offset).norm();
+  if (const SoftIronCalibrator* si = AsSoftIron(*cal)) {
+    run.first_adoption_s = si->first_adoption_s() - figures_start;
+    run.first_adoption_figures = run.first_adoption_s / fig.motion_period_s;
+  }
+  return run;
+}
+
+double MedianOf(std::vector<double> v) {
+  v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return std::isnan(x); }), v.end());
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  const size_t h = v.size() / 2;
+  return v.size() % 2 ? v[h] : 0.5 * (v[h - 1] + v[h]);
+}
+double MaxOf(const std::vector<double>& v) {
+  double m = NAN;
+  for (double x : v)
+    if (!std::isnan(x)) m = std::isnan(m) ? x : std::max(m, x);
+  return m;
+}
+
+void RunSoftIronSim(const BenchOptions& options) {
+  const int seeds = options.quick ? 5 : 20;
+  std::printf("\n== Soft iron (simulated): S = I + (E + E^T)/2, E uniform in [-a, a]; "
+              "3 figures of eight, then a slow tilted 360 deg turn; %d seeds ==\n", seeds);
+  for (double a : {0.0, 0.05, 0.15}) {
+    std::vector<double> on_raw, on_filt, off_raw, off_filt, tr_raw, tr_filt, adopt_s, adopt_fig,
+        dev, werr, off_err, on_off_err;
+    int adopted = 0;
+    for (int seed = 0; seed < seeds; ++seed) {
+      const SoftIronRun on = RunSoftIronSeed(options, true, a, static_cast<uint64_t>(seed));
+      const SoftIronRun off = RunSoftIronSeed(options, false, a, static_cast<uint64_t>(seed));
+      on_raw.push_back(on.heading_raw_rms_deg), on_filt.push_back(on.heading_filtered_rms_deg);
+      off_raw.push_back(off.heading_raw_rms_deg), off_filt.push_back(off.heading_filtered_rms_deg);
+      tr_raw.push_back(on.truth_raw_rms_deg), tr_filt.push_back(on.truth_filtered_rms_deg);
+      adopt_s.push_back(on.first_adoption_s), adopt_fig.push_back(on.first_adoption_figures);
+      if (!std::isnan(on.first_adoption_s)) ++adopted;
+      dev.push_back(on.deviation), werr.push_back(on.error_to_truth_W);
+      on_off_err.push_back(on.offset_error_uT), off_err.push_back(off.offset_error_uT);
+    }
+    std::printf("  a = %.2f: per-sample heading RMS median %.3f worst %.3f deg (sphere only: "
+                "%.3f / %.3f; true correction: %.3f / %.3f); filtered median %.3f worst %.3f deg "
+                "(sphere only %.3f / %.3f; true %.3f / %.3f)\n",
+                a, MedianOf(on_raw), MaxOf(on_raw), MedianOf(off_raw), MaxOf(off_raw),
+                MedianOf(tr_raw), MaxOf(tr_raw), MedianOf(on_filt), MaxOf(on_filt),
+                MedianOf(off_filt), MaxOf(off_filt), MedianOf(tr_filt), MaxOf(tr_filt));
+    std::printf("           adopted in %d/%d; first adoption after median %.1f s (%.2f figures) "
+                "worst %.1f s (%.2f figures) of motion; |W/cbrt(det W) - I|_F median %.4f max "
+                "%.4f; |W - W_true|_F median %.4f max %.4f; offset error median %.3f max %.3f uT "
+                "(sphere only %.3f / %.3f)\n",
+                adopted, seeds, MedianOf(adopt_s), MedianOf(adopt_fig), MaxOf(adopt_s),
+                MaxOf(adopt_fig), MedianOf(dev), MaxOf(dev), MedianOf(werr), MaxOf(werr),
+                MedianOf(on_off_err), MaxOf(on_off_err), MedianOf(off_err), MaxOf(off_err));
+  }
+  {  // Flat-only motion from a fresh start: not observable, must not adopt.
+    int adopted = 0;
+    std::vector<double> dev;
+    for (int seed = 0; seed < seeds; ++seed) {
+      std::mt19937_64 offset_rng(950 + seed);
+      SimScenarioOptions flat = Scenario(SimScenario::kFlatTurns, 20, 950 + seed,
+                                         RandomOffset(&offset_rng));
+      flat.device.soft_iron = RandomSoftIron(0.15, static_cast<uint64_t>(seed));
+      ScenarioSimulator sim(flat);
+      auto cal = Make(options, CalibratorMode::kRls);
+      RunSamples(cal.get(), sim.GenerateAll(), [](const SimSample&, const SampleVerdict&) {});
+      if (cal->estimate().soft_iron_adopted) ++adopted;
+      dev.push_back(SoftIronDeviation(cal->estimate().soft_iron_correction));
+    }
+    std::printf("  flat-only motion (20 slow flat turns, a = 0.15, fresh start): adopted in "
+                "%d/%d; |W/cbrt(det W) - I|_F max %.4f\n", adopted, seeds, MaxOf(dev));
+  }
+  {  // Plot: |raw − c_true| and |corrected| of one a = 0.15 run.
+    std::vector<cv::Point2d> raw, corrected;
+    RunSoftIronSeed(options, true, 0.15, 3, &raw, &corrected);
+    Plot plot;
+    plot.title = "Soft iron a = 0.15 (seed 3): raw |m - c| and corrected |W (m - c)|";
+    plot.x_label = "time (s)";
+    plot.y_label = "field magnitude (uT)";
+    Series s_raw{"raw |m - c_true|", kBufferedColor, raw, false};
+    Series s_cal{"corrected (stage on)", kRlsColor, corrected, false};
+    std::vector<cv::Point2d> sphere;
+    if (!raw.empty()) {
+      sphere.emplace_back(raw.front().x, 48.0);
+      sphere.emplace_back(raw.back().x, 48.0);
+    }
+    Series s_sphere{"sphere R = 48 uT", kTruthColor, sphere, false};
+    plot.series = {s_raw, s_cal, s_sphere};
+    SavePlot(plot, options, "soft_iron_magnitude.png");
+  }
+}
+
+#endif  // COMPASSD_TOOLS_BENCH_SOFT_IRON_H_
