@@ -689,6 +689,16 @@ const std::vector<KeySpec>& Schema() {
       Number(KEY(calibration.buffered.disturbance_gate_uT), OpenClosed(0, 1000)),
       Number(KEY(calibration.buffered.disturbed_hold_s), Closed(0, 3600)),
       Number(KEY(calibration.buffered.initial_field_uT), OpenClosed(0, 1000)),
+      // [calibration.soft_iron]: SoftIronOptions (compassd/soft_iron_estimator.h)
+      Bool(KEY(calibration.soft_iron.enabled)),
+      Bool(KEY(calibration.soft_iron.use_known_correction)),
+      Matrix3(KEY_AS(calibration.soft_iron.correction, calibration.soft_iron.known_correction),
+              Closed(-10, 10), WellConditioned),
+      Number(KEY(calibration.soft_iron.min_coverage), OpenClosed(0, 1)),
+      Number(KEY(calibration.soft_iron.max_shape_sigma), OpenClosed(0, 1)),
+      Number(KEY(calibration.soft_iron.min_f_ratio), Closed(1, 1e6)),
+      Number(KEY(calibration.soft_iron.max_condition), Closed(1, 10)),
+      Integer(KEY(calibration.soft_iron.refit_interval_samples), 10, 100000),
       // [calibration.vertical_check]: VerticalFieldMonitorOptions (DaemonConfig::vertical_check)
       Switch(KEY_AS(calibration.vertical_check.enabled, vertical_check.enabled)),
       Number(KEY_AS(calibration.vertical_check.change_uT, vertical_check.change_uT),

@@ -185,6 +185,11 @@ std::string FormatStateFile(const PersistedCalibration& state) {
   AppendDoubles(&out, &s.confidence, 1);
   out += "\naccepted_samples = " + std::to_string(s.accepted_samples);
   out += "\nrejected_samples = " + std::to_string(s.rejected_samples) + "\n";
+  if (state.format_version >= 2) {  // version 2: the soft-iron stage
+    out += "soft_iron_coverage = ";
+    AppendDoubles(&out, &s.soft_iron_coverage, 1);
+    out += "\n";
+  }
   std::snprintf(buffer, sizeof buffer, "crc32 = %08" PRIx32 "\n", Crc32(out));
   out += buffer;
   return out;
@@ -260,13 +265,17 @@ bool ParseStateFile(std::string_view text, PersistedCalibration* state,
   enum Field {
     kVersion, kSource, kMagDevice, kMagChip, kAccelDevice, kAccelChip, kSavedUnix, kSavedUtc,
     kMode, kState, kOffset, kField, kSoftIron, kCovariance, kResidual, kConfidence, kAccepted,
-    kRejectedCount, kFieldCount
+    kRejectedCount, kSoftIronCoverage, kFieldCount
   };
+  // The first version each key appears in (a file of an older version has
+  // none of the newer keys; a newer key in an older file is an error).
+  constexpr std::array<int, kFieldCount> kSince = {1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1,
+                                                   1, 1, 1, 1, 1, 1, 2};
   constexpr std::array<const char*, kFieldCount> kKeys = {
       "format_version", "source", "mag_device", "mag_chip", "accel_device", "accel_chip",
       "saved_unix_s", "saved_utc", "mode", "state", "offset_uT", "field_uT",
       "soft_iron_correction", "covariance", "residual_rms_uT", "confidence",
-      "accepted_samples", "rejected_samples"};
+      "accepted_samples", "rejected_samples", "soft_iron_coverage"};
   std::array<bool, kFieldCount> seen{};
   CalibrationSnapshot& s = parsed.snapshot;
   for (std::size_t i = 0; i + 1 < lines.size(); ++i) {
@@ -281,7 +290,8 @@ bool ParseStateFile(std::string_view text, PersistedCalibration* state,
     for (int k = 0; k < kFieldCount; ++k) {
       if (key == kKeys[static_cast<std::size_t>(k)]) field = k;
     }
-    if (field < 0) return fail(line_no, "unknown key \"" + std::string(key) + "\"");
+    if (field < 0 || kSince[static_cast<std::size_t>(field)] > parsed.format_version)
+      return fail(line_no, "unknown key \"" + std::string(key) + "\"");
     if (seen[static_cast<std::size_t>(field)]) {
       return fail(line_no, "duplicate key \"" + std::string(key) + "\"");
     }
@@ -326,12 +336,17 @@ bool ParseStateFile(std::string_view text, PersistedCalibration* state,
       case kConfidence: ok = ParseDoubleList(value, &s.confidence, 1); break;
       case kAccepted: ok = ParseUint64(value, &s.accepted_samples); break;
       case kRejectedCount: ok = ParseUint64(value, &s.rejected_samples); break;
+      case kSoftIronCoverage:
+        ok = ParseDoubleList(value, &s.soft_iron_coverage, 1) && s.soft_iron_coverage >= 0.0 &&
+             s.soft_iron_coverage <= 1.0;
+        break;
       default: break;
     }
     if (!ok) return fail(line_no, "bad value for \"" + std::string(key) + "\"");
   }
   for (int k = 0; k < kFieldCount; ++k) {
-    if (!seen[static_cast<std::size_t>(k)]) {
+    if (!seen[static_cast<std::size_t>(k)] &&
+        kSince[static_cast<std::size_t>(k)] <= parsed.format_version) {
       return fail(0, std::string("missing key \"") + kKeys[static_cast<std::size_t>(k)] + "\"");
     }
   }

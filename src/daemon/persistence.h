@@ -1,12 +1,12 @@
 // compassd — the calibration state file: format, atomic save, validated load.
 //
-// Format (version 1): human-readable UTF-8 text, one "key = value" per line,
+// Format (version 2): human-readable UTF-8 text, one "key = value" per line,
 // '#' comment lines, fixed key order, doubles printed with 17 significant
 // digits (exact round trip), the last line "crc32 = xxxxxxxx" holding the
 // CRC-32 (zlib polynomial, lowercase hex) of every byte before that line.
 //
 //   # compassd calibration state. Written by compassd; edits break the checksum.
-//   format_version = 1
+//   format_version = 2
 //   source = sim
 //   mag_device = sim
 //   mag_chip = sim
@@ -24,8 +24,16 @@
 //   confidence = 0.97
 //   accepted_samples = 1234
 //   rejected_samples = 5
+//   soft_iron_coverage = 0.42                        (version 2 on)
 //   crc32 = 1a2b3c4d
 //
+// Version 2 (the soft-iron stage, compassd/soft_iron_calibrator.h) adds
+// soft_iron_coverage, the share of direction bins that held samples when
+// the snapshot was taken; soft_iron_correction is then a learnt (or
+// configured) W, symmetric positive definite with det W = 1, belonging to
+// the same sensor identity (and so the same mount) as the offset. A
+// version-1 file still loads: it has no coverage (0) and its
+// soft_iron_correction is the identity, so it restores the hard iron only.
 // A file is accepted only if it parses completely, its checksum matches, its
 // version is one this build understands, it was written for the same sensor
 // identity, and the calibrator's Restore() accepts the snapshot. Anything else
@@ -48,7 +56,7 @@
 
 namespace compassd {
 
-inline constexpr int kStateFormatVersion = 1;
+inline constexpr int kStateFormatVersion = 2;
 inline constexpr const char* kStateFileName = "calibration.state";
 
 struct PersistedCalibration {

@@ -209,7 +209,7 @@ TEST(UnknownTable, SuggestsTheClosestTable) {
                          "tables are: "));
   EXPECT_THAT(ErrorOf("[calibration.rsl]\n"),
               StartsWith("t.toml:1: calibration.rsl: unknown table; did you mean rls? "
-                         "([calibration] has: mode, rls, buffered, vertical_check)"));
+                         "([calibration] has: mode, rls, buffered, soft_iron, vertical_check)"));
 }
 
 TEST(UnknownKey, EveryOneIsReportedInFileOrder) {

@@ -124,7 +124,8 @@ TEST_F(PersistenceTest, FormatIsVersionedReadableAndRoundTripsExactly) {
   ASSERT_EQ(snapshot_.state, CalibrationState::kCalibrated) << "precondition: a real calibration";
   const std::string text = GoodFile();
   EXPECT_EQ(text.rfind("# compassd calibration state", 0), 0u);
-  EXPECT_NE(text.find("\nformat_version = 1\n"), std::string::npos);
+  EXPECT_NE(text.find("\nformat_version = 2\n"), std::string::npos);
+  EXPECT_NE(text.find("\nsoft_iron_coverage = "), std::string::npos);
   EXPECT_NE(text.find("\nmode = rls\n"), std::string::npos);
   EXPECT_NE(text.find("\nstate = calibrated\n"), std::string::npos);
   EXPECT_NE(text.find("\nsaved_utc = 2026-12-11T14:40:00Z"), std::string::npos) << text;
@@ -263,8 +264,67 @@ TEST_F(PersistenceTest, DuplicateKeyIsQuarantined) {
 TEST_F(PersistenceTest, FutureVersionIsQuarantined) {
   // A newer format may change anything, even the checksum: the version
   // decides first.
-  std::string bad = Replace(GoodFile(), "format_version = 1\n", "format_version = 2\n");
+  std::string bad = Replace(GoodFile(), "format_version = 2\n", "format_version = 3\n");
   ExpectQuarantined(bad, StateFileProblem::kFutureVersion, "newer than this compassd");
+}
+
+// A file written before the soft-iron stage (version 1: no
+// soft_iron_coverage, W = I) restores, as hard iron only, into a calibrator
+// with the stage on; a version-2 file with a learnt W round-trips it.
+TEST_F(PersistenceTest, VersionOneFileRestoresAsHardIronOnly) {
+  PersistedCalibration old;
+  old.format_version = 1;
+  old.sensor = SimIdentity();
+  old.snapshot = snapshot_;
+  old.saved_unix_s = 1797000000.5;
+  const std::string text = FormatStateFile(old);
+  ASSERT_EQ(text.find("soft_iron_coverage"), std::string::npos);
+  PersistedCalibration parsed;
+  StateFileProblem problem;
+  std::string error;
+  ASSERT_TRUE(ParseStateFile(text, &parsed, &problem, &error)) << error;
+  EXPECT_EQ(parsed.format_version, 1);
+  CalibratorOptions options;
+  options.soft_iron.enabled = true;
+  auto calibrator = MakeCalibrator(options);
+  ASSERT_TRUE(calibrator->Restore(parsed.snapshot, &error)) << error;
+  EXPECT_TRUE(calibrator->estimate().soft_iron_correction.isIdentity(0.0));
+  EXPECT_FALSE(calibrator->estimate().soft_iron_adopted);
+  EXPECT_LT((calibrator->estimate().offset_uT - snapshot_.offset_uT).norm(), 1e-9);
+  // A version-2 key in a version-1 file is corrupt, not silently accepted.
+  std::string bad = Replace(text, "rejected_samples = ", "soft_iron_coverage = 0.5\nrejected_samples = ");
+  EXPECT_FALSE(ParseStateFile(bad, &parsed, &problem, &error));
+}
+
+TEST_F(PersistenceTest, LearntSoftIronRoundTrips) {
+  CalibratorOptions options;
+  options.soft_iron.enabled = true;
+  auto calibrator = MakeCalibrator(options);
+  CalibrationSnapshot with_w = snapshot_;
+  Eigen::Matrix3d w;
+  w << 1.04, 0.02, -0.01, 0.02, 0.97, 0.03, -0.01, 0.03, 1.0;
+  with_w.soft_iron_correction = w / std::cbrt(w.determinant());
+  with_w.soft_iron_coverage = 0.4375;
+  std::string error;
+  ASSERT_TRUE(calibrator->Restore(with_w, &error)) << error;
+  PersistedCalibration state;
+  state.sensor = SimIdentity();
+  state.snapshot = calibrator->Snapshot();
+  const std::string text = FormatStateFile(state);
+  PersistedCalibration parsed;
+  StateFileProblem problem;
+  ASSERT_TRUE(ParseStateFile(text, &parsed, &problem, &error)) << error;
+  EXPECT_EQ(parsed.snapshot.soft_iron_correction, state.snapshot.soft_iron_correction);
+  auto again = MakeCalibrator(options);
+  ASSERT_TRUE(again->Restore(parsed.snapshot, &error)) << error;
+  EXPECT_LT((again->estimate().soft_iron_correction - with_w.soft_iron_correction).norm(), 1e-12);
+  EXPECT_LT((again->estimate().offset_uT - snapshot_.offset_uT).norm(), 1e-9);
+  EXPECT_TRUE(again->estimate().soft_iron_adopted);
+  // Not SPD / det != 1: refused with a message.
+  CalibrationSnapshot bad = with_w;
+  bad.soft_iron_correction = 2.0 * with_w.soft_iron_correction;
+  EXPECT_FALSE(again->Restore(bad, &error));
+  EXPECT_NE(error.find("determinant 1"), std::string::npos) << error;
 }
 
 TEST_F(PersistenceTest, ForeignSensorIsQuarantined) {
