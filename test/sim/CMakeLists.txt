@@ -7,3 +7,6 @@ compassd_add_test(handheld_allocation_test SOURCES handheld_allocation_test.cc
                   LIBS compassd_sim compassd_counting_allocator)
 compassd_add_test(handheld_calibration_test SOURCES handheld_calibration_test.cc
                   LIBS compassd_sim compassd_core)
+# The soft-iron stage with soft-iron matrices (owner: softiron).
+compassd_add_test(soft_iron_sim_test SOURCES soft_iron_sim_test.cc
+                  LIBS compassd_sim compassd_core)
