@@ -10,6 +10,7 @@
 #include "calibration_test_util.h"
 #include "compassd/buffered_calibrator.h"
 #include "compassd/rls_calibrator.h"
+#include "compassd/soft_iron_calibrator.h"
 
 namespace compassd {
 namespace {
@@ -20,7 +21,8 @@ using testing::TumbleOrientation;
 // Every path of AddSample: converging, calibrated, skipped (rest),
 // disturbed (coil), re-learning after an offset step.
 template <typename Cal>
-uint64_t AllocationsWhileFeeding(Cal* cal) {
+uint64_t AllocationsWhileFeeding(Cal* cal,
+                                 const Eigen::Matrix3d& soft_iron = Eigen::Matrix3d::Identity()) {
   Stream s;
   s.offset_uT = Eigen::Vector3d(100.0, -50.0, 200.0);
   s.noise_uT = 0.4;
@@ -35,6 +37,7 @@ uint64_t AllocationsWhileFeeding(Cal* cal) {
     samples[i] = s.Sample(i >= 1500 && i < 1800 ? Eigen::Matrix3d::Identity()
                                                  : TumbleOrientation(t, 4.0));
   }
+  for (int i = 0; i < kSamples; ++i) samples[i] = soft_iron * samples[i];
   samples[100].x() = std::numeric_limits<double>::quiet_NaN();
   const uint64_t before = testing::HeapAllocationCount();
   for (int i = 0; i < kSamples; ++i) cal->AddSample(0.01 * i, samples[i]);
@@ -47,6 +50,25 @@ TEST(CalibratorAllocationTest, CounterWorks) {
   sink = new int(3);
   delete sink;
   EXPECT_EQ(testing::HeapAllocationCount() - before, 1u);
+}
+
+// The soft-iron stage around the RLS, with a soft iron in the samples: the
+// bins, the fits (inline, every refit_interval_samples) and the adoption
+// (a Restore of the inner calibrator) allocate nothing either.
+TEST(CalibratorAllocationTest, SoftIronStageAllocatesNothing) {
+  SoftIronOptions options;
+  options.enabled = true;
+  options.refit_interval_samples = 100;
+  SoftIronCalibrator cal(std::make_unique<RlsCalibrator>(RlsCalibratorOptions{}), options, 22.0,
+                         67.0);
+  Eigen::Matrix3d s;
+  s << 1.08, 0.03, -0.02, 0.03, 0.95, 0.04, -0.02, 0.04, 1.0;
+  EXPECT_EQ(AllocationsWhileFeeding(&cal, s), 0u);
+  EXPECT_GT(cal.soft_iron_fits(), 0u);
+  std::printf("soft-iron stage: %lu fits, %lu adoptions, %.1f us CPU per fit\n",
+              static_cast<unsigned long>(cal.soft_iron_fits()),
+              static_cast<unsigned long>(cal.soft_iron_adoptions()),
+              cal.soft_iron_fits() ? 1e-3 * cal.soft_iron_fit_cpu_ns() / cal.soft_iron_fits() : 0.0);
 }
 
 TEST(CalibratorAllocationTest, RlsAddSampleAllocatesNothing) {
