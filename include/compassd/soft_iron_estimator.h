@@ -41,7 +41,16 @@
 //
 // (A^½ from the symmetric eigen-decomposition; W is SPD by construction once
 // every eigenvalue of A is positive, which is checked).
-// The SPHERE is the sub-model D = 0 (the four parameters b, d alone) of the
+// That algebraic solution is only the STARTING POINT: with partial coverage
+// its errors-in-variables bias is amplified by the poorly conditioned
+// directions of H (on 3 figures of eight of a SPHERE device it was 0.15 off
+// the identity). Both models are therefore refined on the geometric
+// residuals, r = |M (u − u_c)| − 1 for the ellipsoid (M symmetric, 9
+// parameters with u_c) and r = |u − u_c| − ρ for the sphere (4), by
+// Levenberg–Marquardt (a step is taken only if it lowers Σr²), and the
+// tests below use the refined fits; then W = M/∛det M, c = c0 + s·u_c,
+// R = s/∛det M.
+// The algebraic SPHERE is the sub-model D = 0 (the four parameters b, d alone) of the
 // same least-squares problem: its solution comes from the 4×4 lower-right
 // block of H. The two residual sums RSS_sphere ≥ RSS_ellipsoid are exact
 // quadratic forms (RSS = Σt² − θᵀg at the optimum) and nested, which is
@@ -52,17 +61,21 @@
 // 1. Samples: at least kMinFitSamples (50), so the 9-parameter fit has
 //    ≥ 40 degrees of freedom for its noise estimate.
 // 2. Coverage of directions: the fraction of the kBinCount direction bins
-//    (below) holding a sample is at least min_coverage. An ellipsoid is
+//    (below) holding a sample is at least min_coverage (default 0.15: 3
+//    figures of eight fill 0.18–0.36 of them on the simulator). An ellipsoid is
 //    observable only from rotations in all directions: one plane of turns
 //    (flat on a table) or a few poses leave components of D unresolved.
-// 3. Conditioning, as a statistical statement: the parameter covariance is
-//    σ_t² H⁻¹ with σ_t² = RSS_ellipsoid/(N − 9); the largest 1-σ of the five
-//    shape parameters p1…p5 must be at most max_shape_sigma. D ≈ 2(W − I),
-//    and a W that is wrong by δ turns the corrected field by at most δ rad,
-//    so the default 0.004 (σ_W ≈ 0.002) is an uncertainty of about 0.1° of
-//    heading. Unobservable directions (planar motion) give a singular or
-//    near-singular H and an unbounded σ: refused. This test also covers the
-//    noise: noisier samples need more coverage.
+// 3. Conditioning, as a statistical statement: the covariance of the
+//    refined parameters is σ_r² (JᵀJ)⁻¹ with σ_r² = RSS_ellipsoid/(N − 9);
+//    the largest 1-σ of the six entries of M (scaled like W) must be at most
+//    max_shape_sigma. A W that is wrong by δ turns the corrected field by up
+//    to δ rad. The default 0.04 is loose (up to ~2° in the worst direction):
+//    with the stricter 0.004 that the heading targets would need, 3 figures
+//    of eight never adopt (their σ is 0.01–0.03, compass-bench --scenario
+//    softiron), and with 0.04 the adopted W is not accurate enough — which
+//    is why the stage ships off (test/bench/README.md). Unobservable
+//    directions (planar motion) give a singular or near-singular JᵀJ and an
+//    unbounded σ: refused. This test also covers the noise.
 // 4. Significance: the ellipsoid explains the samples significantly better
 //    than the sphere. With the nested models above,
 //        F = ((RSS_sphere − RSS_ellipsoid)/5) / (RSS_ellipsoid/(N − 9))
@@ -87,8 +100,9 @@
 // (the fit is balanced by construction), a device that rests or turns flat
 // only refreshes the bins it visits and keeps the rest (the fit keeps its
 // coverage), and memory is fixed: 768 samples, 18 KiB. Insert() is O(1), no
-// allocation; Fit() is O(kCapacity) with fixed-size 9×9 algebra (measured by
-// calibrator_benchmark), allocation-free too.
+// allocation; Fit() is O(kCapacity) per Levenberg–Marquardt step with
+// fixed-size 9×9 algebra (about 340 µs in all: calibrator_allocation_test
+// prints it), allocation-free too.
 //
 // ROBUSTNESS: A TRIMMED REFIT
 // ---------------------------
@@ -118,7 +132,9 @@ namespace compassd {
 
 // Tuning of the soft-iron stage: the [calibration.soft_iron] table.
 struct SoftIronOptions {
-  bool enabled = false;                // learn W while the device is used (off: see below)
+  // Learn W while the device is used. Off by default: the learnt W does not
+  // meet the heading targets yet (test/bench/README.md).
+  bool enabled = false;
   // A known W (e.g. from a bench calibration): used as given, never learnt.
   // Must be symmetric positive definite; it is scaled to det W = 1.
   bool use_known_correction = false;
