@@ -252,8 +252,11 @@ def boot(args, image, initrd, disks, index, stage, cmdline_extra, kill_after_sav
            "-nographic", "-no-reboot", "-nic", "none",
            "-kernel", image, "-initrd", initrd,
            *[a for d in disks for a in ("-drive", f"file={d},if=virtio,format=raw,cache=writeback")],
+           # no_timer_check: on a loaded host the emulated guest can miss
+           # the timer interrupts of the kernel's IO-APIC check ("Kernel
+           # panic - not syncing: IO-APIC + timer doesn't work!", met once).
            "-append", "console=ttyS0 oops=panic panic=-1 quiet loglevel=4 rdinit=/init "
-                      "systemd.show_status=0 " + cmdline_extra]
+                      "no_timer_check systemd.show_status=0 " + cmdline_extra]
     log(f"boot {index} ({stage}): " + " ".join(shlex.quote(c) for c in cmd))
     t0 = time.time()
     deadline = t0 + args.boot_timeout
