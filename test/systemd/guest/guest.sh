@@ -154,7 +154,8 @@ scenario_watchdog() {
   journalctl --no-pager -o cat --after-cursor="$c" | grep -i watchdog | sed 's/^/  journal| /'
   journalctl --no-pager -o cat --after-cursor="$c" -u compassd | grep -qi "watchdog timeout" ||
     fail "the journal does not name the watchdog"
-  wait_until 30 sh -c "journalctl -u compassd --no-pager -o cat --after-cursor='$c' | grep -q 'restored calibration from .*save $seq'" ||
+  # (A version-1 state file, from a compassd before save_sequence: any restore.)
+  wait_until 30 sh -c "journalctl -u compassd --no-pager -o cat --after-cursor='$c' | grep -q 'restored calibration from .*${seq:+save $seq}'" ||
     fail "the restarted daemon (pid $new) did not restore save $seq (the file on disk at SIGSTOP): $(journal_since "$c" | grep -i calibration | tail -n 3)"
   note "restarted as pid $new, NRestarts=$(systemctl show -p NRestarts --value compassd), restored save $seq"
 }
@@ -183,7 +184,9 @@ scenario_reboot() {
   line=$(journal_since | grep -m 1 "restored calibration") ||
     fail "no 'restored calibration' in this boot's journal: $(journal_since | tail -n 5)"
   note "journal: $line"
-  echo "$line" | grep -q "save $seq\$" || fail "restored a different save than the one on disk ($seq)"
+  if [ -n "$seq" ]; then
+    echo "$line" | grep -q "save $seq\$" || fail "restored a different save than the one on disk ($seq)"
+  fi
   # The restored offset equals the saved one (the log prints 3 decimals).
   echo "$line $off" | sed 's/.*offset (\([^)]*\)) uT.* \([-0-9.e+]* [-0-9.e+]* [-0-9.e+]*\)$/\1 \2/' |
     tr -d ',' | awk '{ for (i = 1; i <= 3; ++i) { d = $i - $(i + 3); if (d < 0) d = -d; if (d > 0.0005) exit 1 } }' ||
