@@ -32,8 +32,9 @@ endif()
 # the same source rounded differently per target. The calibrator's gates
 # compare residuals against thresholds, so one rounding can flip a marginal
 # accept/reject and the runs drift apart; without contraction every target
-# evaluates the same IEEE-754 operations in the same order, and compass-bench
-# prints the x86-64 figures on arm64 and armhf (.ci/cross-test compares them).
+# evaluates the same IEEE-754 operations in the same order (compass-bench's
+# tables on arm64/armhf against x86-64's: .ci/cross-test, which states the
+# small difference left).
 # On x86-64 and armhf this changes no instruction.
 add_compile_options($<$<COMPILE_LANG_AND_ID:CXX,GNU,Clang>:-ffp-contract=off>
                     $<$<COMPILE_LANG_AND_ID:C,GNU,Clang>:-ffp-contract=off>)
