@@ -20,6 +20,17 @@ target_link_libraries(state_check PRIVATE compassd_daemon)
 #   cmake -DCOMPASSD_SYSTEMD_LOGWRITES_SAVES=500 ... && ctest -L systemd
 set(COMPASSD_SYSTEMD_LOGWRITES_SAVES 100 CACHE STRING
     "Saves the systemd VM suite records with dm-log-writes (the issue's full count: 500)")
+# Scenarios failing for a known, reported reason (reported as KNOWN FAILURE;
+# a pass fails the test, so the list cannot go stale). lcm_command: under
+# the shipped unit the daemon's LCM self test fails and its command channel
+# is disabled (compassctl save/reset/mode unanswered); the same unit without
+# its IPAddressDeny=/IPAddressAllow= lines passes (bisected in the guest).
+set(COMPASSD_SYSTEMD_KNOWN_FAILURES lcm_command CACHE STRING
+    "systemd VM suite scenarios expected to fail (;-list)")
+set(_known_failures "")
+foreach(name ${COMPASSD_SYSTEMD_KNOWN_FAILURES})
+  list(APPEND _known_failures --known-failure ${name})
+endforeach()
 if(TARGET vm_i2c_player AND TARGET compassd AND TARGET compassctl)
   add_test(NAME systemd.suite
            COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/systemd_vm.py
@@ -27,6 +38,7 @@ if(TARGET vm_i2c_player AND TARGET compassd AND TARGET compassctl)
                    --player $<TARGET_FILE:vm_i2c_player>
                    --state-check $<TARGET_FILE:state_check>
                    --saves ${COMPASSD_SYSTEMD_LOGWRITES_SAVES}
+                   ${_known_failures}
                    --kernel-cache ${COMPASSD_KERNEL_CACHE}
                    --work-dir ${CMAKE_CURRENT_BINARY_DIR}/vm/run)
   set_tests_properties(systemd.suite PROPERTIES

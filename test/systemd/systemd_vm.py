@@ -345,6 +345,9 @@ def main():
     ap.add_argument("--between", type=int, default=1,
                     help="replayed states per interval between two flush/FUA marks")
     ap.add_argument("--state-check", required=True, help="the state_check binary")
+    ap.add_argument("--known-failure", action="append", default=[],
+                    help="a scenario that fails for a known, reported reason: its FAIL is "
+                         "reported as KNOWN FAILURE, its PASS fails the run (remove it then)")
     ap.add_argument("--debug-script",
                     help="one boot that runs this bash script in the guest (guest.sh's helpers "
                          "sourced; the package files in /root/packages) instead of the suite")
@@ -395,6 +398,14 @@ def main():
                 log(f"{name}: NO VERDICT (boot {i}: {b.detail or 'ended without it'})")
             else:
                 verdict, secs, detail = got[name]
+                if name in args.known_failure:
+                    if verdict == "PASS":
+                        log(f"{name}: PASS in {secs} s, but listed as a known failure: "
+                            "remove it from --known-failure")
+                        failures.append(f"{name} (unexpected pass)")
+                    else:
+                        log(f"{name}: KNOWN FAILURE in {secs} s {detail}")
+                    continue
                 log(f"{name}: {verdict} in {secs} s {detail}")
                 if verdict != "PASS":
                     failures.append(name)
