@@ -21,11 +21,9 @@ target_link_libraries(state_check PRIVATE compassd_daemon)
 set(COMPASSD_SYSTEMD_LOGWRITES_SAVES 100 CACHE STRING
     "Saves the systemd VM suite records with dm-log-writes (the issue's full count: 500)")
 # Scenarios failing for a known, reported reason (reported as KNOWN FAILURE;
-# a pass fails the test, so the list cannot go stale). lcm_command: under
-# the shipped unit the daemon's LCM self test fails and its command channel
-# is disabled (compassctl save/reset/mode unanswered); the same unit without
-# its IPAddressDeny=/IPAddressAllow= lines passes (bisected in the guest).
-set(COMPASSD_SYSTEMD_KNOWN_FAILURES lcm_command CACHE STRING
+# a pass fails the test, so the list cannot go stale). None now: the last
+# one, lcm_command, was the unit's IP firewall (see compassd.service).
+set(COMPASSD_SYSTEMD_KNOWN_FAILURES "" CACHE STRING
     "systemd VM suite scenarios expected to fail (;-list)")
 set(_known_failures "")
 foreach(name ${COMPASSD_SYSTEMD_KNOWN_FAILURES})

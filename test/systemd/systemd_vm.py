@@ -59,7 +59,7 @@ OOPS_RE = re.compile(r"\] (Oops: .*|BUG: .*|Kernel panic - .*)")
 
 # The scenarios each boot must report, in order.
 BOOTS = [
-    ("install", ["install", "reload_good", "reload_bad", "lcm_command", "watchdog"]),
+    ("install", ["install", "reload_good", "reload_bad", "lcm_command", "missing_key", "watchdog"]),
     ("reboot", ["reboot", "logwrites_record"]),
     ("powercut", ["powercut", "upgrade", "purge"]),
 ]

@@ -171,6 +171,25 @@ scenario_lcm_command() {
   [ "$(state_value save_sequence)" -gt "$seq" ] || fail "compassctl save acknowledged, but no newer save than $seq"
 }
 
+# The command key: the package created it (0640 root:compass); without it
+# the unit still starts (LoadCredential= falls back to SetCredential=) and the
+# daemon says why signed commands are refused; local commands still work.
+scenario_missing_key() {
+  local key=/etc/compassd/command.key c
+  [ -f "$key" ] || fail "the package did not create $key"
+  [ "$(stat -c '%a %U %G' "$key")" = "640 root compass" ] ||
+    fail "$key is $(stat -c '%a %U %G' "$key"), expected 640 root compass"
+  mv "$key" /tmp/command.key
+  c=$(cursor)
+  systemctl restart compassd || fail "restart without $key failed: $(journal_since "$c" | tail -n 5)"
+  wait_until 60 systemctl is-active --quiet compassd || fail "not active without $key"
+  journal_since "$c" | grep -m 2 -i "key" | sed 's/^/  journal| /'
+  compassctl --timeout 30 save || fail "a local command is refused without the key"
+  mv /tmp/command.key "$key"
+  systemctl restart compassd || fail "restart with the key back failed"
+  wait_until 60 systemctl is-active --quiet compassd || fail "not active with the key back"
+}
+
 # ---- boot 2 ---------------------------------------------------------------
 scenario_reboot() {
   local at_boot seq off first_h first_c line
@@ -335,7 +354,7 @@ scenario_purge() {
 status=0
 case "$stage" in
   install)
-    for s in install reload_good reload_bad lcm_command watchdog; do scenario "$s" || status=1; done
+    for s in install reload_good reload_bad lcm_command missing_key watchdog; do scenario "$s" || status=1; done
     echo reboot > "$stage_file"; sync
     note "systemctl reboot"
     systemctl reboot ;;
