@@ -14,10 +14,11 @@
 // or, for instruction counts that a busy machine does not disturb (Ir of
 // HandleMessage divided by its call count, both in callgrind_annotate
 // --tree=caller --inclusive=yes):
-//   valgrind --tool=callgrind --toggle-collect='compassd::CommandListener::\
-//     HandleMessage(void const*, unsigned long, long)' \
-//     build/test/bench/command_auth_benchmark --benchmark_filter='^BM_SignedAccepted$' \
+//   valgrind --tool=callgrind
+//     --toggle-collect='compassd::CommandListener::HandleMessage(void const*, unsigned long, long)'
+//     build/test/bench/command_auth_benchmark --benchmark_filter='^BM_SignedAccepted$'
 //     --benchmark_min_time=0.02
+// (one command line).
 #include <cstring>
 #include <vector>
 
