@@ -524,8 +524,16 @@ KeySpec Vector3(std::string key, Access access, Range range) {
           },
           [access](const DaemonConfig& c) {
             const Eigen::Vector3d& v = access(c);
-            return "[" + FormatDouble(v.x()) + ", " + FormatDouble(v.y()) + ", " +
-                   FormatDouble(v.z()) + "]";
+            // Appended piece by piece: GCC 12's -O3 flags `"[" + string`
+            // with a false -Wrestrict (GCC bug 105651).
+            std::string text = "[";
+            text += FormatDouble(v.x());
+            text += ", ";
+            text += FormatDouble(v.y());
+            text += ", ";
+            text += FormatDouble(v.z());
+            text += "]";
+            return text;
           }};
 }
 

@@ -100,8 +100,10 @@ TEST(Schema, CoversEveryMemberOfTheCoreOptionStructs) {
       << "HeadingOptions or TrueNorthOptions has a member without a [heading] key";
   EXPECT_EQ(KeysUnder("heading.filter."), CountMembers<HeadingFilterOptions>())
       << "HeadingFilterOptions has a member without a [heading.filter] key";
-  // calibration: mode + the two tables.
-  EXPECT_EQ(CountMembers<CalibratorOptions>(), 3u);
+  EXPECT_EQ(KeysUnder("calibration.soft_iron."), CountMembers<SoftIronOptions>())
+      << "SoftIronOptions has a member without a [calibration.soft_iron] key";
+  // calibration: mode + the three tables.
+  EXPECT_EQ(CountMembers<CalibratorOptions>(), 4u);
 }
 
 TEST(Schema, CoversEveryMemberOfTheSimOptionStructs) {

@@ -211,11 +211,11 @@ class ReloadTest(unittest.TestCase):
 
 # One `compassd --watch` line (see src/daemon/watch_printer.h).
 WATCH_LINE = re.compile(
-    r"^heading +\d+\.\d\u00b0 \u00b1 \d+\.\d\u00b0 \(true +\d+\.\d\u00b0\)  "
+    r"^heading +\d+\.\d\u00b0 \u00b1 \d+\.\d\u00b0 \(true +\d+\.\d\u00b0, declination [-+]\d+\.\d\u00b0 (fixed|WMM)\)  "
     r"turning +[-+]\d+\.\d\u00b0/s  pitch +-?\d+\.\d\u00b0  "
     r"roll +-?\d+\.\d\u00b0  field +\d+\.\d \u00b5T  "
     r"(uncalibrated|converging|calibrated|disturbed)  "
-    r"offset \(-?\d+\.\d, -?\d+\.\d, -?\d+\.\d\) \u00b5T  conf [01]\.\d\d(  DISTURBED)?$")
+    r"offset \(-?\d+\.\d, -?\d+\.\d, -?\d+\.\d\) \u00b5T  conf [01]\.\d\d(  DISTURBED)?(  BLACKOUT ZONE .*)?$")
 
 
 def run_watch(config, seconds, **popen_args):

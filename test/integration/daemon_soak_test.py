@@ -473,7 +473,7 @@ class Soak:
 
     def save(self):
         before = os.stat(self.state_path).st_mtime_ns if os.path.exists(self.state_path) else 0
-        self.command("save", expect_log=r"saved calibration to %s \(requested\)"
+        self.command("save", expect_log=r"saved calibration to %s \(requested, save \d+\)"
                      % re.escape(self.state_path))
         after = os.stat(self.state_path).st_mtime_ns
         if after == before:

@@ -89,6 +89,11 @@ retry_max_ms = 500
                 daemon.wait_for(r"sensor iio .*\(mag3110\) appeared: first sample processed", start=n)
                 opened = [l for l in daemon.lines[n:] if l.endswith("(mag3110) open")]
                 self.assertEqual(len(opened), 1, daemon.log())
+                # STATUS=running follows the log line from the maintenance
+                # thread's next status update: wait for it, do not race it.
+                deadline = time.monotonic() + 5.0
+                while not notify.times_of("STATUS=running") and time.monotonic() < deadline:
+                    time.sleep(0.05)
                 self.assertTrue(notify.times_of("STATUS=running"), notify.messages)
                 self.assertEqual(len([m for _, m in notify.messages
                                       if "READY=1" in m.split("\n")]), 1, notify.messages)
