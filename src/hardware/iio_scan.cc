@@ -34,7 +34,9 @@ int64_t IioScanType::min_raw() const noexcept {
 int64_t IioScanType::max_raw() const noexcept {
   if (realbits >= 64) return INT64_MAX;  // u64 beyond INT64_MAX is not representable anyway
   if (is_signed) return (int64_t{1} << (realbits - 1)) - 1;
-  return (int64_t{1} << realbits) - 1;
+  // In unsigned arithmetic: for u63, 2^63 - 1 computed as int64_t overflows
+  // (found by test/fuzz/iio_fuzzer, "le:u63/64>>0").
+  return static_cast<int64_t>((uint64_t{1} << realbits) - 1);
 }
 
 bool ParseIioScanType(std::string_view text, IioScanType* type, std::string* error) {

@@ -178,8 +178,8 @@ void RunSoftIronSim(const BenchOptions& options) {
     RunSoftIronSeed(options, true, 0.15, 3, &raw, &corrected);
     Plot plot;
     plot.title = "Soft iron a = 0.15 (seed 3): raw |m - c| and corrected |W (m - c)|";
-    plot.x_label = "time (s)";
-    plot.y_label = "field magnitude (uT)";
+    plot.x_label = "time [s]";
+    plot.y_label = "field magnitude [uT]";
     Series s_raw{"raw |m - c_true|", kBufferedColor, raw, false};
     Series s_cal{"corrected (stage on)", kRlsColor, corrected, false};
     std::vector<cv::Point2d> sphere;

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdint>
 #include <cstring>
 #include <random>
 
@@ -30,6 +31,15 @@ TEST(IioScanType, ParsesWhatDriversPrint) {
   EXPECT_EQ(type.min_raw(), 0);
   EXPECT_EQ(type.max_raw(), 65535);
 
+  // The widest unsigned types: 2^63 - 1 must not be computed in int64_t
+  // (found by test/fuzz/iio_fuzzer: UBSan, signed overflow).
+  ASSERT_TRUE(ParseIioScanType("le:u63/64>>0", &type, &error)) << error;
+  EXPECT_EQ(type.max_raw(), INT64_MAX);
+  ASSERT_TRUE(ParseIioScanType("le:u62/64>>1", &type, &error)) << error;
+  EXPECT_EQ(type.max_raw(), (int64_t{1} << 62) - 1);
+  ASSERT_TRUE(ParseIioScanType("le:s63/64>>0", &type, &error)) << error;
+  EXPECT_EQ(type.min_raw(), -(int64_t{1} << 62));
+  EXPECT_EQ(type.max_raw(), (int64_t{1} << 62) - 1);
   ASSERT_TRUE(ParseIioScanType("le:s64/64>>0", &type, &error)) << error;  // timestamp
   EXPECT_EQ(type.bytes(), 8u);
   ASSERT_TRUE(ParseIioScanType("le:s16/16X4>>0", &type, &error)) << error;  // quaternion

@@ -479,13 +479,19 @@ def boot(kernel_image, initrd, timeout_s, log_path, tcg_thread="single",
     # invalidates it before the other vCPU runs again, as on hardware. The
     # scenarios keep an SMP guest. The arm64 guest keeps the same one thread,
     # so the scenarios' timing sees the same kind of machine.
+    # no_timer_check (x86): the kernel's IO-APIC timer check counts timer
+    # interrupts during a short busy loop; an emulated guest on a loaded
+    # host can miss them and panic ("IO-APIC + timer doesn't work!", met
+    # by iio_buffered_probe and boot_smoke while other builds ran). The
+    # check guards against broken chipsets, which QEMU's is not.
+    timer = "no_timer_check " if target.console == "ttyS0" else ""
     cpu = ["-cpu", "max"] if target.native else []
     cmd = ["nice", "-n", "10", qemu] + target.machine + [
            "-accel", f"tcg,thread={tcg_thread}"] + cpu + [
            "-smp", "2", "-m", "512", "-nographic", "-no-reboot",
            "-nic", "none", "-kernel", kernel_image, "-initrd", initrd,
            "-append", f"console={target.console} oops=panic panic=-1 quiet loglevel=4 "
-                      "rdinit=/init " + append_extra]
+                      "rdinit=/init " + timer + append_extra]
     log("boot: " + " ".join(shlex.quote(c) for c in cmd))
     t0 = time.time()
     verdict, detail, init_at, oops = None, "", None, ""

@@ -184,7 +184,7 @@ def build_disk(args, kernel, work):
 
 
 def build_initrd(kernel, work):
-    fs = vm_harness.Initramfs(os.path.join(work, "initrd-root"))
+    fs = vm_harness.Initramfs(os.path.join(work, "initrd-root"), vm_harness.Target("amd64"))
     fs.add_busybox()
     fs.add_modules(kernel, INITRD_MODULES)
     fs.add_text("/init", INIT, 0o755)
