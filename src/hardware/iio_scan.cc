@@ -104,6 +104,10 @@ int64_t DecodeIioScanElement(const uint8_t* element, const IioScanType& type,
     const uint64_t mask = (uint64_t{1} << type.realbits) - 1;
     word &= mask;
     if (type.is_signed && (word >> (type.realbits - 1)) != 0) word |= ~mask;
+  } else if (!type.is_signed && word > static_cast<uint64_t>(INT64_MAX)) {
+    // A u64 value past INT64_MAX is not representable: saturate (as max_raw
+    // says) instead of wrapping negative (found by test/fuzz/iio_fuzzer).
+    return INT64_MAX;
   }
   return static_cast<int64_t>(word);
 }

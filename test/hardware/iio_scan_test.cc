@@ -40,6 +40,11 @@ TEST(IioScanType, ParsesWhatDriversPrint) {
   ASSERT_TRUE(ParseIioScanType("le:s63/64>>0", &type, &error)) << error;
   EXPECT_EQ(type.min_raw(), -(int64_t{1} << 62));
   EXPECT_EQ(type.max_raw(), (int64_t{1} << 62) - 1);
+  // u64 past INT64_MAX saturates instead of decoding negative.
+  ASSERT_TRUE(ParseIioScanType("le:u64/64>>0", &type, &error)) << error;
+  const uint8_t all_ones[8] = {0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff};
+  EXPECT_EQ(DecodeIioScanElement(all_ones, type, 0), INT64_MAX);
+  EXPECT_EQ(type.min_raw(), 0);
   ASSERT_TRUE(ParseIioScanType("le:s64/64>>0", &type, &error)) << error;  // timestamp
   EXPECT_EQ(type.bytes(), 8u);
   ASSERT_TRUE(ParseIioScanType("le:s16/16X4>>0", &type, &error)) << error;  // quaternion
