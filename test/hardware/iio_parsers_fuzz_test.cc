@@ -63,6 +63,9 @@ int64_t ReferenceDecode(const uint8_t* element, const IioScanType& type, int rep
   if (type.is_signed && type.realbits < 64 && ((value >> (type.realbits - 1)) & 1)) {
     value |= ~((uint64_t{1} << type.realbits) - 1);
   }
+  // u64 past INT64_MAX is not representable in the decoder's int64_t: it
+  // saturates (iio_scan.cc).
+  if (!type.is_signed && value > static_cast<uint64_t>(INT64_MAX)) return INT64_MAX;
   return static_cast<int64_t>(value);
 }
 
@@ -93,10 +96,8 @@ void CheckScanType(const std::string& text, fuzz::Mutator* m, const std::string&
   for (int r = 0; r < type.repeat; ++r) {
     const int64_t value = DecodeIioScanElement(bytes, type, r);
     EXPECT_EQ(value, ReferenceDecode(bytes, type, r)) << Canonical(type) << " repeat " << r;
-    if (type.is_signed || type.realbits < 64) {  // u64 above INT64_MAX wraps (see iio_scan.cc)
-      EXPECT_GE(value, type.min_raw());
-      EXPECT_LE(value, type.max_raw());
-    }
+    EXPECT_GE(value, type.min_raw());  // u64 above INT64_MAX saturates (iio_scan.cc)
+    EXPECT_LE(value, type.max_raw());
   }
 }
 
