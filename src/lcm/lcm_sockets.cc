@@ -101,20 +101,26 @@ std::vector<sock_filter> LcmChannelFilterProgram(std::string_view channel) {
   return program;
 }
 
-bool AttachLcmChannelFilter(int socket_fd, std::string_view channel, std::string* error) {
-  std::vector<sock_filter> program = LcmChannelFilterProgram(channel);
-  if (program.empty()) {
+// Attaches a classic BPF program (empty = an invalid channel name) to the socket.
+static bool AttachFilterProgram(int socket_fd, std::vector<sock_filter>* program,
+                                std::string* error) {
+  if (program->empty()) {
     *error = "invalid channel name";
     return false;
   }
   sock_fprog fprog{};
-  fprog.len = static_cast<unsigned short>(program.size());
-  fprog.filter = program.data();
+  fprog.len = static_cast<unsigned short>(program->size());
+  fprog.filter = program->data();
   if (::setsockopt(socket_fd, SOL_SOCKET, SO_ATTACH_FILTER, &fprog, sizeof fprog) != 0) {
     *error = std::string("setsockopt(SO_ATTACH_FILTER): ") + std::strerror(errno);
     return false;
   }
   return true;
+}
+
+bool AttachLcmChannelFilter(int socket_fd, std::string_view channel, std::string* error) {
+  std::vector<sock_filter> program = LcmChannelFilterProgram(channel);
+  return AttachFilterProgram(socket_fd, &program, error);
 }
 
 std::vector<sock_filter> LcmCommandFilterProgram(std::string_view channel,
@@ -166,18 +172,7 @@ bool AttachLcmCommandFilter(int socket_fd, std::string_view channel,
   }
   std::vector<sock_filter> program =
       LcmCommandFilterProgram(channel, allow_signed_from_network, static_cast<int>(loopback));
-  if (program.empty()) {
-    *error = "invalid channel name";
-    return false;
-  }
-  sock_fprog fprog{};
-  fprog.len = static_cast<unsigned short>(program.size());
-  fprog.filter = program.data();
-  if (::setsockopt(socket_fd, SOL_SOCKET, SO_ATTACH_FILTER, &fprog, sizeof fprog) != 0) {
-    *error = std::string("setsockopt(SO_ATTACH_FILTER): ") + std::strerror(errno);
-    return false;
-  }
-  return true;
+  return AttachFilterProgram(socket_fd, &program, error);
 }
 
 }  // namespace compassd
