@@ -192,12 +192,19 @@ class Mutator {
         t.erase(at, 1 + Below(std::min<size_t>(16, t.size() - at)));
         break;
       }
-      case 3:  // insert random bytes
-        t.insert(Below(t.size() + 1), RandomBytes(1 + Below(8)));
+      case 3: {  // insert random bytes
+        // Two draws: one statement each (a call's argument order is
+        // unspecified; src/sim/sequenced_draws.h), in x86-64's former order.
+        const std::string bytes = RandomBytes(1 + Below(8));
+        t.insert(Below(t.size() + 1), bytes);
         break;
+      }
       case 4:
       case 5:  // insert a format token (twice as likely)
-        if (!tokens_.empty()) t.insert(Below(t.size() + 1), Pick(tokens_));
+        if (!tokens_.empty()) {
+          const std::string& token = Pick(tokens_);  // drawn first, as on x86-64 before
+          t.insert(Below(t.size() + 1), token);
+        }
         break;
       case 6: {  // duplicate a line
         const auto [begin, end] = RandomLine(t);

@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "sim/option_checks.h"
+#include "sim/sequenced_draws.h"
 
 namespace compassd {
 namespace {
@@ -21,7 +22,7 @@ constexpr double kMagnetDurationS = 2.0;
 Eigen::Vector3d RandomUnitVector(SimRandom* rng) noexcept {
   Eigen::Vector3d v;
   do {
-    v = Eigen::Vector3d(rng->Normal(), rng->Normal(), rng->Normal());
+    v = DrawVector3([rng] { return rng->Normal(); });
   } while (v.norm() < 1e-6);
   return v.normalized();
 }
@@ -91,8 +92,7 @@ void HandheldSimulator::StartNextMove() noexcept {
   } else {
     const double which = rng.Uniform();
     // Hand drift: a few centimetres, pulled back towards the origin.
-    const Eigen::Vector3d drift(rng.Uniform(-0.05, 0.05), rng.Uniform(-0.05, 0.05),
-                                rng.Uniform(-0.05, 0.05));
+    const Eigen::Vector3d drift = DrawVector3([&rng] { return rng.Uniform(-0.05, 0.05); });
     if (which < 0.35) {  // turn about the vertical
       const double sweep_deg = rng.Uniform(30.0, 360.0);
       const double sign = rng.Uniform() < 0.5 ? -1.0 : 1.0;

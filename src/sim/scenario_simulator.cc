@@ -10,6 +10,7 @@
 #include <stdexcept>
 
 #include "sim/option_checks.h"
+#include "sim/sequenced_draws.h"
 
 #include "sim/handheld_simulator.h"
 #include "sim/sensor_model.h"
@@ -331,7 +332,7 @@ void ScenarioSimulator::Impl::Build() {
           MagnetPass pass;
           pass.duration_s = options.magnet_duration_s;
           pass.start_s = cycle.start_s + 0.5 * (kCycleS - pass.duration_s);
-          Eigen::Vector3d direction(rng.Normal(), rng.Normal(), rng.Normal());
+          const Eigen::Vector3d direction = DrawVector3([&rng] { return rng.Normal(); });
           pass.direction_world = direction.normalized();
           magnets.push_back(pass);
         }

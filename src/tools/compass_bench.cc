@@ -48,6 +48,7 @@
 #include "io/replay_reader.h"
 #include "tools/plot/plot.h"
 #include "sim/scenario_simulator.h"
+#include "sim/sequenced_draws.h"
 
 #ifdef COMPASSD_BENCH_HAS_CONFIG
 #include "config/config_loader.h"
@@ -138,7 +139,7 @@ void SavePlot(const Plot& plot, const BenchOptions& options, const std::string& 
 Eigen::Vector3d RandomOffset(std::mt19937_64* rng) {
   std::normal_distribution<double> normal;
   std::uniform_real_distribution<double> uniform(0.0, 300.0);
-  Eigen::Vector3d direction(normal(*rng), normal(*rng), normal(*rng));
+  const Eigen::Vector3d direction = DrawVector3([&] { return normal(*rng); });
   return direction.normalized() * uniform(*rng);
 }
 

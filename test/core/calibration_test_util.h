@@ -47,7 +47,14 @@ struct Stream {
                          const Eigen::Vector3d& extra_world_uT = Eigen::Vector3d::Zero()) {
     std::normal_distribution<double> noise(0.0, 1.0);
     Eigen::Vector3d m = R_world_device.transpose() * (field_world_uT + extra_world_uT) + offset_uT;
-    if (noise_uT > 0.0) m += noise_uT * Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+    if (noise_uT > 0.0) {
+      // One draw per statement, z first: a call's argument order is
+      // unspecified (src/sim/sequenced_draws.h), and x86-64's was z, y, x.
+      const double z = noise(rng);
+      const double y = noise(rng);
+      const double x = noise(rng);
+      m += noise_uT * Eigen::Vector3d(x, y, z);
+    }
     return m;
   }
 };

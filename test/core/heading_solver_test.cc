@@ -291,11 +291,19 @@ TEST(HeadingSolverTest, PropertyRandomOrientationsAndFields) {
   const HeadingOptions options;
   int checked = 0;
   for (int trial = 0; trial < 20000; ++trial) {
-    Eigen::Quaterniond q(unit(rng), unit(rng), unit(rng), unit(rng));
+    // One draw per statement, in x86-64's former argument order (z, y, x, w;
+    // a call's argument order is unspecified: src/sim/sequenced_draws.h).
+    const double qz = unit(rng);
+    const double qy = unit(rng);
+    const double qx = unit(rng);
+    const double qw = unit(rng);
+    Eigen::Quaterniond q(qw, qx, qy, qz);
     if (q.norm() < 1e-3) continue;
     q.normalize();
     const Eigen::Matrix3d R = q.toRotationMatrix();
-    const Eigen::Vector3d field = EarthField(magnitude(rng), dip(rng));
+    const double dip_deg = dip(rng);
+    const double magnitude_uT = magnitude(rng);
+    const Eigen::Vector3d field = EarthField(magnitude_uT, dip_deg);
     const Reading reading = Read(R, field);
     const HeadingSolution s = SolveHeading(reading.mag_uT, reading.accel_mps2, options);
     ExpectAllFinite(s);

@@ -400,8 +400,11 @@ TEST(RlsCalibratorTest, WrongSphereThatMeetsTheTrueOneAtTheRestsIsReplaced) {
         wrong.offset_uT + along * e + radius * (std::cos(phi) * f1 + std::sin(phi) * f2);
     ASSERT_NEAR((rest_uT - truth.offset_uT).norm(), 48.0, 1e-9);
     for (int i = 0; i < 300; ++i, t += 0.01) {  // 3 s at rest on the circle
-      const SampleVerdict v =
-          cal.AddSample(t, rest_uT + Eigen::Vector3d(noise(rng), noise(rng), noise(rng)));
+      // One draw per statement, z first (src/sim/sequenced_draws.h).
+      const double nz = noise(rng);
+      const double ny = noise(rng);
+      const double nx = noise(rng);
+      const SampleVerdict v = cal.AddSample(t, rest_uT + Eigen::Vector3d(nx, ny, nz));
       ++rest_samples;
       rests_explained += v.disturbed ? 0 : 1;
     }
@@ -502,9 +505,16 @@ TEST(RlsCalibratorTest, PropertyRandomOffsetsAndOrientations) {
   std::uniform_real_distribution<double> unit(-1.0, 1.0);
   std::uniform_real_distribution<double> magnitude(25.0, 65.0);
   for (int trial = 0; trial < 40; ++trial) {
-    Eigen::Vector3d offset(unit(rng), unit(rng), unit(rng));
+    // One draw per statement, z first (src/sim/sequenced_draws.h).
+    const auto draw3 = [&] {
+      const double z = unit(rng);
+      const double y = unit(rng);
+      const double x = unit(rng);
+      return Eigen::Vector3d(x, y, z);
+    };
+    Eigen::Vector3d offset = draw3();
     offset = offset.normalized() * 300.0 * std::abs(unit(rng));
-    Eigen::Vector3d field(unit(rng), unit(rng), unit(rng));
+    Eigen::Vector3d field = draw3();
     field = field.normalized() * magnitude(rng);
     const double phase = M_PI * unit(rng);
     RlsCalibrator cal({});

@@ -35,15 +35,21 @@ std::vector<Eigen::Vector3d> Samples(const Eigen::Matrix3d& s, const Eigen::Vect
   std::vector<Eigen::Vector3d> out;
   for (int i = 0; i < n; ++i) {
     const Eigen::Vector3d d = direction(&rng, i).normalized();
-    out.push_back(s * (field * d) + c +
-                  sigma * Eigen::Vector3d(noise(rng), noise(rng), noise(rng)));
+    // One draw per statement, z first (src/sim/sequenced_draws.h).
+    const double nz = noise(rng);
+    const double ny = noise(rng);
+    const double nx = noise(rng);
+    out.push_back(s * (field * d) + c + sigma * Eigen::Vector3d(nx, ny, nz));
   }
   return out;
 }
 
 Eigen::Vector3d Everywhere(std::mt19937_64* rng, int) {
   std::normal_distribution<double> g(0.0, 1.0);
-  return Eigen::Vector3d(g(*rng), g(*rng), g(*rng));
+  const double z = g(*rng);  // one draw per statement, z first (src/sim/sequenced_draws.h)
+  const double y = g(*rng);
+  const double x = g(*rng);
+  return Eigen::Vector3d(x, y, z);
 }
 
 EllipsoidFitResult Fit(const std::vector<Eigen::Vector3d>& m, const Eigen::Vector3d& centre,

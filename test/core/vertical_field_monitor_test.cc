@@ -60,7 +60,11 @@ class Device {
 
  private:
   Eigen::Vector3d Noise(double sigma) {
-    return Eigen::Vector3d(sigma * normal_(rng_), sigma * normal_(rng_), sigma * normal_(rng_));
+    // One draw per statement, z first (src/sim/sequenced_draws.h).
+    const double z = normal_(rng_);
+    const double y = normal_(rng_);
+    const double x = normal_(rng_);
+    return Eigen::Vector3d(sigma * x, sigma * y, sigma * z);
   }
   double mag_noise_uT_, accel_noise_mps2_;
   std::mt19937_64 rng_;

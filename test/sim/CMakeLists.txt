@@ -10,3 +10,6 @@ compassd_add_test(handheld_calibration_test SOURCES handheld_calibration_test.cc
 # The soft-iron stage with soft-iron matrices (owner: softiron).
 compassd_add_test(soft_iron_sim_test SOURCES soft_iron_sim_test.cc
                   LIBS compassd_sim compassd_core)
+# Random vectors drawn in the same order on every target (issue 12: ARM).
+compassd_add_test(sequenced_draws_test SOURCES sequenced_draws_test.cc
+                  LIBS compassd_sim compassd_core)
