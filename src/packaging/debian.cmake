@@ -33,7 +33,35 @@
 # install liblcm-dev:arm64 ...: DEB_HOST_ARCH is exported to cpack for that)
 # or in a sysroot (COMPASSD_DEB_SHLIBDEPS_SYSROOT: its library directories
 # are passed to dpkg-shlibdeps with -l, its dpkg database with
-# DPKG_ADMINDIR).
+# DPKG_ADMINDIR). test/packaging/cross_package_test.sh builds and checks the
+# arm64 and armhf packages this way (.ci/cross-test).
+#
+# Architectures and boards (`dpkg --print-architecture` on the device says
+# which package to take):
+#   arm64  ARMv8-A, 64-bit userland: Raspberry Pi 3, 3+, 4, 400, 5, Zero 2 W
+#          and the Compute Modules 3/3+/4/5 with the 64-bit Raspberry Pi OS
+#          (bookworm) or Debian 12 arm64; other ARMv8 boards on Debian 12.
+#   armhf  Debian's armhf baseline: ARMv7-A, VFPv3-D16, Thumb-2 (no NEON
+#          assumed), 32-bit userland: Raspberry Pi 2 and everything after it
+#          (3, 4, 5, Zero 2 W) with the 32-bit Raspberry Pi OS (bookworm) or
+#          Debian 12 armhf. Raspberry Pi OS's 32-bit userland (Raspbian) has
+#          the same architecture name and ABI, built for ARMv6, so the
+#          package's Depends resolve there and its ARMv7 code runs on these
+#          boards' ARMv7/ARMv8 cores.
+#   ARMv6  Raspberry Pi 1 (A, A+, B, B+), Zero, Zero W, Compute Module 1
+#          (ARM1176JZF-S) cannot run Debian's armhf code (Illegal instruction:
+#          it uses ARMv7 and Thumb-2 instructions), and no Debian port fits
+#          (armel is soft-float, Raspberry Pi OS's libraries are hard-float).
+#          Build on the device under the 32-bit Raspberry Pi OS (bookworm),
+#          whose gcc targets ARMv6 + VFPv2 hard-float by default, with the
+#          same command as any Debian system (README, "Installing on a
+#          device"; COMPASSD_BUILD_TESTS=OFF, -j1 and swap on 512 MB): its
+#          packages then depend on Raspbian's libraries. A cross build with
+#          Debian's arm-linux-gnueabihf-gcc and -march=armv6 is not enough:
+#          Debian's armhf libstdc++, libgcc and crt files in the sysroot are
+#          ARMv7 code; it needs a sysroot of Raspberry Pi OS's own packages.
+#          Neither way is tested here (Raspberry Pi OS's archive is not
+#          reachable from CI).
 
 if(NOT CMAKE_HOST_SYSTEM_NAME STREQUAL "Linux")
   return()
