@@ -33,8 +33,8 @@ endif()
 # compare residuals against thresholds, so one rounding can flip a marginal
 # accept/reject and the runs drift apart; without contraction every target
 # evaluates the same IEEE-754 operations in the same order (compass-bench's
-# tables on arm64/armhf against x86-64's: .ci/cross-test, which states the
-# small difference left).
+# tables on arm64/armhf are identical to x86-64's: .ci/cross-test, which
+# states what is left below the printed digits, e.g. Eigen's NEON FMA).
 # On x86-64 and armhf this changes no instruction.
 add_compile_options($<$<COMPILE_LANG_AND_ID:CXX,GNU,Clang>:-ffp-contract=off>
                     $<$<COMPILE_LANG_AND_ID:C,GNU,Clang>:-ffp-contract=off>)

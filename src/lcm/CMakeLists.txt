@@ -95,10 +95,20 @@ target_compile_options(compassd_lcmtypes INTERFACE -fno-strict-aliasing)
 # lcm-spy (compass-spy) and Java clients, with compassd.spy.CheckTypes
 # (compass-spy --check). Only where a JDK is present. Java 8 bytecode: the
 # jar runs on any JRE lcm.jar runs on.
+# A cross build (arm64, armhf) takes the jars from the host: they are
+# Architecture: all (the same files in /usr/share/java on the target), and
+# the sysroot has no Java; compass-spy then ships in the ARM compassd-tools
+# as in amd64's.
+set(_compassd_jar_find_mode "")
+if(CMAKE_CROSSCOMPILING)
+  set(_compassd_jar_find_mode NO_CMAKE_FIND_ROOT_PATH)
+endif()
 find_package(Java COMPONENTS Development QUIET)
 find_file(COMPASSD_LCM_JAR lcm.jar
-          HINTS "${_compassd_lcm_prefix}/share/java" /usr/share/java /usr/local/share/java)
-find_file(COMPASSD_JCHART2D_JAR jchart2d.jar HINTS /usr/share/java /usr/local/share/java)
+          HINTS "${_compassd_lcm_prefix}/share/java" /usr/share/java /usr/local/share/java
+          ${_compassd_jar_find_mode})
+find_file(COMPASSD_JCHART2D_JAR jchart2d.jar HINTS /usr/share/java /usr/local/share/java
+          ${_compassd_jar_find_mode})
 set(COMPASSD_LCMTYPES_JAR "" CACHE INTERNAL "")
 if(Java_FOUND AND COMPASSD_LCM_JAR)
   include(UseJava)
