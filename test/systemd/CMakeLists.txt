@@ -39,8 +39,14 @@ if(TARGET vm_i2c_player AND TARGET compassd AND TARGET compassctl)
                    ${_known_failures}
                    --kernel-cache ${COMPASSD_KERNEL_CACHE}
                    --work-dir ${CMAKE_CURRENT_BINARY_DIR}/vm/run)
+  # The timeout grows with the saves recorded: the guest waits up to 4 s a
+  # save (systemd_vm.py recording_cap_s) and the replay checks about 6
+  # crash states a save (~0.1 s each, more under load). 100 saves: 1800 s,
+  # the full count of 500: 4200 s. Measured (one run, host loaded): 777 s at
+  # 101 saves; see README.md for the full count.
+  math(EXPR _suite_timeout "1200 + 6 * ${COMPASSD_SYSTEMD_LOGWRITES_SAVES}")
   set_tests_properties(systemd.suite PROPERTIES
-    LABELS systemd TIMEOUT 1800 SKIP_RETURN_CODE 77
+    LABELS systemd TIMEOUT ${_suite_timeout} SKIP_RETURN_CODE 77
     # One VM at a time (shared with the kernel suite).
     RESOURCE_LOCK compassd_vm)
 else()

@@ -55,6 +55,15 @@ ARMED = "COMPASSD-SYSVM-POWERCUT-ARMED"
 LOGWRITES_RE = re.compile(r"COMPASSD-SYSVM-LOGWRITES saves=(\d+) last=(\d+)")
 LOGWRITES_DATA_MB = 64   # /dev/vdb: the state directory's file system
 LOGWRITES_LOG_MB = 512   # /dev/vdc: dm-log-writes' log (sparse)
+
+
+def recording_cap_s(saves):
+    """How long the guest waits for SAVES saves (guest.sh,
+    scenario_logwrites_record: 4 s a save + 120 s; measured 2.4 s a save
+    with 1 s save intervals on a loaded 2-core host). The reboot stage's
+    boot timeout adds this to --boot-timeout, so a full count of 500 saves
+    is limited by the guest's own cap, never by the host's."""
+    return saves * 4 + 120
 OOPS_RE = re.compile(r"\] (Oops: .*|BUG: .*|Kernel panic - .*)")
 
 # The scenarios each boot must report, in order.
@@ -245,7 +254,8 @@ class Boot:
         self.seconds = 0.0
 
 
-def boot(args, image, initrd, disks, index, stage, cmdline_extra, kill_after_saves, console):
+def boot(args, image, initrd, disks, index, stage, cmdline_extra, kill_after_saves, console,
+         timeout_s):
     b = Boot(index, stage)
     cmd = ["nice", "-n", "10", shutil.which("qemu-system-x86_64"),
            "-accel", "tcg,thread=single", "-cpu", "max", "-smp", "2", "-m", "1024",
@@ -259,7 +269,7 @@ def boot(args, image, initrd, disks, index, stage, cmdline_extra, kill_after_sav
                       "no_timer_check systemd.show_status=0 " + cmdline_extra]
     log(f"boot {index} ({stage}): " + " ".join(shlex.quote(c) for c in cmd))
     t0 = time.time()
-    deadline = t0 + args.boot_timeout
+    deadline = t0 + timeout_s
     kill_at = None
     with open(console, "w") as logf:
         p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
@@ -270,7 +280,7 @@ def boot(args, image, initrd, disks, index, stage, cmdline_extra, kill_after_sav
             now = time.time()
             if now > deadline:
                 p.kill()
-                b.detail = f"timed out after {args.boot_timeout} s"
+                b.detail = f"timed out after {timeout_s} s"
                 break
             if kill_at is not None and now >= kill_at:
                 # The power cut: no shutdown, no flush, the process is gone.
@@ -336,7 +346,8 @@ def main():
     ap.add_argument("--work-dir", required=True)
     ap.add_argument("--disk-mb", type=int, default=1024)
     ap.add_argument("--boot-timeout", type=int, default=900,
-                    help="seconds per boot (boot 2 includes the dm-log-writes recording)")
+                    help="seconds per boot; the reboot stage's boot (the dm-log-writes "
+                         "recording) gets 4 s per --saves + 120 s more")
     ap.add_argument("--cut-after-saves", type=int, default=4,
                     help="power cut this many saves into the frequent-save phase (+ up to 1 s)")
     ap.add_argument("--seed", type=int, default=None, help="random seed of the cut moment")
@@ -388,8 +399,9 @@ def main():
         if last_saves:
             extra += f" compassd_vmtest.last_save={last_saves[-1]}"
         cut = args.cut_after_saves if stage == "reboot" else 0
+        timeout_s = args.boot_timeout + (recording_cap_s(args.saves) if stage == "reboot" else 0)
         b = boot(args, image, initrd, [disk, lw_data, lw_log], i, stage, extra, cut,
-                 os.path.join(work, f"console.{i}.log"))
+                 os.path.join(work, f"console.{i}.log"), timeout_s)
         last_saves = b.saves
         got = {name: (verdict, secs, detail) for verdict, name, secs, detail in b.results}
         for name in expected:

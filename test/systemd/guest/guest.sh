@@ -250,6 +250,7 @@ scenario_logwrites_record() {
   start=$(state_value save_sequence)
   systemctl start compassd || fail "start compassd on the log-writes file system"
   note "logwrites: recording $n saves from save $start"
+  # The cap is systemd_vm.py's recording_cap_s (its boot timeout adds it).
   wait_until $((n * 4 + 120)) sh -c "[ \"\$(sed -n 's/^save_sequence = //p' $state)\" -ge $((start + n)) ]" ||
     fail "fewer than $n saves within $((n * 4 + 120)) s (at $(state_value save_sequence))"
   systemctl stop compassd
