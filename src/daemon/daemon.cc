@@ -861,8 +861,11 @@ void Daemon::Reload() {
     }
   }
 
-  StopLoop();
+  // The saver first, while the loop still runs: a save in flight (its
+  // fsync, seconds on a busy disk) is waited for outside the loop's pause
+  // (daemon_soak measures the pause as the daemon's share of a heading gap).
   StopMaintenance();
+  StopLoop();
   if (restart_publisher) StopPublisher();
   if (lcm_changed) {
 #ifdef COMPASSD_HAVE_LCM
