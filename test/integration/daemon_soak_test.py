@@ -41,10 +41,11 @@ Checks:
     the thread count come back to their warm-up values; the process never
     exits (same PID, same start time);
   * WATCHDOG=1 keeps coming, never two further apart than WATCHDOG_USEC;
-  * headings keep coming: no gap between consecutive headings longer than
-    MAX_HEADING_GAP_S (daemon time stamps and arrival times), and every
-    WINDOW_S window carries at least MIN_RATE_FRACTION of the configured
-    rate;
+  * headings keep coming, judged by what the daemon is responsible for
+    (below): the daemon's share of every gap between consecutive headings'
+    time stamps is at most MAX_DAEMON_GAP_S, and every WINDOW_S window
+    carries at least MIN_RATE_FRACTION of the configured rate over the time
+    the host let the loop run;
   * status_t: samples keeps increasing (the loop cycles), no "since start"
     counter ever decreases (reloads rebuild the LCM sinks), publish_errors
     stays 0 (loopback); overruns and sensor errors are printed;
@@ -55,6 +56,37 @@ Checks:
     state file" with the file's offset.
 A summary (duration, RSS, fds, threads, reloads, commands, headings,
 overruns) is printed; timing numbers are reported, never asserted.
+
+What the daemon is responsible for. The daemon runs here as the shipped
+unit runs it: systemd/compassd.service gives the loop normal scheduling
+(SCHED_OTHER, nice 0; realtime priority is an option the unit leaves
+commented out), so on a loaded host the kernel may keep its runnable
+threads off the CPU for as long as it likes — seen: a 1.1 s gap at a load
+of 13-17 on 2 cores, no fault of the daemon. The kernel counts that time
+per thread: /proc/PID/task/TID/schedstat's second field is the time the
+thread spent runnable, waiting on a run queue. A probe process
+(SchedProbe, `--sched-probe`) reads it for every daemon thread every
+PROBE_PERIOD_S, with the probe's own wake-up lateness (what the host did to
+any normal process at that moment) and the UDP drop count of the test's
+subscriber socket (/proc/net/udp). A gap between two headings' time stamps
+[a, b] (CLOCK_MONOTONIC, the loop's read time; the probe uses the same
+clock) is then split:
+  * host share: the run-queue wait, within the probe samples enclosing
+    [a, b], of the loop thread — or, when the loop thread was replaced
+    inside the gap (a reload or a mode switch stops and restarts it, and the
+    control thread's work, the joins of the publisher and the saver, and the
+    new loop's first wake-up follow one another), of all the daemon's
+    threads together (an upper bound: threads waiting at the same moment
+    count twice, in the daemon's favour);
+  * daemon share: the rest (the daemon's own work, its pauses by design —
+    a reload rebuilding the sensor, calibrator and LCM —, and I/O such as a
+    reload waiting for a save's fsync).
+A gap in which the subscriber's socket dropped datagrams is one the test
+did not receive, not one the daemon did not send; those are counted and
+printed (the subscriber asks for a large receive buffer to keep them rare).
+Arrival gaps are the test's own scheduling on top and are printed only; the
+daemon's sample-to-publish latency is its own status_t.publish_latency_*.
+The watchdog is judged by the unit's WatchdogSec= (systemd's criterion).
 
 Longer runs: COMPASSD_SOAK_SECONDS=N overrides the stress duration. CTest's
 TIMEOUT for this test fits the default only; run a long soak directly
@@ -90,8 +122,28 @@ RATE_HZ = 500.0
 MAGNETS_PER_MINUTE = 30.0
 TRUE_OFFSET_UT = (45.0, -30.0, 80.0)  # the sim's default hard-iron offset
 OFFSET_TOLERANCE_UT = 3.0  # seen 0.1-1 uT in 50 s runs without magnets (noise 0.4 uT)
+# The calm end converges (seen 6.1-6.5 s, ~3200 samples, at 500 Hz) within
+# CALM_TIMEOUT_S of motion during which the daemon processed at least
+# CALM_TIMEOUT_S * RATE_HZ samples: on a host that starves the loop the sim
+# moves on while fewer samples are fitted, so both must have been given
+# before it counts as a failure; CALM_CAP_S ends the wait regardless.
 CALM_TIMEOUT_S = 30.0
-WATCHDOG_USEC = 2000000   # 2 s: the daemon pets every 1 s
+CALM_CAP_S = 120.0
+
+
+def unit_watchdog_usec():
+    """WatchdogSec= of the shipped unit (systemd/compassd.service), in µs:
+    the daemon is given the deadline systemd gives it."""
+    unit = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "systemd",
+                        "compassd.service")
+    with open(unit) as f:
+        m = re.search(r"^WatchdogSec=(\d+)s\s*$", f.read(), re.M)
+    if not m:
+        raise SystemExit("%s: no WatchdogSec=Ns line" % unit)
+    return int(m.group(1)) * 1000000
+
+
+WATCHDOG_USEC = unit_watchdog_usec()  # 5 s: the daemon pets every 2.5 s
 SAMPLE_PERIOD_S = 2.0
 WARMUP_S = min(20.0, SOAK_SECONDS / 3)
 # VmRSS after the warm-up may grow at most this much. Measured on the 2-core
@@ -104,7 +156,17 @@ WARMUP_S = min(20.0, SOAK_SECONDS / 3)
 # default run (about 200 operations after the warm-up), about 0.5 KiB per
 # operation in a 300 s run (the summary prints the growth per operation).
 RSS_GROWTH_BOUND_KIB = 512
-MAX_HEADING_GAP_S = 1.0
+# The daemon's share of a heading gap (see the docstring). A reload's
+# pause measured on an idle host is milliseconds; 1 s is what a 500 Hz
+# consumer would call "the compass stopped".
+MAX_DAEMON_GAP_S = 1.0
+# Gaps at least this long are recorded and split (others cannot matter).
+GAP_RECORD_S = 0.05
+PROBE_PERIOD_S = 0.02
+# The subscriber's socket receive buffer: 500 headings a second of ~300
+# bytes (about 1 KiB of kernel memory each) is ~0.5 MiB a second; 4 MiB
+# (the host's net.core.rmem_max caps it) bridges the test's own stalls.
+SUBSCRIBER_RCVBUF = 4 << 20
 # status_t counters documented as "since start" (src/lcm/types/status_t.lcm):
 # no reload may reset them.
 SINCE_START_COUNTERS = ("samples", "overruns", "sensor_errors", "rejected_samples",
@@ -113,6 +175,11 @@ SINCE_START_COUNTERS = ("samples", "overruns", "sensor_errors", "rejected_sample
 WINDOW_S = 5.0
 MIN_RATE_FRACTION = 0.5
 COMMAND_TIMEOUT_S = 5
+# Caps of the waits for something the daemon does in reply (a reload's
+# effect in the headings, garbage counted, a reset seen): conditions polled,
+# so a generous cap costs nothing when they come (milliseconds on an idle
+# host) and covers a loaded one.
+REPLY_TIMEOUT_S = 20.0
 # How long the read-only remount (and the umount after it) is retried while
 # the daemon's save holds a file open on the state directory (EBUSY). A save
 # writes ~1 KiB and fsyncs: milliseconds, seconds on a slow disk.
@@ -203,8 +270,11 @@ class Subscriber(threading.Thread):
     def __init__(self, lcm, types):
         super().__init__(daemon=True)
         self.types = types
-        self.lc = lcm.LCM(URL)
+        self.lc = lcm.LCM(URL + "&recv_buf_size=%d" % SUBSCRIBER_RCVBUF)
         self.lock = threading.Lock()
+        # Every time-stamp gap >= GAP_RECORD_S: (utime before, utime after,
+        # arrival before, arrival after), seconds; split by Soak.check_headings.
+        self.gaps = collections.deque(maxlen=20000)
         self.headings = 0
         self.invalid_headings = 0
         self.undecodable = 0
@@ -257,6 +327,9 @@ class Subscriber(threading.Thread):
             if self.gap_check_from is not None and now >= self.gap_check_from:
                 if self.last_utime is not None:
                     gap = (h.utime - self.last_utime) * 1e-6
+                    if gap >= GAP_RECORD_S:
+                        self.gaps.append((self.last_utime * 1e-6, h.utime * 1e-6,
+                                          self.last_arrival, now))
                     if gap > self.max_utime_gap_s:
                         self.max_utime_gap_s, self.max_utime_gap_at = gap, now
                     gap = now - self.last_arrival
@@ -355,6 +428,157 @@ def private_mount_namespace():
     subprocess.run(["mount", "--make-rprivate", "/"], check=True)
 
 
+# ---- who stalled: the host or the daemon ------------------------------------------
+
+def udp_socket_inodes(pid):
+    inodes = set()
+    for fd in os.listdir("/proc/%d/fd" % pid):
+        try:
+            target = os.readlink("/proc/%d/fd/%s" % (pid, fd))
+        except OSError:
+            continue
+        if target.startswith("socket:["):
+            inodes.add(target[8:-1])
+    return inodes
+
+
+def udp_drops(inodes):
+    """Datagrams the kernel dropped for these sockets (/proc/net/udp: the
+    last column; receive buffer full)."""
+    total = 0
+    with open("/proc/net/udp") as f:
+        next(f)
+        for line in f:
+            fields = line.split()
+            if len(fields) >= 13 and fields[9] in inodes:
+                total += int(fields[-1])
+    return total
+
+
+def sched_probe_main(pid, test_pid, out_path):
+    """`--sched-probe PID TEST_PID OUT`: every PROBE_PERIOD_S, one line
+      S <monotonic s> <own lateness s> <subscriber drops> TID:RUNQ_NS ...
+    with RUNQ_NS the cumulative run-queue wait of each thread of PID
+    (/proc/PID/task/TID/schedstat, field 2), and `C TID NAME` when a
+    thread's name is first seen or changes. Ends when PID is gone or on
+    SIGTERM. Its own lateness is what the host does to a normal process."""
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
+    inodes = udp_socket_inodes(test_pid)
+    names = {}
+    task_dir = "/proc/%d/task" % pid
+    with open(out_path, "w", buffering=1 << 16) as out:
+        due = time.monotonic()
+        while True:
+            due += PROBE_PERIOD_S
+            pause = due - time.monotonic()
+            if pause > 0:
+                time.sleep(pause)
+            now = time.monotonic()
+            late = now - due
+            if late > PROBE_PERIOD_S:
+                due = now  # re-anchor after a stall (no burst of catch-up samples)
+            try:
+                tids = os.listdir(task_dir)
+            except OSError:
+                return
+            fields = []
+            for tid in tids:
+                try:
+                    with open("%s/%s/comm" % (task_dir, tid)) as f:
+                        name = f.read().strip()
+                    with open("%s/%s/schedstat" % (task_dir, tid)) as f:
+                        runq_ns = f.read().split()[1]
+                except (OSError, IndexError):
+                    continue
+                if names.get(tid) != name:
+                    names[tid] = name
+                    out.write("C %s %s\n" % (tid, name))
+                fields.append("%s:%s" % (tid, runq_ns))
+            try:
+                drops = udp_drops(inodes)
+            except OSError:
+                drops = 0
+            out.write("S %.6f %.6f %d %s\n" % (now, max(late, 0.0), drops, " ".join(fields)))
+
+
+class SchedProbe:
+    """The probe process (see the module docstring) and its record."""
+
+    def __init__(self, pid, workdir):
+        self.path = os.path.join(workdir, "sched-probe.txt")
+        self.proc = subprocess.Popen([sys.executable, os.path.abspath(__file__), "--sched-probe",
+                                      str(pid), str(os.getpid()), self.path])
+
+    def stop(self):
+        if self.proc.poll() is None:
+            self.proc.terminate()
+        try:
+            self.proc.wait(10)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait(5)
+
+    def load(self, pid):
+        """Reads the record: self.times [s], self.lateness [s], self.drops
+        [count], self.runq {tid: [ns or None per sample]}, self.names
+        {tid: set of names}."""
+        self.times, self.lateness, self.drops = [], [], []
+        self.names = collections.defaultdict(set)
+        columns = {}
+        with open(self.path) as f:
+            for line in f:
+                parts = line.split()
+                if not parts:
+                    continue
+                if parts[0] == "C" and len(parts) >= 3:
+                    self.names[int(parts[1])].add(parts[2])
+                elif parts[0] == "S" and len(parts) >= 4:
+                    i = len(self.times)
+                    self.times.append(float(parts[1]))
+                    self.lateness.append(float(parts[2]))
+                    self.drops.append(int(parts[3]))
+                    for item in parts[4:]:
+                        tid, ns = item.split(":")
+                        columns.setdefault(int(tid), {})[i] = int(ns)
+        n = len(self.times)
+        self.runq = {tid: [v.get(i) for i in range(n)] for tid, v in columns.items()}
+        self.main_tid = pid
+        self.loop_tids = {tid for tid, names in self.names.items() if "compassd-loop" in names}
+
+    def _span(self, a, b):
+        """Indices of the probe samples enclosing [a, b]."""
+        import bisect
+        i0 = max(bisect.bisect_right(self.times, a) - 1, 0)
+        i1 = min(bisect.bisect_left(self.times, b), len(self.times) - 1)
+        return i0, i1
+
+    def _waited(self, tid, i0, i1):
+        """Run-queue wait of tid between samples i0 and i1, seconds (a
+        thread born inside starts from 0, one that ended stops at its last
+        value)."""
+        series = self.runq[tid]
+        start = series[i0]
+        if start is None:
+            start = 0
+        end = next((series[i] for i in range(i1, i0 - 1, -1) if series[i] is not None), start)
+        return max(end - start, 0) * 1e-9
+
+    def split(self, a, b):
+        """(host share s, how, probe's own max lateness s, subscriber
+        drops) of the interval [a, b] (CLOCK_MONOTONIC seconds)."""
+        i0, i1 = self._span(a, b)
+        if i1 <= i0:
+            return 0.0, "no probe samples", 0.0, 0
+        lateness = max(self.lateness[i0:i1 + 1])
+        drops = self.drops[i1] - self.drops[i0]
+        spanning = [tid for tid in self.loop_tids
+                    if self.runq[tid][i0] is not None and self.runq[tid][i1] is not None]
+        if len(spanning) == 1:
+            return self._waited(spanning[0], i0, i1), "loop thread", lateness, drops
+        total = sum(self._waited(tid, i0, i1) for tid in self.runq)
+        return total, "loop restarted: all threads", lateness, drops
+
+
 # ---- the soak -------------------------------------------------------------------
 
 class Soak:
@@ -387,9 +611,10 @@ class Soak:
         if rc != 0 or "acknowledged" not in out:
             lt.fail("compassctl %s: exit %d, not acknowledged:\n%s%s" %
                     (" ".join(args), rc, out, err))
-        self.daemon.wait_for(r"LCM command accepted: %s" % re.escape(" ".join(args)), start=n)
+        self.daemon.wait_for(r"LCM command accepted: %s" % re.escape(" ".join(args)), start=n,
+                             timeout=REPLY_TIMEOUT_S)
         if expect_log:
-            return self.daemon.wait_for(expect_log, start=n)
+            return self.daemon.wait_for(expect_log, start=n, timeout=REPLY_TIMEOUT_S)
         return None
 
     def write(self, text):
@@ -415,9 +640,10 @@ class Soak:
         self.write(config_text(self.state_dir, self.values))
         n = len(self.daemon.lines)
         self.daemon.signal(signal.SIGHUP)
-        self.daemon.wait_for(r"reload: %s applied" % re.escape(self.config), start=n)
+        self.daemon.wait_for(r"reload: %s applied" % re.escape(self.config), start=n,
+                             timeout=REPLY_TIMEOUT_S)
         if extra:
-            self.daemon.wait_for(extra, start=n)
+            self.daemon.wait_for(extra, start=n, timeout=REPLY_TIMEOUT_S)
         changed = [l for l in self.daemon.lines[n:] if re.search(r"reload: [a-z_.]+: .* -> ", l)]
         if len(changed) != 1 or key not in changed[0]:
             lt.fail("good reload changing only %s (%s -> %s) reported %s" %
@@ -426,7 +652,8 @@ class Soak:
             applied = time.monotonic()
             want = self.values["decl"]
             if not self.sub.wait(lambda: any(abs(wrap180(d - want)) < 0.01 for d in
-                                             self.sub.declinations_since(applied)), 5):
+                                             self.sub.declinations_since(applied)),
+                               REPLY_TIMEOUT_S):
                 lt.fail("declination %.1f deg reloaded but headings do not show it" % want)
         self.counts["good reloads"] += 1
 
@@ -438,8 +665,9 @@ class Soak:
         n = len(self.daemon.lines)
         self.daemon.signal(signal.SIGHUP)
         self.daemon.wait_for(r"reload: %s is invalid; keeping the running configuration"
-                             % re.escape(self.config), start=n)
-        self.daemon.wait_for(re.escape("%s:%d:" % (self.config, line)), start=n)
+                             % re.escape(self.config), start=n, timeout=REPLY_TIMEOUT_S)
+        self.daemon.wait_for(re.escape("%s:%d:" % (self.config, line)), start=n,
+                             timeout=REPLY_TIMEOUT_S)
         # Nothing of it applies: the headings keep the running declination.
         rejected = time.monotonic()
         time.sleep(0.5)
@@ -466,7 +694,8 @@ class Soak:
             self.publisher.publish("COMPASS_COMMAND", data)
         since = time.monotonic()
         if not self.sub.wait(lambda: any(s.commands_rejected >= before + len(garbage)
-                                         for s in self.sub.statuses_since(since)), 5):
+                                         for s in self.sub.statuses_since(since)),
+                               REPLY_TIMEOUT_S):
             lt.fail("%d garbage commands not counted in status_t.commands_rejected (was %d, "
                     "now %d)" % (len(garbage), before, self.sub.last_status().commands_rejected))
         self.counts["garbage messages"] += len(garbage)
@@ -489,7 +718,7 @@ class Soak:
         self.command("reset", expect_log=None)
         if before >= 200 and not self.sub.wait(
                 lambda: any(c.accepted_samples < before for c in self.sub.calibrations_since(since)),
-                5):
+                REPLY_TIMEOUT_S):
             lt.fail("after reset accepted_samples did not fall below %d" % before)
 
     def modes(self):
@@ -562,7 +791,8 @@ class Soak:
             if e.errno != 30:  # EROFS
                 raise
         self.command("save", expect_log=None)
-        line = self.daemon.wait_for(r"warning: cannot save the calibration: ", start=n)
+        line = self.daemon.wait_for(r"warning: cannot save the calibration: ", start=n,
+                                    timeout=REPLY_TIMEOUT_S)
         for part in (self.state_path + ".tmp", "Read-only file system",
                      "further failures are logged at debug level"):
             if part not in line:
@@ -572,7 +802,8 @@ class Soak:
         self.command("reset", expect_log=None)
         time.sleep(2.0)
         self.command("save", expect_log=None)
-        self.daemon.wait_for(r"debug: cannot save the calibration: ", start=n)
+        self.daemon.wait_for(r"debug: cannot save the calibration: ", start=n,
+                             timeout=REPLY_TIMEOUT_S)
         episode = self.daemon.lines[n:]
         warnings = [l for l in episode if "warning: cannot save the calibration" in l]
         if len(warnings) != 1:
@@ -589,8 +820,10 @@ class Soak:
         self.sub.start()
         self.daemon = t.Daemon(self.config, env={"NOTIFY_SOCKET": notify.path,
                                                  "WATCHDOG_USEC": str(WATCHDOG_USEC)})
+        self.probe = None
         try:
-            self.daemon.wait_for(r"ready: first sample", timeout=15)
+            self.daemon.wait_for(r"ready: first sample", timeout=REPLY_TIMEOUT_S)
+            self.probe = SchedProbe(self.daemon.proc.pid, self.workdir)
             if not self.sub.wait(lambda: self.sub.last_status() is not None and
                                  self.sub.headings > 100, 10):
                 lt.fail("no headings/status over %s within 10 s" % URL)
@@ -633,12 +866,14 @@ class Soak:
             self.flow_end = (self.sub.headings, self.sub.last_status().samples)
             time.sleep(0.5)
             end = self.sample()
+            self.probe.stop()
+            self.probe.load(pid)
             self.check_process(first, baseline, end, pid)
             self.check_watchdog(notify, start)
             self.check_headings(start, stress_s)
             self.check_status()
             self.finish(stress_s, first, baseline, end)
-        except SystemExit:
+        except BaseException:  # a failed check, a wait that timed out, SIGTERM
             keep = os.environ.get("COMPASSD_SOAK_LOG")
             if keep:
                 with open(keep, "w") as f:
@@ -647,6 +882,8 @@ class Soak:
                   file=sys.stderr, flush=True)
             raise
         finally:
+            if self.probe is not None:
+                self.probe.stop()
             if self.daemon.proc.poll() is None:
                 self.daemon.proc.kill()
                 self.daemon.wait(5)
@@ -707,28 +944,57 @@ class Soak:
         self.pets = len(pets)
 
     def check_headings(self, start, stress_s):
-        sub = self.sub
+        sub, probe = self.sub, self.probe
         with sub.lock:
             lt.check(sub.undecodable == 0, "every LCM message decodes")
-            lt.check(sub.max_utime_gap_s <= MAX_HEADING_GAP_S,
-                     "no gap in the headings' time stamps longer than %.1f s (largest %.3f s "
-                     "at +%.1f s)" % (MAX_HEADING_GAP_S, sub.max_utime_gap_s,
-                                      sub.max_utime_gap_at - start))
-            lt.check(sub.max_arrival_gap_s <= MAX_HEADING_GAP_S,
-                     "no gap in the headings' arrival longer than %.1f s (largest %.3f s at "
-                     "+%.1f s)" % (MAX_HEADING_GAP_S, sub.max_arrival_gap_s,
-                                   sub.max_arrival_gap_at - start))
-            windows = []
-            w = start
-            while w + WINDOW_S <= start + stress_s:
-                windows.append(sum(sub.per_second[s] for s in range(int(w), int(w + WINDOW_S)))
-                               / WINDOW_S)
-                w += WINDOW_S
-        self.min_window_rate = min(windows)
-        lt.check(windows and self.min_window_rate >= MIN_RATE_FRACTION * RATE_HZ,
-                 "headings arrive at %.0f..%.0f per second in every %g s window (configured "
-                 "%.0f Hz, floor %.0f)" % (self.min_window_rate, max(windows), WINDOW_S,
-                                           RATE_HZ, MIN_RATE_FRACTION * RATE_HZ))
+            gaps = list(sub.gaps)
+            per_second = dict(sub.per_second)
+        # Each recorded gap split into the host's and the daemon's share.
+        judged, reception = [], []
+        for a, b, arrived_a, arrived_b in gaps:
+            host, how, probe_late, drops = probe.split(a, b)
+            entry = {"at": b - start, "gap": b - a, "host": min(host, b - a), "how": how,
+                     "probe_late": probe_late, "drops": drops,
+                     "arrival_gap": arrived_b - arrived_a}
+            entry["daemon"] = entry["gap"] - entry["host"]
+            (reception if drops > 0 else judged).append(entry)
+        self.gap_report = (judged, reception)
+        worst = max(judged, key=lambda e: e["daemon"], default=None)
+        largest = max(judged, key=lambda e: e["gap"], default=None)
+        for label, e in (("largest gap", largest), ("largest daemon share", worst)):
+            if e is not None:
+                print("  %s: %.3f s at +%.1f s = %.3f s host (run-queue wait, %s; the probe "
+                      "itself was up to %.3f s late) + %.3f s daemon" % (
+                          label, e["gap"], e["at"], e["host"], e["how"], e["probe_late"],
+                          e["daemon"]), flush=True)
+        lt.check(worst is None or worst["daemon"] <= MAX_DAEMON_GAP_S,
+                 "the daemon's share of every heading gap is at most %.1f s: %d gaps >= %.2f s "
+                 "(largest %.3f s), largest daemon share %.3f s; %d gaps with datagrams dropped "
+                 "by the test's socket not judged" % (
+                     MAX_DAEMON_GAP_S, len(judged), GAP_RECORD_S,
+                     largest["gap"] if largest else 0.0, worst["daemon"] if worst else 0.0,
+                     len(reception)))
+        # The rate, over the time the host let the loop thread run.
+        windows = []
+        w = start
+        while w + WINDOW_S <= start + stress_s:
+            got = sum(per_second.get(sec, 0) for sec in range(int(w), int(w + WINDOW_S)))
+            host, _, _, drops = probe.split(int(w), int(w + WINDOW_S))
+            ran_s = max(WINDOW_S - host, 0.0)
+            windows.append((got / WINDOW_S, got / max(ran_s, 1e-3), ran_s, drops, w - start))
+            w += WINDOW_S
+        judged_windows = [x for x in windows if x[3] == 0]
+        self.min_window_rate = min(x[0] for x in windows) if windows else 0.0
+        slowest = min(judged_windows, key=lambda x: x[1], default=None)
+        lt.check(windows and slowest is not None and slowest[1] >= MIN_RATE_FRACTION * RATE_HZ,
+                 "headings arrive at >= %.0f per second of the time the host ran the loop in "
+                 "every %g s window (configured %.0f Hz): slowest %.0f/s (%.0f/s over the whole "
+                 "window, the loop ran %.2f s of %g at +%.0f s); %d windows, %d with datagrams "
+                 "dropped by the test's socket not judged" % (
+                     MIN_RATE_FRACTION * RATE_HZ, WINDOW_S, RATE_HZ,
+                     slowest[1] if slowest else 0, slowest[0] if slowest else 0,
+                     slowest[2] if slowest else 0, WINDOW_S, slowest[4] if slowest else 0,
+                     len(windows), len(windows) - len(judged_windows)))
 
     def check_status(self):
         statuses = [s for _, _, s in self.samples if s is not None]
@@ -763,21 +1029,34 @@ class Soak:
         self.write(config_text(self.state_dir, self.values))
         n = len(self.daemon.lines)
         self.daemon.signal(signal.SIGHUP)
-        self.daemon.wait_for(r"reload: %s applied" % re.escape(self.config), start=n)
+        self.daemon.wait_for(r"reload: %s applied" % re.escape(self.config), start=n,
+                             timeout=REPLY_TIMEOUT_S)
         self.command("reset", expect_log=None)
         since = time.monotonic()
-        calibrated = self.sub.wait(lambda: any(
-            c.state == self.types.calibration_t.STATE_CALIBRATED
-            for c in self.sub.calibrations_since(since)), CALM_TIMEOUT_S)
+        samples_at_reset = self.sub.last_status().samples
+
+        def calibrated():
+            return any(c.state == self.types.calibration_t.STATE_CALIBRATED
+                       for c in self.sub.calibrations_since(since))
+
+        def given_up():
+            processed = self.sub.last_status().samples - samples_at_reset
+            return (time.monotonic() - since >= CALM_TIMEOUT_S and
+                    processed >= CALM_TIMEOUT_S * RATE_HZ)
+
+        self.sub.wait(lambda: calibrated() or given_up(), CALM_CAP_S)
         converge_s = time.monotonic() - since
-        lt.check(calibrated, "after the soak the calibration converges again (calm, reset): "
-                 "calibrated after %.1f s (at most %.0f s)" % (converge_s, CALM_TIMEOUT_S))
+        processed = self.sub.last_status().samples - samples_at_reset
+        lt.check(calibrated(), "after the soak the calibration converges again (calm, reset): "
+                 "calibrated after %.1f s and %d samples (at most %.0f s with %.0f samples "
+                 "processed; cap %.0f s)" % (converge_s, processed, CALM_TIMEOUT_S,
+                                             CALM_TIMEOUT_S * RATE_HZ, CALM_CAP_S))
         time.sleep(1.0)
         log_before_stop = len(self.daemon.lines)
         self.daemon.signal(signal.SIGTERM)
         rc = self.daemon.wait(15)
         lt.check(rc == 0, "SIGTERM: exit 0")
-        self.daemon.wait_for(r"received Terminated", start=log_before_stop)
+        self.daemon.wait_for(r"received Terminated", start=log_before_stop, timeout=REPLY_TIMEOUT_S)
         saved = t.parse_state_file(t.read_text(self.state_path))
         lt.check(not os.path.exists(self.state_path + ".tmp"), "no temporary state file left")
         offset = [float(x) for x in saved["offset_uT"].split()]
@@ -790,8 +1069,9 @@ class Soak:
         # The state file is the daemon's own: a restart restores it.
         restart = t.Daemon(self.config)
         try:
-            restart.wait_for(r"restored calibration from " + re.escape(self.state_path))
-            line = restart.wait_for(r"first heading")
+            restart.wait_for(r"restored calibration from " + re.escape(self.state_path),
+                             timeout=REPLY_TIMEOUT_S)
+            line = restart.wait_for(r"first heading", timeout=REPLY_TIMEOUT_S)
             m = re.search(r"offset \(([-\d.]+), ([-\d.]+), ([-\d.]+)\)", line)
             lt.check("restored from the state file" in line and m and
                      all(abs(float(g) - w) < 0.01 for g, w in zip(m.groups(), offset)),
@@ -828,6 +1108,31 @@ class Soak:
               "%.3f s (time stamps) / %.3f s (arrival)"
               % (sub.headings, sub.invalid_headings, WINDOW_S, self.min_window_rate,
                  sub.max_utime_gap_s, sub.max_arrival_gap_s))
+        judged, reception = self.gap_report
+        probe = self.probe
+        late = sorted(probe.lateness)
+        print("  heading gaps >= %.2f s: %d (%d over 0.5 s), daemon share max %.3f s, host share "
+              "max %.3f s; %d gaps with test-socket drops (%d datagrams dropped in all)"
+              % (GAP_RECORD_S, len(judged), sum(e["gap"] > 0.5 for e in judged),
+                 max((e["daemon"] for e in judged), default=0.0),
+                 max((e["host"] for e in judged), default=0.0), len(reception),
+                 probe.drops[-1] - probe.drops[0] if probe.drops else 0))
+        for e in sorted(judged + reception, key=lambda e: -e["gap"])[:8]:
+            if e["gap"] >= 0.2:
+                print("    gap %.3f s at +%.1f s: host %.3f s (%s), daemon %.3f s, probe late "
+                      "%.3f s, %d dropped, arrival gap %.3f s" % (
+                          e["gap"], e["at"], e["host"], e["how"], e["daemon"], e["probe_late"],
+                          e["drops"], e["arrival_gap"]))
+        if late:
+            print("  host stalls seen by the probe (%.0f ms period, %d samples): lateness p99 "
+                  "%.3f s, max %.3f s; loop threads seen %d"
+                  % (PROBE_PERIOD_S * 1e3, len(late), late[int(0.99 * (len(late) - 1))],
+                     late[-1], len(probe.loop_tids)))
+        try:
+            load = open("/proc/loadavg").read().split()[:3]
+            print("  host load average at the end: %s" % " ".join(load))
+        except OSError:
+            pass
         received = self.flow_end[0] - self.flow_start[0]
         processed = self.flow_end[1] - self.flow_start[1]
         print("  during the stress: %d samples processed (%.0f/s), %d headings received (%.1f %%)"
@@ -847,7 +1152,20 @@ class Soak:
             "\n    " + l for l in warnings[:10])), flush=True)
 
 
+def raise_on_sigterm():
+    """SIGTERM (CTest's timeout, a user's kill) unwinds like a failed check:
+    the daemon is killed, the bind mount undone, the temporary directory
+    removed."""
+    def handler(signum, _frame):
+        raise SystemExit("daemon_soak: %s" % signal.Signals(signum).name)
+    signal.signal(signal.SIGTERM, handler)
+
+
 def main():
+    if len(sys.argv) == 5 and sys.argv[1] == "--sched-probe":
+        sched_probe_main(int(sys.argv[2]), int(sys.argv[3]), sys.argv[4])
+        return
+    raise_on_sigterm()
     lt.run_in_netns(sys.argv)
     private_mount_namespace()
     compassd, ctl = sys.argv[1:3]

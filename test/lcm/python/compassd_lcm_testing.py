@@ -13,6 +13,7 @@ time (PYTHONPATH points at them).
 
 import os
 import random
+import signal
 import struct
 import subprocess
 import sys
@@ -57,9 +58,19 @@ def run_in_netns(argv):
         for cmd in (["ip", "link", "set", "lo", "up"],
                     ["ip", "route", "add", "224.0.0.0/4", "dev", "lo"]):
             subprocess.run(["ip", "netns", "exec", name] + cmd, check=True)
-        result = subprocess.run(["ip", "netns", "exec", name, sys.executable] +
-                                argv + [INSIDE_FLAG])
-        code = result.returncode
+        # `ip netns exec` execs the interpreter, so the child's pid is the
+        # test's: SIGTERM/SIGINT (CTest's timeout, ^C) is passed on and
+        # waited for, so the test inside cleans up (its daemon, mounts,
+        # temporary directory) instead of being killed with it.
+        child = subprocess.Popen(["ip", "netns", "exec", name, sys.executable] +
+                                 argv + [INSIDE_FLAG])
+        forward = lambda signum, _frame: child.send_signal(signum)
+        previous = {sig: signal.signal(sig, forward) for sig in (signal.SIGTERM, signal.SIGINT)}
+        try:
+            code = child.wait()
+        finally:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
     finally:
         subprocess.run(["ip", "netns", "delete", name], check=False)
     sys.exit(code)
