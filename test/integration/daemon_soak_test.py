@@ -91,7 +91,7 @@ The watchdog is judged by the unit's WatchdogSec= (systemd's criterion).
 Longer runs: COMPASSD_SOAK_SECONDS=N overrides the stress duration. CTest's
 TIMEOUT for this test fits the default only; run a long soak directly
 (as root), e.g.
-  COMPASSD_SOAK_SECONDS=300 \\
+  COMPASSD_SOAK_SECONDS=900 COMPASSD_SOAK_LOG=/tmp/soak-daemon.log \\
   PYTHONPATH=BUILD/src/lcm/lcmtypes/python:test/lcm/python \\
   python3 test/integration/daemon_soak_test.py BUILD/src/daemon/compassd BUILD/src/lcm/compassctl
 
