@@ -247,6 +247,11 @@ scenario_logwrites_record() {
   cp /etc/compassd/compassd.toml /tmp/before-logwrites.toml
   edit_config persistence save_interval_s 1.0
   edit_config persistence min_offset_change_uT 0.0
+  # The saver sees the calibration when the loop sends a snapshot
+  # (calibration_rate_hz, 1 Hz by default): with 1 Hz snapshots and a 1 s
+  # interval every other snapshot came a little early, so a save took 2 s
+  # (500 saves: 999 s). 5 Hz snapshots save within 0.2 s of each interval.
+  edit_config lcm calibration_rate_hz 5.0
   start=$(state_value save_sequence)
   systemctl start compassd || fail "start compassd on the log-writes file system"
   note "logwrites: recording $n saves from save $start"
