@@ -950,6 +950,9 @@ class Soak:
             gaps = list(sub.gaps)
             per_second = dict(sub.per_second)
         # Each recorded gap split into the host's and the daemon's share.
+        if not probe.runq:
+            print("note: no /proc/%d/task/*/schedstat (a kernel without CONFIG_SCHED_INFO): "
+                  "every gap is judged whole, as the daemon's" % probe.main_tid, flush=True)
         judged, reception = [], []
         for a, b, arrived_a, arrived_b in gaps:
             host, how, probe_late, drops = probe.split(a, b)
