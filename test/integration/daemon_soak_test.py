@@ -949,6 +949,8 @@ class Soak:
             lt.check(sub.undecodable == 0, "every LCM message decodes")
             gaps = list(sub.gaps)
             per_second = dict(sub.per_second)
+            # The stress's figures (the subscriber goes on through the calm end).
+            self.stress_max_gaps = (sub.max_utime_gap_s, sub.max_arrival_gap_s)
         # Each recorded gap split into the host's and the daemon's share.
         if not probe.runq:
             print("note: no /proc/%d/task/*/schedstat (a kernel without CONFIG_SCHED_INFO): "
@@ -1108,9 +1110,9 @@ class Soak:
         print("  commands: " + ", ".join("%s %d" % (k, v) for k, v in sorted(self.counts.items())
                                          if k.startswith("compassctl") or k.startswith("garbage")))
         print("  headings received %d (%d invalid), slowest %g s window %.0f/s, largest gap "
-              "%.3f s (time stamps) / %.3f s (arrival)"
+              "during the stress %.3f s (time stamps) / %.3f s (arrival)"
               % (sub.headings, sub.invalid_headings, WINDOW_S, self.min_window_rate,
-                 sub.max_utime_gap_s, sub.max_arrival_gap_s))
+                 *self.stress_max_gaps))
         judged, reception = self.gap_report
         probe = self.probe
         late = sorted(probe.lateness)
