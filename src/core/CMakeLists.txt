@@ -8,6 +8,7 @@ add_library(compassd_core
   calibrator_options.cc     # CalibratorOptions::Validate, MakeCalibrator
   soft_iron_estimator.cc    # SoftIronEstimator: binned samples, ellipsoid fit, adoption tests
   soft_iron_calibrator.cc   # SoftIronCalibrator: the soft-iron stage around a sphere calibrator
+  soft_iron_status.cc       # SoftIronStatusOf: W's source, coverage, deviation (telemetry)
   heading_solver.cc
   heading_filter.cc         # HeadingFilter: Kalman smoothing of the heading
   vertical_field_monitor.cc # VerticalFieldMonitor: a field change while the tilt holds

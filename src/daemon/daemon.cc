@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "compassd/calibrator_options.h"
+#include "compassd/soft_iron_status.h"
 #include "config/config_loader.h"
 #include "daemon/persistence.h"
 #include "geomag/apply_true_north.h"
@@ -54,6 +55,15 @@ std::string Format(const char* format, ...) {
 
 std::string StateName(CalibrationState state) { return std::string(ToString(state)); }
 std::string ModeName(CalibratorMode mode) { return std::string(ToString(mode)); }
+
+// The magnetometer's mount the calibration is expressed under (state file
+// format 3, persistence.h).
+SensorMount MountOf(const FramesConfig& frames) {
+  SensorMount mount;
+  mount.use_kernel_mount_matrix = frames.use_kernel_mount_matrix;
+  mount.mag_mount_matrix = frames.mag_mount_matrix;
+  return mount;
+}
 
 bool AnyKeyWithPrefix(const std::vector<std::string>& keys, const std::string& prefix) {
   for (const auto& key : keys) {
@@ -100,6 +110,7 @@ bool Daemon::Start(std::string* error) {
   const std::string dir = ResolveStateDirectory(config_.persistence.state_directory);
   CheckStateDirectory(dir);
   state_path_ = dir + "/" + kStateFileName;
+  mount_ = MountOf(config_.frames);
   {
     std::lock_guard<std::mutex> lock(policy_mutex_);
     policy_ = SavePolicy(config_.persistence.min_offset_change_uT,
@@ -219,7 +230,7 @@ void Daemon::CheckStateDirectory(const std::string& dir) {
 
 void Daemon::LoadState() {
   restored_ = false;
-  LoadResult result = LoadCalibrationState(state_path_, identity_, calibrator_.get());
+  LoadResult result = LoadCalibrationState(state_path_, identity_, calibrator_.get(), mount_);
   switch (result.outcome) {
     case LoadOutcome::kNoFile:
       LogInfo(result.message);
@@ -228,11 +239,14 @@ void Daemon::LoadState() {
       restored_ = true;
       const CalibrationSnapshot& s = result.state.snapshot;
       save_sequence_ = result.state.save_sequence;
+      const SoftIronStatus soft = SoftIronStatusOf(*calibrator_);
       LogInfo(Format("restored calibration from %s: mode %s, state %s, offset (%.3f, %.3f, "
-                     "%.3f) uT, field %.3f uT, confidence %.2f, save %llu",
+                     "%.3f) uT, field %.3f uT, confidence %.2f, soft iron %s (deviation "
+                     "%.4f), save %llu",
                      state_path_.c_str(), ModeName(s.mode).c_str(), StateName(s.state).c_str(),
                      s.offset_uT.x(), s.offset_uT.y(), s.offset_uT.z(), s.field_uT,
-                     s.confidence, static_cast<unsigned long long>(save_sequence_.load())));
+                     s.confidence, std::string(ToString(soft.source)).c_str(), soft.deviation,
+                     static_cast<unsigned long long>(save_sequence_.load())));
       std::lock_guard<std::mutex> lock(policy_mutex_);
       policy_.MarkSaved(calibrator_->Snapshot(), MonotonicSeconds());
       break;
@@ -246,7 +260,7 @@ void Daemon::LoadState() {
 bool Daemon::SaveNow(const CalibrationSnapshot& snapshot, const char* why) {
   std::string error;
   const uint64_t sequence = save_sequence_.load() + 1;
-  if (SaveCalibrationState(state_path_, identity_, snapshot, &error, sequence)) {
+  if (SaveCalibrationState(state_path_, identity_, snapshot, &error, sequence, mount_)) {
     save_sequence_ = sequence;
     {
       std::lock_guard<std::mutex> lock(policy_mutex_);
@@ -529,6 +543,14 @@ void Daemon::PublisherMain() {
                              ? 1e-3 * calibration.cost.total_fit_cpu_ns /
                                    static_cast<double>(calibration.cost.fits)
                              : 0.0);
+        }
+        const SoftIronStatus& soft = calibration.soft_iron;
+        if (soft.source != SoftIronSource::kOff) {
+          line += Format(", soft iron %s: %llu ellipsoid fits, mean fit %.0f us",
+                         std::string(ToString(soft.source)).c_str(),
+                         static_cast<unsigned long long>(soft.fits),
+                         soft.fits ? 1e-3 * soft.fit_cpu_ns / static_cast<double>(soft.fits)
+                                   : 0.0);
         }
         LogInfo(line);
         last_cost_log_s = now_s;
@@ -908,7 +930,17 @@ void Daemon::Reload() {
   }
   if (new_state_path != state_path_) CheckStateDirectory(dir);
   state_path_ = new_state_path;
-  if (calibration_changed || identity_changed) {
+  // The offset and the soft-iron correction are device-frame quantities: a
+  // new magnetometer mount invalidates them (the state file records the
+  // mount, so the old file is not applied under the new one either).
+  const SensorMount new_mount = MountOf(config_.frames);
+  const bool mount_changed = !new_mount.SameAs(mount_);
+  mount_ = new_mount;
+  if (mount_changed && !identity_changed) {
+    calibrator_ = MakeCalibrator(effective_.calibration);
+    LogInfo("reload: [frames] magnetometer mount changed: the calibration (offset, soft iron) "
+            "was in the old device frame; starting a fresh calibration");
+  } else if (calibration_changed || identity_changed) {
     calibrator_ = MakeCalibrator(effective_.calibration);
     if (identity_changed) {
       if (!state_pending_) LoadState();

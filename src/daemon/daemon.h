@@ -123,6 +123,9 @@ class Daemon {
   std::unique_ptr<SensorSource> source_;
   std::mutex source_mutex_;  // held by whoever re-opens / replaces the source
   SensorIdentity identity_;  // copy for the non-realtime threads
+  // [frames] of the running calibration: the state file records it (format
+  // 3) and a file of another mount is not applied (persistence.h).
+  SensorMount mount_;
   std::unique_ptr<Calibrator> calibrator_;
   std::unique_ptr<LoopOutputs> outputs_;
   LoopControl control_;

@@ -14,6 +14,8 @@
 #include <ctime>
 #include <vector>
 
+#include <Eigen/LU>
+
 #include "daemon/crc32.h"
 
 namespace compassd {
@@ -193,6 +195,14 @@ std::string FormatStateFile(const PersistedCalibration& state) {
     AppendDoubles(&out, &s.soft_iron_coverage, 1);
     out += "\n";
   }
+  if (state.format_version >= 3) {  // version 3: the mount c and W belong to
+    out += std::string("use_kernel_mount_matrix = ") +
+           (state.mount.use_kernel_mount_matrix ? "true" : "false") + "\n";
+    out += "mag_mount_matrix = ";
+    const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> mount = state.mount.mag_mount_matrix;
+    AppendDoubles(&out, mount.data(), 9);
+    out += "\n";
+  }
   std::snprintf(buffer, sizeof buffer, "crc32 = %08" PRIx32 "\n", Crc32(out));
   out += buffer;
   return out;
@@ -268,17 +278,18 @@ bool ParseStateFile(std::string_view text, PersistedCalibration* state,
   enum Field {
     kVersion, kSource, kMagDevice, kMagChip, kAccelDevice, kAccelChip, kSavedUnix, kSavedUtc,
     kMode, kState, kOffset, kField, kSoftIron, kCovariance, kResidual, kConfidence, kAccepted,
-    kRejectedCount, kSoftIronCoverage, kSaveSequence, kFieldCount
+    kRejectedCount, kSoftIronCoverage, kSaveSequence, kUseKernelMount, kMagMount, kFieldCount
   };
   // The first version each key appears in (a file of an older version has
   // none of the newer keys; a newer key in an older file is an error).
   constexpr std::array<int, kFieldCount> kSince = {1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1,
-                                                   1, 1, 1, 1, 1, 1, 2, 2};
+                                                   1, 1, 1, 1, 1, 1, 2, 2, 3, 3};
   constexpr std::array<const char*, kFieldCount> kKeys = {
       "format_version", "source", "mag_device", "mag_chip", "accel_device", "accel_chip",
       "saved_unix_s", "saved_utc", "mode", "state", "offset_uT", "field_uT",
       "soft_iron_correction", "covariance", "residual_rms_uT", "confidence",
-      "accepted_samples", "rejected_samples", "soft_iron_coverage", "save_sequence"};
+      "accepted_samples", "rejected_samples", "soft_iron_coverage", "save_sequence",
+      "use_kernel_mount_matrix", "mag_mount_matrix"};
   std::array<bool, kFieldCount> seen{};
   CalibrationSnapshot& s = parsed.snapshot;
   for (std::size_t i = 0; i + 1 < lines.size(); ++i) {
@@ -344,6 +355,16 @@ bool ParseStateFile(std::string_view text, PersistedCalibration* state,
              s.soft_iron_coverage <= 1.0;
         break;
       case kSaveSequence: ok = ParseUint64(value, &parsed.save_sequence); break;
+      case kUseKernelMount:
+        ok = value == "true" || value == "false";
+        parsed.mount.use_kernel_mount_matrix = value == "true";
+        break;
+      case kMagMount: {
+        Eigen::Matrix<double, 3, 3, Eigen::RowMajor> m;
+        ok = ParseDoubleList(value, m.data(), 9) && std::abs(m.determinant()) > 1e-9;
+        parsed.mount.mag_mount_matrix = m;
+        break;
+      }
       default: break;
     }
     if (!ok) return fail(line_no, "bad value for \"" + std::string(key) + "\"");
@@ -354,6 +375,7 @@ bool ParseStateFile(std::string_view text, PersistedCalibration* state,
       return fail(0, std::string("missing key \"") + kKeys[static_cast<std::size_t>(k)] + "\"");
     }
   }
+  parsed.has_mount = parsed.format_version >= 3;
   *state = parsed;
   *problem = StateFileProblem::kNone;
   return true;
@@ -405,8 +427,28 @@ bool WriteFileAtomically(const std::string& path, std::string_view contents, std
   return true;
 }
 
+bool SensorMount::SameAs(const SensorMount& other) const {
+  return use_kernel_mount_matrix == other.use_kernel_mount_matrix &&
+         (mag_mount_matrix - other.mag_mount_matrix).cwiseAbs().maxCoeff() <= 1e-12;
+}
+
+namespace {
+
+std::string MountText(const SensorMount& mount) {
+  const Eigen::Matrix3d& m = mount.mag_mount_matrix;
+  char text[256];
+  std::snprintf(text, sizeof text,
+                "mag_mount_matrix [[%g, %g, %g], [%g, %g, %g], [%g, %g, %g]], "
+                "use_kernel_mount_matrix %s",
+                m(0, 0), m(0, 1), m(0, 2), m(1, 0), m(1, 1), m(1, 2), m(2, 0), m(2, 1), m(2, 2),
+                mount.use_kernel_mount_matrix ? "true" : "false");
+  return text;
+}
+
+}  // namespace
+
 LoadResult LoadCalibrationState(const std::string& path, const SensorIdentity& expected_sensor,
-                                Calibrator* calibrator) {
+                                Calibrator* calibrator, const SensorMount& expected_mount) {
   LoadResult result;
   std::string contents;
   int err = 0;
@@ -434,6 +476,12 @@ LoadResult LoadCalibrationState(const std::string& path, const SensorIdentity& e
             "\" mag " + state.sensor.mag_device + " (" + state.sensor.mag_chip + "), running " +
             expected_sensor.source + " mag " + expected_sensor.mag_device + " (" +
             expected_sensor.mag_chip + "))";
+    } else if (state.has_mount && !state.mount.SameAs(expected_mount)) {
+      // c and W are device-frame quantities: under another mount they are wrong.
+      problem = StateFileProblem::kForeignSensor;
+      why = "it was saved for another mount of the magnetometer (saved with " +
+            MountText(state.mount) + "; [frames] now has " + MountText(expected_mount) +
+            "): its offset and soft-iron correction are in the old device frame";
     } else if (state.snapshot.mode != calibrator->mode()) {
       problem = StateFileProblem::kRejected;
       why = std::string("it was saved by the ") + kModeNames[static_cast<int>(state.snapshot.mode)] +
@@ -468,9 +516,10 @@ LoadResult LoadCalibrationState(const std::string& path, const SensorIdentity& e
 
 bool SaveCalibrationState(const std::string& path, const SensorIdentity& sensor,
                           const CalibrationSnapshot& snapshot, std::string* error,
-                          uint64_t save_sequence) {
+                          uint64_t save_sequence, const SensorMount& mount) {
   PersistedCalibration state;
   state.sensor = sensor;
+  state.mount = mount;
   state.save_sequence = save_sequence;
   state.snapshot = snapshot;
   timespec now{};
@@ -489,6 +538,13 @@ bool SavePolicy::ShouldSave(const CalibrationSnapshot& snapshot, double now_s) c
   if (has_saved_ && now_s - last_save_s_ < save_interval_s_) return false;
   if (!has_saved_) return snapshot.accepted_samples > 0;
   if (snapshot.state != saved_.state || snapshot.mode != saved_.mode) return true;
+  // A new soft-iron correction (adopted, fallen back, or a refit that moved
+  // it) is saved like a moved offset: kMinSoftIronChange of W turns the
+  // corrected field by at most about that many radians (0.06°).
+  if ((snapshot.soft_iron_correction - saved_.soft_iron_correction).norm() >=
+      kMinSoftIronChange) {
+    return true;
+  }
   return (snapshot.offset_uT - saved_.offset_uT).norm() >= min_offset_change_uT_;
 }
 
@@ -496,7 +552,8 @@ bool SavePolicy::Differs(const CalibrationSnapshot& snapshot) const {
   if (!has_saved_) return snapshot.accepted_samples > 0;
   return snapshot.state != saved_.state || snapshot.mode != saved_.mode ||
          snapshot.offset_uT != saved_.offset_uT || snapshot.field_uT != saved_.field_uT ||
-         snapshot.accepted_samples != saved_.accepted_samples;
+         snapshot.accepted_samples != saved_.accepted_samples ||
+         snapshot.soft_iron_correction != saved_.soft_iron_correction;
 }
 
 std::string ResolveStateDirectory(const std::string& configured) {

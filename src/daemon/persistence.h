@@ -1,13 +1,14 @@
 // compassd — the calibration state file: format, atomic save, validated load.
 //
-// Format (version 2; version 1 lacks soft_iron_coverage and save_sequence):
+// Format (version 3; version 2 lacks use_kernel_mount_matrix and
+// mag_mount_matrix, version 1 also soft_iron_coverage and save_sequence):
 // human-readable UTF-8 text, one "key = value" per line,
 // '#' comment lines, fixed key order, doubles printed with 17 significant
 // digits (exact round trip), the last line "crc32 = xxxxxxxx" holding the
 // CRC-32 (zlib polynomial, lowercase hex) of every byte before that line.
 //
 //   # compassd calibration state. Written by compassd; edits break the checksum.
-//   format_version = 2
+//   format_version = 3
 //   source = sim
 //   mag_device = sim
 //   mag_chip = sim
@@ -27,7 +28,18 @@
 //   accepted_samples = 1234
 //   rejected_samples = 5
 //   soft_iron_coverage = 0.42                        (version 2 on)
+//   use_kernel_mount_matrix = true                   (version 3 on)
+//   mag_mount_matrix = 1 0 0 0 1 0 0 0 1             (version 3 on, row major)
 //   crc32 = 1a2b3c4d
+//
+// Version 3 records the magnetometer's mount ([frames] use_kernel_mount_matrix
+// and mag_mount_matrix, SensorMount below): c and W are device-frame
+// quantities, so a file saved with another mount is not applied (it is
+// treated like one of another sensor: renamed aside, fresh start). A
+// version-2 or version-1 file does not say, and restores under any mount
+// (as before); its W (version 2) or the identity (version 1) is used as
+// saved. Every version this build reads still restores: 1 as hard iron only,
+// 2 with its W, 3 with its W and mount check.
 //
 // Version 2 (the soft-iron stage, compassd/soft_iron_calibrator.h) adds
 // soft_iron_coverage, the share of direction bins that held samples when
@@ -66,20 +78,37 @@
 
 namespace compassd {
 
-inline constexpr int kStateFormatVersion = 2;
+inline constexpr int kStateFormatVersion = 3;
 inline constexpr const char* kStateFileName = "calibration.state";
+
+// The magnetometer's mount ([frames]) the samples were mapped with before
+// the calibrator saw them (v_device = M_config · (use_kernel ? M_kernel : I)
+// · v_sensor, config/config.h): the offset c and the soft-iron correction W
+// are device-frame quantities, so a saved pair belongs to that mount as
+// much as to the sensor identity. Format version 3 records it.
+struct SensorMount {
+  bool use_kernel_mount_matrix = true;
+  Eigen::Matrix3d mag_mount_matrix = Eigen::Matrix3d::Identity();  // [frames] mag_mount_matrix
+
+  // Equal within 1e-12 per entry (the file holds 17 significant digits).
+  bool SameAs(const SensorMount& other) const;
+};
 
 struct PersistedCalibration {
   int format_version = kStateFormatVersion;
   SensorIdentity sensor;
+  // Format version >= 3; a version 1-2 file does not say (has_mount false)
+  // and restores whatever the running mount is.
+  bool has_mount = true;
+  SensorMount mount;
   double saved_unix_s = 0.0;  // wall time of the save (CLOCK_REALTIME)
   uint64_t save_sequence = 0;  // 1, 2, ... per save (format version >= 2; 0 for version 1)
   CalibrationSnapshot snapshot;
 };
 
 // Serialises (format above). Newlines in identity strings become spaces.
-// A state.format_version of 1 writes the version-1 layout (no
-// save_sequence line), for the compatibility tests.
+// A state.format_version of 1 or 2 writes that version's layout (without
+// the later keys), for the compatibility tests.
 std::string FormatStateFile(const PersistedCalibration& state);
 
 enum class StateFileProblem : uint8_t {
@@ -117,23 +146,30 @@ struct LoadResult {
   PersistedCalibration state;    // valid when kRestored
 };
 
-// Loads path, checks it against expected_sensor and restores it into
+// Loads path, checks it against expected_sensor (and, for a file of
+// version >= 3, expected_mount: a file saved with another mount is
+// kForeignSensor, like one of another chip) and restores it into
 // *calibrator. Never throws for bad files; the calibrator is unchanged
 // unless the outcome is kRestored.
 LoadResult LoadCalibrationState(const std::string& path, const SensorIdentity& expected_sensor,
-                                Calibrator* calibrator);
+                                Calibrator* calibrator,
+                                const SensorMount& expected_mount = SensorMount{});
 
-// Saves the snapshot for sensor to path (atomic, see above) as save number
-// save_sequence (see the format notes).
+// Saves the snapshot for sensor (mapped with mount) to path (atomic, see
+// above) as save number save_sequence (see the format notes).
 bool SaveCalibrationState(const std::string& path, const SensorIdentity& sensor,
                           const CalibrationSnapshot& snapshot, std::string* error,
-                          uint64_t save_sequence = 0);
+                          uint64_t save_sequence = 0, const SensorMount& mount = SensorMount{});
 
-// When to save: the offset moved by at least min_offset_change_uT or the
-// state changed, and at least save_interval_s passed since the last save
-// (flash wear). Pure logic; the caller owns the clock.
+// When to save: the offset moved by at least min_offset_change_uT, the
+// soft-iron correction W changed by at least kMinSoftIronChange (Frobenius
+// norm of the difference), or the state changed, and at least
+// save_interval_s passed since the last save (flash wear). Pure logic; the
+// caller owns the clock.
 class SavePolicy {
  public:
+  static constexpr double kMinSoftIronChange = 1e-3;
+
   SavePolicy(double min_offset_change_uT, double save_interval_s)
       : min_offset_change_uT_(min_offset_change_uT), save_interval_s_(save_interval_s) {}
 

@@ -413,6 +413,7 @@ void RealtimeLoop::Periodic(int64_t now_us) noexcept {
     record.mode = calibrator_->mode();
     record.estimate = calibrator_->estimate();
     record.cost = calibrator_->cost();
+    record.soft_iron = SoftIronStatusOf(*calibrator_);
     record.update_ns_per_sample =
         update_count_period_ ? update_ns_period_ / static_cast<double>(update_count_period_) : 0.0;
     update_ns_period_ = 0.0;

@@ -15,6 +15,7 @@
 #include "compassd/calibration.h"
 #include "compassd/heading_solver.h"
 #include "compassd/imu_sample.h"
+#include "compassd/soft_iron_status.h"
 
 namespace compassd {
 
@@ -69,6 +70,8 @@ struct CalibrationRecord {
   CalibrationEstimate estimate;
   CalibratorCost cost;
   double update_ns_per_sample = 0.0;  // mean wall time of AddSample over the last period
+  // W's source, coverage, deviation, fit counters (compassd/soft_iron_status.h).
+  SoftIronStatus soft_iron;
 };
 
 // Loop health, at the status publish rate.

@@ -20,7 +20,8 @@ WatchPrinter::WatchPrinter(std::unique_ptr<TelemetrySink> inner, std::FILE* out,
   assert(inner_ != nullptr && out_ != nullptr && period_s > 0.0);
 }
 
-std::string WatchPrinter::FormatLine(const HeadingRecord& record) {
+std::string WatchPrinter::FormatLine(const HeadingRecord& record,
+                                     const Eigen::Matrix3d& soft_iron_correction) {
   char buffer[512];
   if (!record.sensor_ok) {
     return "sensor failing: heading invalid (re-opening; see the log on stderr)";
@@ -40,7 +41,11 @@ std::string WatchPrinter::FormatLine(const HeadingRecord& record) {
                       std::string(ToString(h.invalid_reason)).c_str());
   }
   std::string line(buffer, n > 0 ? static_cast<std::size_t>(n) : 0);
-  const Eigen::Vector3d offset_uT = record.raw.mag_device_uT - record.mag_cal_device_uT;
+  const Eigen::Vector3d offset_uT =
+      soft_iron_correction.isIdentity(0.0)
+          ? Eigen::Vector3d(record.raw.mag_device_uT - record.mag_cal_device_uT)
+          : Eigen::Vector3d(record.raw.mag_device_uT -
+                            soft_iron_correction.inverse() * record.mag_cal_device_uT);
   n = std::snprintf(buffer, sizeof buffer,
                     "  field %5.1f \u00b5T  %s  offset (%.1f, %.1f, %.1f) \u00b5T  conf %.2f%s",
                     record.mag_cal_device_uT.norm(),
@@ -55,19 +60,35 @@ std::string WatchPrinter::FormatLine(const HeadingRecord& record) {
   return line;
 }
 
+std::string WatchPrinter::FormatSoftIron(const SoftIronStatus& status) {
+  if (status.source == SoftIronSource::kOff) return "";
+  char buffer[200];
+  const int n = std::snprintf(
+      buffer, sizeof buffer,
+      "  soft iron %s  deviation %.4f  coverage %.2f  fits %llu (%llu adopted, %llu fallbacks)",
+      std::string(ToString(status.source)).c_str(), status.deviation, status.coverage,
+      static_cast<unsigned long long>(status.fits),
+      static_cast<unsigned long long>(status.adoptions),
+      static_cast<unsigned long long>(status.fallbacks));
+  return std::string(buffer, n > 0 ? static_cast<std::size_t>(n) : 0);
+}
+
 void WatchPrinter::PublishHeading(const HeadingRecord& record) {
   inner_->PublishHeading(record);
   const int64_t now_us = MonotonicMicros();
   if (printed_ && now_us - last_print_us_ < period_us_) return;
   printed_ = true;
   last_print_us_ = now_us;
-  const std::string line = FormatLine(record);
+  const std::string line =
+      record.sensor_ok ? FormatLine(record, soft_iron_.correction) + FormatSoftIron(soft_iron_)
+                       : FormatLine(record);
   std::fprintf(out_, "%s\n", line.c_str());
   std::fflush(out_);
 }
 
 void WatchPrinter::PublishCalibration(const CalibrationRecord& record) {
   inner_->PublishCalibration(record);
+  soft_iron_ = record.soft_iron;
 }
 
 void WatchPrinter::PublishStatus(const StatusRecord& record) { inner_->PublishStatus(record); }

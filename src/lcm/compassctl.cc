@@ -150,6 +150,17 @@ std::string_view ModeName(int mode) {
   }
 }
 
+// calibration_t.SOFT_IRON_*: where W comes from (compassd/soft_iron_status.h).
+std::string_view SoftIronSourceName(int8_t source) {
+  switch (source) {
+    case calibration_t::SOFT_IRON_OFF: return "off";
+    case calibration_t::SOFT_IRON_IDENTITY: return "identity";
+    case calibration_t::SOFT_IRON_LEARNT: return "learnt";
+    case calibration_t::SOFT_IRON_KNOWN: return "known";
+    default: return "unknown";
+  }
+}
+
 // ---- tiny JSON writer (numbers, strings, booleans) -------------------------
 class Json {
  public:
@@ -263,6 +274,13 @@ std::string CalibrationJson(const calibration_t& m) {
       .Add("fits", m.fits)
       .Add("last_fit_cpu_ns", m.last_fit_cpu_ns)
       .Add("total_fit_cpu_ns", m.total_fit_cpu_ns)
+      .Add("soft_iron_source", SoftIronSourceName(m.soft_iron_source))
+      .Add("soft_iron_coverage", m.soft_iron_coverage)
+      .Add("soft_iron_deviation", m.soft_iron_deviation)
+      .Add("soft_iron_fits", m.soft_iron_fits)
+      .Add("soft_iron_adoptions", m.soft_iron_adoptions)
+      .Add("soft_iron_fallbacks", m.soft_iron_fallbacks)
+      .Add("soft_iron_fit_cpu_ns", m.soft_iron_fit_cpu_ns)
       .str();
 }
 
@@ -325,6 +343,33 @@ std::string HeadingLine(const heading_t& m) {
                   m.blackout_zone ? "  BLACKOUT ZONE (H < 2000 nT)" : "");
   }
   return text;
+}
+
+// The soft-iron stage's state, one line: W's source, coverage of the
+// directions, ||W/cbrt(det W) - I||_F, the fit counters; W itself (rows)
+// when it is not the identity.
+std::string SoftIronLine(const calibration_t& m) {
+  char text[400];
+  if (m.soft_iron_source == calibration_t::SOFT_IRON_OFF) {
+    return "soft iron  off (sphere: [calibration.soft_iron] enabled = false)";
+  }
+  std::snprintf(text, sizeof text,
+                "soft iron  %s  coverage %.2f  deviation %.4f  fits %lld adopted %lld fallbacks "
+                "%lld  fit cpu %.0f us",
+                std::string(SoftIronSourceName(m.soft_iron_source)).c_str(), m.soft_iron_coverage,
+                m.soft_iron_deviation, static_cast<long long>(m.soft_iron_fits),
+                static_cast<long long>(m.soft_iron_adoptions),
+                static_cast<long long>(m.soft_iron_fallbacks), 1e-3 * m.soft_iron_fit_cpu_ns);
+  std::string line = text;
+  if (m.soft_iron_source == calibration_t::SOFT_IRON_LEARNT ||
+      m.soft_iron_source == calibration_t::SOFT_IRON_KNOWN) {
+    const auto& w = m.soft_iron_correction;
+    std::snprintf(text, sizeof text,
+                  "  W [[%.4f, %.4f, %.4f], [%.4f, %.4f, %.4f], [%.4f, %.4f, %.4f]]", w[0][0],
+                  w[0][1], w[0][2], w[1][0], w[1][1], w[1][2], w[2][0], w[2][1], w[2][2]);
+    line += text;
+  }
+  return line;
 }
 
 std::string CalibrationLine(const calibration_t& m) {
@@ -484,7 +529,10 @@ int Status(lcm_t* lcm, const Options& o) {
   } else {
     std::printf("%s\n", StatusLine(*r.status).c_str());
     std::printf("%s\n", CommandsLine(*r.status).c_str());
-    if (r.calibration) std::printf("%s\n", CalibrationLine(*r.calibration).c_str());
+    if (r.calibration) {
+      std::printf("%s\n", CalibrationLine(*r.calibration).c_str());
+      std::printf("%s\n", SoftIronLine(*r.calibration).c_str());
+    }
     if (r.heading) std::printf("%s\n", HeadingLine(*r.heading).c_str());
     std::printf("%s\n", why.empty() ? "healthy" : ("UNHEALTHY: " + why).c_str());
   }
@@ -523,7 +571,8 @@ void WatchCalibration(const lcm_recv_buf_t* rbuf, const char*, void* user) {
   calibration_t m{};
   if (!Decode(rbuf, &m)) return;
   w->last_message = Clock::now();
-  w->Print(w->options->json ? CalibrationJson(m) : CalibrationLine(m));
+  // One line per message (--count counts them): the soft-iron part joins it.
+  w->Print(w->options->json ? CalibrationJson(m) : CalibrationLine(m) + "  " + SoftIronLine(m));
 }
 void WatchStatus(const lcm_recv_buf_t* rbuf, const char*, void* user) {
   auto* w = static_cast<WatchState*>(user);

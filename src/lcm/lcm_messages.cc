@@ -22,6 +22,10 @@ static_assert(calibration_t::STATE_UNCALIBRATED ==
 static_assert(calibration_t::STATE_CONVERGING == static_cast<int>(CalibrationState::kConverging));
 static_assert(calibration_t::STATE_CALIBRATED == static_cast<int>(CalibrationState::kCalibrated));
 static_assert(calibration_t::STATE_DISTURBED == static_cast<int>(CalibrationState::kDisturbed));
+static_assert(calibration_t::SOFT_IRON_OFF == static_cast<int>(SoftIronSource::kOff));
+static_assert(calibration_t::SOFT_IRON_IDENTITY == static_cast<int>(SoftIronSource::kIdentity));
+static_assert(calibration_t::SOFT_IRON_LEARNT == static_cast<int>(SoftIronSource::kLearnt));
+static_assert(calibration_t::SOFT_IRON_KNOWN == static_cast<int>(SoftIronSource::kKnown));
 
 void CopyVector(const Eigen::Vector3d& v, double out[3]) {
   for (int i = 0; i < 3; ++i) out[i] = v[i];
@@ -81,6 +85,14 @@ calibration_t ToCalibrationMessage(const CalibrationRecord& record) {
   msg.fits = ToLcmCount(record.cost.fits);
   msg.last_fit_cpu_ns = record.cost.last_fit_cpu_ns;
   msg.total_fit_cpu_ns = record.cost.total_fit_cpu_ns;
+  const SoftIronStatus& soft = record.soft_iron;
+  msg.soft_iron_source = static_cast<int8_t>(soft.source);
+  msg.soft_iron_coverage = FiniteOrZero(soft.coverage);
+  msg.soft_iron_deviation = FiniteOrZero(soft.deviation);
+  msg.soft_iron_fits = ToLcmCount(soft.fits);
+  msg.soft_iron_adoptions = ToLcmCount(soft.adoptions);
+  msg.soft_iron_fallbacks = ToLcmCount(soft.fallbacks);
+  msg.soft_iron_fit_cpu_ns = FiniteOrZero(soft.fit_cpu_ns);
   return msg;
 }
 

@@ -22,3 +22,5 @@ compassd_add_test(vertical_field_monitor_test SOURCES vertical_field_monitor_tes
 
 # --- soft-iron stage (owner: softiron) ---
 compassd_add_test(soft_iron_estimator_test SOURCES soft_iron_estimator_test.cc LIBS compassd_core)
+# SoftIronStatusOf: W's source, coverage, deviation as published (issue 10).
+compassd_add_test(soft_iron_status_test SOURCES soft_iron_status_test.cc LIBS compassd_core)

@@ -200,7 +200,7 @@ class PersistenceFuzz : public ::testing::Test {
 const std::vector<std::string>& Tokens() {
   static const std::vector<std::string> tokens = {
       " = ", "=", " ", "\n", "#", "-", "+", ".", "e", "e-400", "0x", "nan", "inf", "\t",
-      std::string(1, '\0'), "\r", "format_version = 2\n", "format_version = 0\n",
+      std::string(1, '\0'), "\r", "format_version = 3\n", "format_version = 0\n",
       "mode = buffered\n", "state = disturbed\n", "offset_uT = 1 2 3\n", "crc32 = 00000000\n",
       "accepted_samples = 5\n", "rejected_samples = 18446744073709551615\n", "source = iio\n"};
   return tokens;
@@ -245,11 +245,11 @@ TEST_F(PersistenceFuzz, AppendedGarbageAndOtherVersionsAreRejected) {
     EXPECT_FALSE(ParseStateFile(text + garbage, &state, &problem, &error)) << fuzz::Escape(garbage);
     EXPECT_FALSE(error.empty());
   }
-  for (const char* version : {"0", "1", "3", "1000000", "1000001", "-1", "+1", "1.0", "", "x",
+  for (const char* version : {"0", "1", "2", "4", "1000000", "1000001", "-1", "+1", "1.0", "", "x",
                               "99999999999999999999", "18446744073709551617"}) {
     std::string edited = text;
-    // ("1": a version-1 file has no save_sequence line, so this one is corrupt.)
-    edited.replace(edited.find("format_version = 2"), 18, std::string("format_version = ") + version);
+    // ("1", "2": a version-1/2 file has no mount lines, so this one is corrupt.)
+    edited.replace(edited.find("format_version = 3"), 18, std::string("format_version = ") + version);
     edited = Rechecksum(edited);
     SCOPED_TRACE(std::string("format_version = ") + version);
     PersistedCalibration state;
@@ -257,7 +257,7 @@ TEST_F(PersistenceFuzz, AppendedGarbageAndOtherVersionsAreRejected) {
     std::string error;
     EXPECT_FALSE(ParseStateFile(edited, &state, &problem, &error));
     const std::string_view v(version);
-    const bool future = v == "3" || v == "1000000";
+    const bool future = v == "4" || v == "1000000";
     EXPECT_EQ(problem, future ? StateFileProblem::kFutureVersion : StateFileProblem::kCorrupt)
         << error;
     EXPECT_FALSE(error.empty());

@@ -14,6 +14,8 @@
 #include <string>
 
 #include "compassd/calibrator_options.h"
+#include "compassd/soft_iron_estimator.h"
+#include "compassd/soft_iron_status.h"
 #include "daemon/crc32.h"
 #include "sim/handheld_simulator.h"
 
@@ -124,8 +126,11 @@ TEST_F(PersistenceTest, FormatIsVersionedReadableAndRoundTripsExactly) {
   ASSERT_EQ(snapshot_.state, CalibrationState::kCalibrated) << "precondition: a real calibration";
   const std::string text = GoodFile();
   EXPECT_EQ(text.rfind("# compassd calibration state", 0), 0u);
-  EXPECT_NE(text.find("\nformat_version = 2\n"), std::string::npos);
+  EXPECT_NE(text.find("\nformat_version = 3\n"), std::string::npos);
   EXPECT_NE(text.find("\nsoft_iron_coverage = "), std::string::npos);
+  EXPECT_NE(text.find("\nuse_kernel_mount_matrix = true\nmag_mount_matrix = 1 0 0 0 1 0 0 0 1\n"),
+            std::string::npos)
+      << text;
   EXPECT_NE(text.find("\nmode = rls\n"), std::string::npos);
   EXPECT_NE(text.find("\nstate = calibrated\n"), std::string::npos);
   EXPECT_NE(text.find("\nsaved_utc = 2026-12-11T14:40:00Z"), std::string::npos) << text;
@@ -264,7 +269,7 @@ TEST_F(PersistenceTest, DuplicateKeyIsQuarantined) {
 TEST_F(PersistenceTest, FutureVersionIsQuarantined) {
   // A newer format may change anything, even the checksum: the version
   // decides first.
-  std::string bad = Replace(GoodFile(), "format_version = 2\n", "format_version = 3\n");
+  std::string bad = Replace(GoodFile(), "format_version = 3\n", "format_version = 4\n");
   ExpectQuarantined(bad, StateFileProblem::kFutureVersion, "newer than this compassd");
 }
 
@@ -277,7 +282,7 @@ TEST_F(PersistenceTest, SaveSequenceRoundTrips) {
   PersistedCalibration parsed;
   StateFileProblem problem;
   ASSERT_TRUE(ParseStateFile(text, &parsed, &problem, &error)) << error;
-  EXPECT_EQ(parsed.format_version, 2);
+  EXPECT_EQ(parsed.format_version, kStateFormatVersion);
   EXPECT_EQ(parsed.save_sequence, 41u);
   auto calibrator = MakeCalibrator(CalibratorOptions{});
   const LoadResult result = LoadCalibrationState(path_, SimIdentity(), calibrator.get());
@@ -308,6 +313,9 @@ TEST_F(PersistenceTest, VersionOneFileStillRestores) {
   const std::string mislabelled =
       Rechecksum(Replace(v1, "format_version = 1\n", "format_version = 2\n"));
   ExpectQuarantined(mislabelled, StateFileProblem::kCorrupt, "missing key");
+  const std::string mislabelled3 =
+      Rechecksum(Replace(v1, "format_version = 1\n", "format_version = 3\n"));
+  ExpectQuarantined(mislabelled3, StateFileProblem::kCorrupt, "missing key");
   const std::string v1_with_sequence = Rechecksum(
       Replace(v1, "mode = rls\n", "save_sequence = 3\nmode = rls\n"));
   ExpectQuarantined(v1_with_sequence, StateFileProblem::kCorrupt, "save_sequence");
@@ -402,6 +410,169 @@ TEST_F(PersistenceTest, BadFileAfterQuarantineIsReplacedOnNextSave) {
   EXPECT_EQ(LoadCalibrationState(path_, SimIdentity(), again.get()).outcome,
             LoadOutcome::kRestored);
   EXPECT_TRUE(Exists(path_ + ".bad"));
+}
+
+// ---- format version 3: the mount (issue 10) -------------------------------
+
+SensorMount RotatedMount() {
+  SensorMount mount;
+  mount.mag_mount_matrix << 0, 1, 0, -1, 0, 0, 0, 0, 1;  // 90° about z
+  return mount;
+}
+
+CalibrationSnapshot WithLearntW(const CalibrationSnapshot& snapshot) {
+  CalibrationSnapshot with_w = snapshot;
+  Eigen::Matrix3d w;
+  w << 1.04, 0.02, -0.01, 0.02, 0.97, 0.03, -0.01, 0.03, 1.0;
+  with_w.soft_iron_correction = w / std::cbrt(w.determinant());
+  with_w.soft_iron_coverage = 0.4375;
+  return with_w;
+}
+
+CalibratorOptions StageOn() {
+  CalibratorOptions options;
+  options.soft_iron.enabled = true;
+  return options;
+}
+
+// A file written by today's version 2 (no mount lines; a W, here a learnt
+// one) still restores, W and all, under any mount; the same layout labelled
+// version 3 is corrupt (missing keys), and version-3 keys in a version-2
+// file too.
+TEST_F(PersistenceTest, VersionTwoFileStillRestoresWithItsSoftIron) {
+  auto source = MakeCalibrator(StageOn());
+  std::string error;
+  ASSERT_TRUE(source->Restore(WithLearntW(snapshot_), &error)) << error;
+  PersistedCalibration v2;
+  v2.format_version = 2;
+  v2.sensor = SimIdentity();
+  v2.save_sequence = 12;
+  v2.snapshot = source->Snapshot();
+  v2.saved_unix_s = 1797000000.5;
+  const std::string text = FormatStateFile(v2);
+  ASSERT_NE(text.find("\nformat_version = 2\n"), std::string::npos);
+  ASSERT_EQ(text.find("mount"), std::string::npos) << text;
+  WriteFile(path_, text);
+  auto calibrator = MakeCalibrator(StageOn());
+  const LoadResult result =
+      LoadCalibrationState(path_, SimIdentity(), calibrator.get(), RotatedMount());
+  ASSERT_EQ(result.outcome, LoadOutcome::kRestored) << result.message;
+  EXPECT_EQ(result.state.format_version, 2);
+  EXPECT_FALSE(result.state.has_mount);
+  EXPECT_EQ(result.state.save_sequence, 12u);
+  EXPECT_LT((calibrator->estimate().soft_iron_correction - v2.snapshot.soft_iron_correction).norm(),
+            1e-12);
+  EXPECT_LT((calibrator->estimate().offset_uT - snapshot_.offset_uT).norm(), 1e-9);
+  EXPECT_EQ(SoftIronStatusOf(*calibrator).source, SoftIronSource::kLearnt);
+
+  ExpectQuarantined(Rechecksum(Replace(text, "format_version = 2\n", "format_version = 3\n")),
+                    StateFileProblem::kCorrupt, "missing key");
+  ExpectQuarantined(Rechecksum(Replace(text, "crc32 = ", "mag_mount_matrix = 1 0 0 0 1 0 0 0 1\ncrc32 = ")),
+                    StateFileProblem::kCorrupt, "unknown key \"mag_mount_matrix\"");
+}
+
+// A learnt W saved by the daemon comes back bit-exact with its offset and
+// mount, through the file, into a fresh stage: the published status says
+// "learnt", with the saved W.
+TEST_F(PersistenceTest, LearntSoftIronRoundTripsThroughTheFileWithItsMount) {
+  auto source = MakeCalibrator(StageOn());
+  std::string error;
+  ASSERT_TRUE(source->Restore(WithLearntW(snapshot_), &error)) << error;
+  const CalibrationSnapshot saved = source->Snapshot();
+  ASSERT_TRUE(SaveCalibrationState(path_, SimIdentity(), saved, &error, 5, RotatedMount()))
+      << error;
+  const std::string text = ReadFile(path_);
+  EXPECT_NE(text.find("\nmag_mount_matrix = 0 1 0 -1 0 0 0 0 1\n"), std::string::npos) << text;
+  auto calibrator = MakeCalibrator(StageOn());
+  const LoadResult result =
+      LoadCalibrationState(path_, SimIdentity(), calibrator.get(), RotatedMount());
+  ASSERT_EQ(result.outcome, LoadOutcome::kRestored) << result.message;
+  EXPECT_TRUE(result.state.has_mount);
+  EXPECT_TRUE(result.state.mount.SameAs(RotatedMount()));
+  EXPECT_EQ(result.state.snapshot.soft_iron_correction, saved.soft_iron_correction)
+      << "bit-exact through the file";
+  EXPECT_EQ(result.state.snapshot.offset_uT, saved.offset_uT);
+  const SoftIronStatus status = SoftIronStatusOf(*calibrator);
+  EXPECT_EQ(status.source, SoftIronSource::kLearnt);
+  EXPECT_LT((status.correction - saved.soft_iron_correction).norm(), 1e-12);
+  EXPECT_NEAR(status.deviation, SoftIronDeviation(saved.soft_iron_correction), 1e-12);
+  EXPECT_GT(status.deviation, 0.01);
+  EXPECT_LT((calibrator->Snapshot().offset_uT - saved.offset_uT).norm(), 1e-9);
+}
+
+// The offset and W are device-frame quantities: a file saved under another
+// [frames] mount (matrix or use_kernel_mount_matrix) is not applied, like a
+// file of another sensor: renamed aside, fresh start, the message names
+// both mounts.
+TEST_F(PersistenceTest, SoftIronAndOffsetBelongToTheMount) {
+  std::string error;
+  const CalibrationSnapshot saved = [&] {
+    auto source = MakeCalibrator(StageOn());
+    EXPECT_TRUE(source->Restore(WithLearntW(snapshot_), &error)) << error;
+    return source->Snapshot();
+  }();
+  for (int variant = 0; variant < 2; ++variant) {
+    SensorMount running = RotatedMount();
+    if (variant == 1) running.use_kernel_mount_matrix = false;
+    SensorMount saved_mount = RotatedMount();
+    if (variant == 0) saved_mount.mag_mount_matrix.setIdentity();
+    ASSERT_TRUE(SaveCalibrationState(path_, SimIdentity(), saved, &error, 1, saved_mount))
+        << error;
+    const std::string contents = ReadFile(path_);
+    auto calibrator = MakeCalibrator(StageOn());
+    const LoadResult result = LoadCalibrationState(path_, SimIdentity(), calibrator.get(), running);
+    EXPECT_EQ(result.outcome, LoadOutcome::kQuarantined) << result.message;
+    EXPECT_EQ(result.problem, StateFileProblem::kForeignSensor);
+    EXPECT_NE(result.message.find("another mount"), std::string::npos) << result.message;
+    EXPECT_NE(result.message.find("[frames] now has"), std::string::npos) << result.message;
+    EXPECT_EQ(ReadFile(path_ + ".bad"), contents);
+    EXPECT_TRUE(calibrator->estimate().soft_iron_correction.isIdentity(0.0)) << "W not applied";
+    EXPECT_EQ(calibrator->estimate().state, CalibrationState::kUncalibrated);
+    ::unlink((path_ + ".bad").c_str());
+  }
+  // The same mount: restored.
+  ASSERT_TRUE(SaveCalibrationState(path_, SimIdentity(), saved, &error, 1, RotatedMount()));
+  auto calibrator = MakeCalibrator(StageOn());
+  EXPECT_EQ(LoadCalibrationState(path_, SimIdentity(), calibrator.get(), RotatedMount()).outcome,
+            LoadOutcome::kRestored);
+  // And the sensor identity still counts for a file with a W.
+  EXPECT_EQ(LoadCalibrationState(path_, SensorIdentity{"iio", "/sys/bus/iio/devices/iio:device0",
+                                                       "hmc5883l", "sim", "sim"},
+                                 MakeCalibrator(StageOn()).get(), RotatedMount())
+                .problem,
+            StateFileProblem::kForeignSensor);
+}
+
+// A bad mount line is corrupt, not a silent identity.
+TEST_F(PersistenceTest, BadMountLinesAreCorrupt) {
+  const std::string text = GoodFile();
+  ExpectQuarantined(Rechecksum(Replace(text, "mag_mount_matrix = 1 0 0 0 1 0 0 0 1",
+                                       "mag_mount_matrix = 1 0 0 0 1 0 0 0 0")),
+                    StateFileProblem::kCorrupt, "mag_mount_matrix");
+  ExpectQuarantined(Rechecksum(Replace(text, "mag_mount_matrix = 1 0 0 0 1 0 0 0 1",
+                                       "mag_mount_matrix = 1 0 0 0 1 0 0 0")),
+                    StateFileProblem::kCorrupt, "mag_mount_matrix");
+  ExpectQuarantined(Rechecksum(Replace(text, "use_kernel_mount_matrix = true",
+                                       "use_kernel_mount_matrix = yes")),
+                    StateFileProblem::kCorrupt, "use_kernel_mount_matrix");
+}
+
+// A new W is saved like a moved offset (SavePolicy::kMinSoftIronChange).
+TEST(SavePolicyTest, ANewSoftIronCorrectionIsSaved) {
+  SavePolicy policy(/*min_offset_change_uT=*/0.5, /*save_interval_s=*/60.0);
+  CalibrationSnapshot s;
+  s.accepted_samples = 100;
+  s.state = CalibrationState::kCalibrated;
+  policy.MarkSaved(s, 0.0);
+  CalibrationSnapshot w = s;
+  w.soft_iron_correction(0, 1) = w.soft_iron_correction(1, 0) = 0.01;
+  EXPECT_FALSE(policy.ShouldSave(w, 30.0)) << "the interval still holds";
+  EXPECT_TRUE(policy.ShouldSave(w, 61.0));
+  EXPECT_TRUE(policy.Differs(w));
+  CalibrationSnapshot tiny = s;
+  tiny.soft_iron_correction(0, 0) += 1e-4;
+  EXPECT_FALSE(policy.ShouldSave(tiny, 61.0)) << "below kMinSoftIronChange";
+  EXPECT_TRUE(policy.Differs(tiny)) << "but the shutdown save writes it";
 }
 
 TEST(SavePolicyTest, MeaningfulChangeAndInterval) {

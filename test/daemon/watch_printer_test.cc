@@ -2,9 +2,11 @@
 // at most one line per period is printed, and the line says what it must.
 #include "daemon/watch_printer.h"
 
+#include <cmath>
 #include <cstdio>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -85,6 +87,67 @@ TEST(WatchPrinterTest, ForwardsEveryRecordPrintsAtMostOneLinePerPeriod) {
   for (int c; (c = std::fgetc(out)) != EOF;) lines += c == '\n';
   std::fclose(out);
   EXPECT_EQ(lines, 1) << "the first heading, then none within the period";
+}
+
+// The soft-iron stage's state (issue 10): W's source, deviation, coverage,
+// fit counters from the latest calibration record, at the end of the line;
+// nothing without the stage.
+TEST(WatchPrinterTest, SoftIronStateFromTheLatestCalibrationRecord) {
+  SoftIronStatus off;
+  EXPECT_EQ(WatchPrinter::FormatSoftIron(off), "");
+  SoftIronStatus learnt;
+  learnt.source = SoftIronSource::kLearnt;
+  learnt.deviation = 0.0342;
+  learnt.coverage = 0.421;
+  learnt.fits = 3;
+  learnt.adoptions = 1;
+  learnt.fallbacks = 0;
+  EXPECT_EQ(WatchPrinter::FormatSoftIron(learnt),
+            "  soft iron learnt  deviation 0.0342  coverage 0.42  fits 3 (1 adopted, 0 fallbacks)");
+
+  std::FILE* out = std::tmpfile();
+  ASSERT_NE(out, nullptr);
+  {
+    WatchPrinter printer(std::make_unique<CountingSink>(), out, /*period_s=*/1e-9);
+    printer.PublishHeading(ValidRecord());  // before any calibration record: none
+    CalibrationRecord calibration;
+    calibration.soft_iron = learnt;
+    printer.PublishCalibration(calibration);
+    printer.PublishHeading(ValidRecord());
+    calibration.soft_iron.source = SoftIronSource::kKnown;
+    printer.PublishCalibration(calibration);
+    printer.PublishHeading(ValidRecord());
+  }
+  std::rewind(out);
+  std::string text;
+  for (int c; (c = std::fgetc(out)) != EOF;) text += static_cast<char>(c);
+  std::fclose(out);
+  std::vector<std::string> lines;
+  for (std::size_t pos = 0; pos < text.size();) {
+    const std::size_t nl = text.find('\n', pos);
+    lines.push_back(text.substr(pos, nl - pos));
+    pos = nl + 1;
+  }
+  ASSERT_EQ(lines.size(), 3u) << text;
+  EXPECT_EQ(lines[0].find("soft iron"), std::string::npos) << lines[0];
+  EXPECT_NE(lines[1].find("  soft iron learnt  deviation 0.0342  coverage 0.42  fits 3 "
+                          "(1 adopted, 0 fallbacks)"),
+            std::string::npos)
+      << lines[1];
+  EXPECT_NE(lines[2].find("soft iron known"), std::string::npos) << lines[2];
+}
+
+// With a soft-iron correction the offset shown is still c: raw − W⁻¹ · corrected.
+TEST(WatchPrinterTest, OffsetUndoesTheSoftIronCorrection) {
+  Eigen::Matrix3d w;
+  w << 1.05, 0.02, 0.0, 0.02, 0.97, 0.01, 0.0, 0.01, 1.0;
+  w /= std::cbrt(w.determinant());
+  const Eigen::Vector3d offset(45.0, -30.0, 80.0), raw(65.0, -30.0, 36.0);
+  HeadingRecord r = ValidRecord();
+  r.raw.mag_device_uT = raw;
+  r.mag_cal_device_uT = w * (raw - offset);
+  EXPECT_NE(WatchPrinter::FormatLine(r, w).find("offset (45.0, -30.0, 80.0)"), std::string::npos)
+      << WatchPrinter::FormatLine(r, w);
 }
 
 }  // namespace

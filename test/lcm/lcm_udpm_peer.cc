@@ -20,6 +20,10 @@
 //   mag_cal_device_uT = (i mod 50, −20, 40), confidence = (i mod 101)/100,
 //   quality good, calibration state (i / 100) mod 4, disturbed = i mod 7 == 0
 // so a client can check every field of every message it receives.
+// Calibration: offset (152, −87, 231) µT, field 48 µT, calibrated, and a
+// learnt soft iron (KnownSoftIron below: W rows (1.0625, 0.015625, 0),
+// (0.015625, 0.9375, 0.0078125), (0, 0.0078125, 1), coverage 0.4375,
+// deviation 0.09375, 7 fits, 2 adopted, 1 fallback, 123456 ns of fits).
 //
 // At the end one JSON line on stdout: published counts, commands and the
 // latency histogram (p50, p90, p99, p99.9, max, µs). Usage:
@@ -45,6 +49,19 @@
 
 namespace compassd {
 namespace {
+
+SoftIronStatus KnownSoftIron() {
+  SoftIronStatus s;
+  s.source = SoftIronSource::kLearnt;
+  s.correction << 1.0625, 0.015625, 0.0, 0.015625, 0.9375, 0.0078125, 0.0, 0.0078125, 1.0;
+  s.coverage = 0.4375;
+  s.deviation = 0.09375;
+  s.fits = 7;
+  s.adoptions = 2;
+  s.fallbacks = 1;
+  s.fit_cpu_ns = 123456.0;
+  return s;
+}
 
 HeadingRecord KnownHeading(int i) {
   HeadingRecord r;
@@ -155,6 +172,8 @@ int Run(int argc, char** argv) {
       c.estimate.offset_uT = Eigen::Vector3d(152.0, -87.0, 231.0);
       c.estimate.field_uT = 48.0;
       c.estimate.state = CalibrationState::kCalibrated;
+      c.soft_iron = KnownSoftIron();
+      c.estimate.soft_iron_correction = c.soft_iron.correction;
       publisher.Publish(c);
       StatusRecord s;
       s.utime = r.utime;

@@ -43,6 +43,18 @@ public class SpyProbe {
           extra = " last magnetic_heading_deg="
               + cd.last.getClass().getField("magnetic_heading_deg").getDouble(cd.last);
         }
+        if (cd.last != null && cls.equals("compassd.calibration_t")) {
+          // The soft-iron fields (calibration_t version 2), as lcm-spy decoded them.
+          Class<?> c = cd.last.getClass();
+          extra = " soft_iron_source=" + c.getField("soft_iron_source").getByte(cd.last)
+              + " soft_iron_coverage=" + c.getField("soft_iron_coverage").getDouble(cd.last)
+              + " soft_iron_deviation=" + c.getField("soft_iron_deviation").getDouble(cd.last)
+              + " soft_iron_fits=" + c.getField("soft_iron_fits").getLong(cd.last)
+              + " soft_iron_adoptions=" + c.getField("soft_iron_adoptions").getLong(cd.last)
+              + " soft_iron_fallbacks=" + c.getField("soft_iron_fallbacks").getLong(cd.last)
+              + " soft_iron_correction[0][0]="
+              + ((double[][]) c.getField("soft_iron_correction").get(cd.last))[0][0];
+        }
         System.out.println(e.getKey() + " class=" + cls + " received=" + cd.nreceived
                            + " errors=" + cd.nerrors + extra);
         if (!cls.equals(e.getValue()) || cd.nerrors != 0 || cd.nreceived == 0 || cd.last == null) {

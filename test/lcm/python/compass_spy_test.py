@@ -58,6 +58,10 @@ def main():
         print(probe.stdout + probe.stderr)
         t.check(probe.returncode == 0,
                 "lcm-spy (under Xvfb) decoded heading/calibration/status with compassd's classes")
+        t.check("soft_iron_source=2 soft_iron_coverage=0.4375 soft_iron_deviation=0.09375 "
+                "soft_iron_fits=7 soft_iron_adoptions=2 soft_iron_fallbacks=1 "
+                "soft_iron_correction[0][0]=1.0625" in probe.stdout,
+                "lcm-spy shows calibration_t's soft-iron fields as the peer published them")
 
         launcher = subprocess.Popen([xvfb_run, "-a", spy, "--lcm-url=" + url],
                                     stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,

@@ -15,6 +15,9 @@ import time
 
 import compassd_lcm_testing as t
 
+# lcm_udpm_peer's soft-iron correction (its KnownSoftIron()).
+KNOWN_W = [[1.0625, 0.015625, 0.0], [0.015625, 0.9375, 0.0078125], [0.0, 0.0078125, 1.0]]
+
 
 def main():
     t.run_in_netns(sys.argv)
@@ -54,12 +57,27 @@ def main():
         t.check(out.returncode == 0 and "healthy" in out.stdout,
                 "compassctl status: exit 0, healthy (rc %d, %s%s)"
                 % (out.returncode, out.stdout, out.stderr))
+        soft_lines = [l for l in out.stdout.splitlines() if l.startswith("soft iron")]
+        t.check(len(soft_lines) == 1 and "soft iron  learnt  coverage 0.4" in soft_lines[0] and
+                "deviation 0.0938  fits 7 adopted 2 fallbacks 1  fit cpu 123 us" in soft_lines[0]
+                and "W [[1.0625, 0.0156, 0.0000], [0.0156, 0.9375, 0.0078], [0.0000, 0.0078, "
+                    "1.0000]]" in soft_lines[0],
+                "compassctl status shows the soft-iron state: %r" % soft_lines)
         out = subprocess.run([compassctl, "status", "--json", "--url", url, "--timeout", "3"],
                              capture_output=True, text=True)
         objects = [json.loads(line) for line in out.stdout.splitlines()]
         t.check(any(o["type"] == "status" and o["version"] == "peer-1.0" for o in objects) and
                 any(o["type"] == "health" and o["healthy"] for o in objects),
                 "compassctl status --json parses, names the version and the health")
+        cal_json = [o for o in objects if o["type"] == "calibration"]
+        t.check(len(cal_json) == 1 and cal_json[0]["soft_iron_source"] == "learnt" and
+                cal_json[0]["soft_iron_coverage"] == 0.4375 and
+                cal_json[0]["soft_iron_deviation"] == 0.09375 and
+                (cal_json[0]["soft_iron_fits"], cal_json[0]["soft_iron_adoptions"],
+                 cal_json[0]["soft_iron_fallbacks"]) == (7, 2, 1) and
+                cal_json[0]["soft_iron_fit_cpu_ns"] == 123456 and
+                cal_json[0]["soft_iron_correction_row_major"] == sum(KNOWN_W, []),
+                "compassctl status --json carries the soft-iron fields: %r" % cal_json)
         out = subprocess.run([compassctl, "save", "--url", url, "--timeout", "3"],
                              capture_output=True, text=True)
         t.check(out.returncode == 0 and "acknowledged" in out.stdout,
@@ -113,8 +131,14 @@ def main():
     cal = collector.calibrations[-1]
     t.check(list(cal.offset_uT) == [152.0, -87.0, 231.0] and
             cal.state == types.calibration_t.STATE_CALIBRATED and
-            [list(r) for r in cal.soft_iron_correction] == [[1, 0, 0], [0, 1, 0], [0, 0, 1]],
+            [list(r) for r in cal.soft_iron_correction] == KNOWN_W,
             "calibration_t decodes (offset, state, soft iron)")
+    soft = (cal.soft_iron_source, cal.soft_iron_coverage, cal.soft_iron_deviation,
+            cal.soft_iron_fits, cal.soft_iron_adoptions, cal.soft_iron_fallbacks,
+            cal.soft_iron_fit_cpu_ns)
+    t.check(soft == (types.calibration_t.SOFT_IRON_LEARNT, 0.4375, 0.09375, 7, 2, 1, 123456.0),
+            "calibration_t's soft-iron fields decode (source, coverage, deviation, fits, "
+            "adoptions, fallbacks, fit cpu): %r" % (soft,))
     t.check(0 < stats["latency_samples"] and stats["latency_max_us"] < 1e6,
             "the publisher measured its latency: p99 %s us, max %s us"
             % (stats["latency_p99_us"], stats["latency_max_us"]))
