@@ -83,6 +83,9 @@ class BufferedCalibrator final : public Calibrator {
 
   const BufferedCalibratorOptions& options() const noexcept { return options_; }
   int buffered_samples() const noexcept { return count_; }
+  // The buffered samples, buffered_samples() of them in ring order (the
+  // buffered ellipsoid fit runs over them: buffered_ellipsoid_calibrator.h).
+  const Eigen::Vector3d* buffer_data() const noexcept { return buffer_.data(); }
 
  private:
   bool Fit() noexcept;

@@ -27,9 +27,11 @@ struct CalibratorOptions {
   CalibratorMode mode = CalibratorMode::kRls;
   RlsCalibratorOptions rls;
   BufferedCalibratorOptions buffered;
-  // [calibration.soft_iron]: with enabled (the default) or a known
-  // correction, MakeCalibrator wraps the selected calibrator in a
-  // SoftIronCalibrator (compassd/soft_iron_calibrator.h); with neither,
+  // [calibration.soft_iron]: with enabled or a known correction,
+  // MakeCalibrator wraps the selected calibrator in a SoftIronCalibrator
+  // (compassd/soft_iron_calibrator.h) — except mode "buffered" with enabled
+  // and no known correction, which becomes the conventional buffered
+  // ellipsoid fit (compassd/buffered_ellipsoid_calibrator.h); with neither,
   // the selected calibrator runs alone (a sphere).
   SoftIronOptions soft_iron;
 

@@ -5,6 +5,7 @@ add_library(compassd_core
   calibration_checks.cc     # ValidateCalibrationSnapshot (internal)
   rls_calibrator.cc
   buffered_calibrator.cc
+  buffered_ellipsoid_calibrator.cc  # the buffered mode's ellipsoid fit ([calibration.soft_iron])
   calibrator_options.cc     # CalibratorOptions::Validate, MakeCalibrator
   soft_iron_estimator.cc    # SoftIronEstimator: binned samples, ellipsoid fit, adoption tests
   soft_iron_calibrator.cc   # SoftIronCalibrator: the soft-iron stage around a sphere calibrator

@@ -5,6 +5,7 @@
 #include <utility>
 #include <string>
 
+#include "compassd/buffered_ellipsoid_calibrator.h"
 #include "compassd/soft_iron_calibrator.h"
 
 namespace compassd {
@@ -34,6 +35,12 @@ std::unique_ptr<Calibrator> MakeCalibrator(const CalibratorOptions& options) {
     sphere = std::make_unique<RlsCalibrator>(options.rls);
   }
   if (!options.soft_iron.enabled && !options.soft_iron.use_known_correction) return sphere;
+  // The buffered mode learns W the conventional way: an ellipsoid fitted
+  // over its own buffer (compassd/buffered_ellipsoid_calibrator.h). A known
+  // W instead whitens the samples of the buffered sphere fit (the stage).
+  if (options.mode == CalibratorMode::kBuffered && !options.soft_iron.use_known_correction) {
+    return std::make_unique<BufferedEllipsoidCalibrator>(options.buffered, options.soft_iron);
+  }
   return std::make_unique<SoftIronCalibrator>(std::move(sphere), options.soft_iron,
                                               field_min_uT, field_max_uT);
 }

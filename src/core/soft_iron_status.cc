@@ -3,6 +3,7 @@
 
 #include <cmath>
 
+#include "compassd/buffered_ellipsoid_calibrator.h"
 #include "compassd/soft_iron_calibrator.h"
 #include "compassd/soft_iron_estimator.h"
 
@@ -33,6 +34,14 @@ SoftIronStatus SoftIronStatusOf(const Calibrator& calibrator) noexcept {
     status.adoptions = stage->soft_iron_adoptions();
     status.fallbacks = stage->soft_iron_fallbacks();
     status.fit_cpu_ns = stage->soft_iron_fit_cpu_ns();
+  } else if (const auto* buffered = dynamic_cast<const BufferedEllipsoidCalibrator*>(&calibrator)) {
+    status.correction = buffered->correction();
+    status.source = buffered->adopted() ? SoftIronSource::kLearnt : SoftIronSource::kIdentity;
+    status.coverage = buffered->coverage();
+    status.fits = buffered->ellipsoid_fits();
+    status.adoptions = buffered->ellipsoid_adoptions();
+    status.fallbacks = buffered->ellipsoid_fallbacks();
+    status.fit_cpu_ns = buffered->ellipsoid_fit_cpu_ns();
   } else {
     return status;
   }

@@ -24,3 +24,6 @@ compassd_add_test(vertical_field_monitor_test SOURCES vertical_field_monitor_tes
 compassd_add_test(soft_iron_estimator_test SOURCES soft_iron_estimator_test.cc LIBS compassd_core)
 # SoftIronStatusOf: W's source, coverage, deviation as published (issue 10).
 compassd_add_test(soft_iron_status_test SOURCES soft_iron_status_test.cc LIBS compassd_core)
+# The buffered mode's ellipsoid fit (issue 10).
+compassd_add_test(buffered_ellipsoid_calibrator_test SOURCES buffered_ellipsoid_calibrator_test.cc
+                  LIBS compassd_core)

@@ -10,6 +10,7 @@
 #include "calibration_test_util.h"
 #include "compassd/buffered_calibrator.h"
 #include "compassd/rls_calibrator.h"
+#include "compassd/buffered_ellipsoid_calibrator.h"
 #include "compassd/soft_iron_calibrator.h"
 
 namespace compassd {
@@ -84,6 +85,25 @@ TEST(CalibratorAllocationTest, BufferedAddSampleAllocatesNothing) {
   BufferedCalibrator cal(options);
   EXPECT_EQ(AllocationsWhileFeeding(&cal), 0u);
   EXPECT_GT(cal.cost().fits, 10u);
+}
+
+// The buffered mode with [calibration.soft_iron] enabled: the buffered
+// ellipsoid fit (every sphere refit) allocates nothing either.
+TEST(CalibratorAllocationTest, BufferedEllipsoidAddSampleAllocatesNothing) {
+  BufferedCalibratorOptions options;
+  options.buffer_size = 200;  // fills (and fits) before the coil phase
+  SoftIronOptions soft_iron;
+  soft_iron.enabled = true;
+  BufferedEllipsoidCalibrator cal(options, soft_iron);
+  Eigen::Matrix3d s;
+  s << 1.08, 0.03, -0.02, 0.03, 0.95, 0.04, -0.02, 0.04, 1.0;
+  EXPECT_EQ(AllocationsWhileFeeding(&cal, s), 0u);
+  EXPECT_GT(cal.ellipsoid_fits(), 10u);
+  EXPECT_GT(cal.ellipsoid_adoptions(), 0u);
+  std::printf("buffered ellipsoid: %lu fits, %lu adoptions, %.1f us CPU per ellipsoid fit\n",
+              static_cast<unsigned long>(cal.ellipsoid_fits()),
+              static_cast<unsigned long>(cal.ellipsoid_adoptions()),
+              1e-3 * cal.ellipsoid_fit_cpu_ns() / static_cast<double>(cal.ellipsoid_fits()));
 }
 
 }  // namespace
