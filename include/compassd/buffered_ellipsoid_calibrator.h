@@ -20,17 +20,25 @@
 //     min_sample_spacing_uT from every buffered one is kept, and whenever a
 //     sample was kept and the buffer is min_fill_fraction full the sphere is
 //     refitted (the inner's cost() counts it).
-//   * On every such refit the ellipsoid is fitted too, over the same buffer
-//     (FitEllipsoid of compassd/soft_iron_estimator.h: algebraic fit with
-//     the trace normalisation, trimmed refit, Levenberg–Marquardt on the
-//     geometric residuals; W symmetric positive definite, det W = 1, the
-//     scale in R), centred on and scaled by the current estimate. Its CPU
-//     time is measured with the thread CPU clock. The fit is O(N) per
-//     Levenberg–Marquardt step, so the cost per kept sample grows with the
-//     buffer as the sphere's does, by a larger factor: calibrator_benchmark
-//     (BM_BufferedEllipsoid) gives the figures. At most kMaxFitPoints (1024)
-//     samples enter a fit; a larger buffer is subsampled with a fixed stride
-//     (every ⌈N/1024⌉-th slot), which keeps the directions balanced.
+//   * The ellipsoid is fitted over the same buffer (FitEllipsoid of
+//     compassd/soft_iron_estimator.h: algebraic fit with the trace
+//     normalisation, trimmed refit, Levenberg–Marquardt on the geometric
+//     residuals; W symmetric positive definite, det W = 1, the scale in R),
+//     centred on and scaled by the current estimate, at the first sphere
+//     refit and then every [calibration.soft_iron] refit_interval_samples
+//     sphere refits (kept samples; default 200, one buffer's worth at the
+//     default buffer_size). Not at every refit as the sphere: one ellipsoid
+//     fit over 100–1000 samples costs 0.3–1.1 ms of CPU on the development
+//     machine (x86-64), against 3–23 µs for the sphere fit; at every kept
+//     sample that is about 0.26–0.35 ms per sample, 3 % of a core at 100 Hz
+//     there and several times that on a small ARM board, while with the
+//     default interval it adds 1.1–2.1 µs per sample to the sphere's 4–11 µs
+//     (calibrator_benchmark BM_BufferedEllipsoidAddSample/N/200 and /N/10
+//     against BM_BufferedAddSample/N). Its CPU time is measured with the
+//     thread CPU clock. At most
+//     kMaxFitPoints (1024) samples enter a fit; a larger buffer is
+//     subsampled with a fixed stride (every ⌈N/1024⌉-th slot), which keeps
+//     the directions balanced.
 //
 // ADOPTION (the same tests as the soft-iron stage's, no extra rules)
 // -----------------------------------------------------------------
@@ -69,7 +77,7 @@
 // -----------------
 // AddSample() is noexcept and allocation-free (the fit's arrays live on the
 // stack or in this object, allocated once); its cost is the inner's plus one
-// ellipsoid fit per sphere refit.
+// ellipsoid fit per refit_interval_samples kept samples.
 #ifndef COMPASSD_BUFFERED_ELLIPSOID_CALIBRATOR_H_
 #define COMPASSD_BUFFERED_ELLIPSOID_CALIBRATOR_H_
 
@@ -101,8 +109,9 @@ class BufferedEllipsoidCalibrator final : public Calibrator {
   void Reset() noexcept override;
   CalibrationSnapshot Snapshot() const noexcept override;
   bool Restore(const CalibrationSnapshot& snapshot, std::string* error) override;
-  // The sphere fits and the ellipsoid fits together: fits counts the refits
-  // (one sphere + one ellipsoid each), the CPU times are their sums.
+  // The sphere fits and the ellipsoid fits together: fits counts the sphere
+  // refits, total_fit_cpu_ns is the CPU of both kinds, last_fit_cpu_ns the
+  // last refit's (with the ellipsoid fit when one ran with it).
   CalibratorCost cost() const noexcept override;
 
   // Introspection (tests, bench, telemetry: compassd/soft_iron_status.h).
@@ -134,6 +143,7 @@ class BufferedEllipsoidCalibrator final : public Calibrator {
   uint64_t fits_ = 0;
   uint64_t adoptions_ = 0;
   uint64_t fallbacks_ = 0;
+  int kept_since_fit_ = 0;  // sphere refits since the last ellipsoid fit
   double last_fit_cpu_ns_ = 0.0;
   double total_fit_cpu_ns_ = 0.0;
   double now_s_ = 0.0;

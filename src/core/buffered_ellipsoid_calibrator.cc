@@ -47,6 +47,7 @@ void BufferedEllipsoidCalibrator::Reset() noexcept {
   last_fit_ = EllipsoidFitResult{};
   coverage_ = 0.0;
   fits_ = adoptions_ = fallbacks_ = 0;
+  kept_since_fit_ = 0;
   last_fit_cpu_ns_ = total_fit_cpu_ns_ = 0.0;
   now_s_ = 0.0;
   have_time_ = false;
@@ -126,7 +127,13 @@ SampleVerdict BufferedEllipsoidCalibrator::AddSample(double time_s,
       last_disturbed_s_ = now_s_;
     }
   }
-  if (inner_.cost().fits != sphere_fits) RunFit();  // the buffer changed: refit both
+  if (inner_.cost().fits != sphere_fits) {  // the buffer changed and the sphere was refitted
+    ++kept_since_fit_;
+    if (fits_ == 0 || kept_since_fit_ >= soft_iron_.refit_interval_samples) {
+      kept_since_fit_ = 0;
+      RunFit();
+    }
+  }
   Publish();
   return verdict;
 }
@@ -158,7 +165,7 @@ void BufferedEllipsoidCalibrator::Publish() noexcept {
 
 CalibratorCost BufferedEllipsoidCalibrator::cost() const noexcept {
   CalibratorCost cost = inner_.cost();
-  if (fits_ > 0) cost.last_fit_cpu_ns += last_fit_cpu_ns_;
+  if (fits_ > 0 && kept_since_fit_ == 0) cost.last_fit_cpu_ns += last_fit_cpu_ns_;
   cost.total_fit_cpu_ns += total_fit_cpu_ns_;
   return cost;
 }
@@ -201,6 +208,7 @@ bool BufferedEllipsoidCalibrator::Restore(const CalibrationSnapshot& snapshot,
   last_fit_ = EllipsoidFitResult{};
   coverage_ = 0.0;
   fits_ = adoptions_ = fallbacks_ = 0;
+  kept_since_fit_ = 0;
   last_fit_cpu_ns_ = total_fit_cpu_ns_ = 0.0;
   have_time_ = false;
   ever_disturbed_ = false;

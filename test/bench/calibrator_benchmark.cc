@@ -18,6 +18,7 @@
 
 #include "../core/calibration_test_util.h"
 #include "compassd/buffered_calibrator.h"
+#include "compassd/buffered_ellipsoid_calibrator.h"
 #include "compassd/rls_calibrator.h"
 
 namespace compassd {
@@ -104,6 +105,49 @@ void BM_BufferedAddSample(benchmark::State& state) {
   state.counters["fit_cpu_ns"] = fits > 0 ? (cal.cost().total_fit_cpu_ns - fit_ns_before) / fits : 0;
 }
 BENCHMARK(BM_BufferedAddSample)->Arg(50)->Arg(100)->Arg(200)->Arg(500)->Arg(1000);
+
+// Buffered with [calibration.soft_iron] enabled (BufferedEllipsoidCalibrator):
+// the same buffer and schedule, plus the ellipsoid fit over the buffer at
+// refit_interval_samples (second Arg: 200 = the default, 10 = the minimum,
+// close to every refit) kept samples; a device with a few percent of soft
+// iron. First Arg = buffer size.
+void BM_BufferedEllipsoidAddSample(benchmark::State& state) {
+  std::vector<Eigen::Vector3d> samples = TumbleSamples(false);
+  Eigen::Matrix3d soft_iron;
+  soft_iron << 1.08, 0.03, -0.02, 0.03, 0.95, 0.04, -0.02, 0.04, 1.0;
+  for (auto& m : samples) m = soft_iron * m;
+  BufferedCalibratorOptions options;
+  options.buffer_size = static_cast<int>(state.range(0));
+  options.min_sample_spacing_uT = 1.0;
+  SoftIronOptions soft;
+  soft.enabled = true;
+  soft.refit_interval_samples = static_cast<int>(state.range(1));
+  BufferedEllipsoidCalibrator cal(options, soft);
+  double t = 0.0;
+  for (const auto& m : samples) cal.AddSample(t += 0.01, m);
+  size_t i = 0;
+  const uint64_t fits_before = cal.cost().fits;
+  const uint64_t ellipsoid_fits_before = cal.ellipsoid_fits();
+  const double ellipsoid_ns_before = cal.ellipsoid_fit_cpu_ns();
+  const double total_ns_before = cal.cost().total_fit_cpu_ns;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(cal.AddSample(t += 0.01, samples[i]));
+    i = (i + 1) % samples.size();
+  }
+  const double fits = static_cast<double>(cal.cost().fits - fits_before);
+  state.counters["fits_per_sample"] = fits / static_cast<double>(state.iterations());
+  state.counters["fit_cpu_ns_per_sample"] =
+      (cal.cost().total_fit_cpu_ns - total_ns_before) / static_cast<double>(state.iterations());
+  state.counters["ellipsoid_fit_cpu_ns_per_sample"] =
+      (cal.ellipsoid_fit_cpu_ns() - ellipsoid_ns_before) / static_cast<double>(state.iterations());
+  const double ellipsoid_fits = static_cast<double>(cal.ellipsoid_fits() - ellipsoid_fits_before);
+  state.counters["ellipsoid_fit_cpu_ns"] =
+      ellipsoid_fits > 0 ? (cal.ellipsoid_fit_cpu_ns() - ellipsoid_ns_before) / ellipsoid_fits : 0;
+  state.counters["adopted"] = cal.adopted() ? 1.0 : 0.0;
+}
+BENCHMARK(BM_BufferedEllipsoidAddSample)
+    ->Args({100, 200})->Args({200, 200})->Args({500, 200})->Args({1000, 200})
+    ->Args({200, 10})->Args({1000, 10});
 
 }  // namespace
 }  // namespace compassd

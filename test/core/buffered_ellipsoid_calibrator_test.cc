@@ -36,9 +36,12 @@ Eigen::Matrix3d TrueCorrection() {
   return w / std::cbrt(w.determinant());
 }
 
+// refit_interval_samples = 10 (the minimum): an ellipsoid fit every 10
+// sphere refits, so the short runs below fit often.
 SoftIronOptions Enabled() {
   SoftIronOptions options;
   options.enabled = true;
+  options.refit_interval_samples = 10;
   return options;
 }
 
@@ -103,7 +106,7 @@ TEST(BufferedEllipsoidCalibratorTest, SphereDeviceIsExactlyTheSphereCalibrator) 
   Feed(&cal, Eigen::Matrix3d::Identity(), 30.0, 0.4);
   Feed(&sphere, Eigen::Matrix3d::Identity(), 30.0, 0.4);
   EXPECT_FALSE(cal.adopted()) << "F " << cal.last_fit().f_ratio;
-  EXPECT_GT(cal.ellipsoid_fits(), 10u);
+  EXPECT_GE(cal.ellipsoid_fits(), 2u);
   EXPECT_EQ(cal.ellipsoid_adoptions(), 0u);
   EXPECT_TRUE(cal.last_fit().sphere_suffices) << cal.last_fit().why_not;
   EXPECT_EQ(cal.estimate().offset_uT, sphere.estimate().offset_uT);
@@ -129,7 +132,9 @@ TEST(BufferedEllipsoidCalibratorTest, CostCoversBothFits) {
   Feed(&cal, SoftIron(), 20.0, 0.4);
   const CalibratorCost cost = cal.cost();
   EXPECT_EQ(cost.fits, cal.sphere().cost().fits);
-  EXPECT_EQ(cal.ellipsoid_fits(), cost.fits);
+  ASSERT_GT(cost.fits, 20u);
+  // The first sphere refit, then every refit_interval_samples-th.
+  EXPECT_EQ(cal.ellipsoid_fits(), 1 + (cost.fits - 1) / 10);
   EXPECT_NEAR(cost.total_fit_cpu_ns,
               cal.sphere().cost().total_fit_cpu_ns + cal.ellipsoid_fit_cpu_ns(), 1e-6);
   EXPECT_GT(cal.ellipsoid_fit_cpu_ns(), 0.0);
@@ -139,9 +144,9 @@ TEST(BufferedEllipsoidCalibratorTest, CostCoversBothFits) {
 // A buffer larger than kMaxFitPoints is subsampled, not truncated.
 TEST(BufferedEllipsoidCalibratorTest, LargeBufferIsSubsampled) {
   BufferedCalibratorOptions options;
-  options.buffer_size = 3000;
+  options.buffer_size = 1200;
   options.min_sample_spacing_uT = 0.3;
-  options.min_fill_fraction = 0.1;
+  options.min_fill_fraction = 0.9;  // the fits start above kMaxFitPoints samples
   BufferedEllipsoidCalibrator cal(options, Enabled());
   Feed(&cal, SoftIron(), 60.0, 0.4);
   ASSERT_GT(cal.sphere().buffered_samples(), BufferedEllipsoidCalibrator::kMaxFitPoints);

@@ -94,6 +94,7 @@ TEST(CalibratorAllocationTest, BufferedEllipsoidAddSampleAllocatesNothing) {
   options.buffer_size = 200;  // fills (and fits) before the coil phase
   SoftIronOptions soft_iron;
   soft_iron.enabled = true;
+  soft_iron.refit_interval_samples = 10;
   BufferedEllipsoidCalibrator cal(options, soft_iron);
   Eigen::Matrix3d s;
   s << 1.08, 0.03, -0.02, 0.03, 0.95, 0.04, -0.02, 0.04, 1.0;
