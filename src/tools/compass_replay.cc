@@ -35,6 +35,21 @@
 //                                   declination_deg, or the World Magnetic Model's
 //                                   with declination_source = "wmm" (at [heading]
 //                                   date, else today; geomag/true_north.h)
+//   soft_iron_source                the soft-iron correction W after the row
+//                                   (compassd/soft_iron_status.h): off (no stage),
+//                                   identity (learning, none adopted), learnt, known
+//   soft_iron_coverage              share of the stage's direction bins holding
+//                                   samples, [0, 1] (0 when off or known)
+//   soft_iron_deviation             ||W / cbrt(det W) - I||_F
+//   soft_iron_{xx,xy,xz,yx,yy,yz,zx,zy,zz}
+//                                   W, row major (the identity without a stage);
+//                                   mag_cal = W (mag - offset)
+// --soft-iron on|off overrides [calibration.soft_iron] enabled (off also
+// drops a configured correction: the sphere alone); --soft-iron-correction
+// gives a known W (3 diagonal or 9 row-major values, scaled to det W = 1),
+// as [calibration.soft_iron] correction with use_known_correction = true.
+// The stage fits inline at fixed sample counts, so a replay gives the same
+// numbers run after run.
 // Options come from the same TOML file and defaults as the daemon
 // ([calibration], [calibration.vertical_check], [heading], [heading.filter]);
 // as in the daemon, each row passes the vertical field check
@@ -47,6 +62,8 @@
 // and renamed into place only on success: a failed run never leaves a
 // truncated file that looks complete.
 #include <cerrno>
+#include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <cstring>
 #include <ctime>
@@ -64,6 +81,7 @@
 #include "compassd/calibrator_options.h"
 #include "compassd/heading_filter.h"
 #include "compassd/heading_solver.h"
+#include "compassd/soft_iron_status.h"
 #include "compassd/vertical_field_monitor.h"
 #include "io/csv_writer.h"
 #ifdef COMPASSD_REPLAY_HAS_LCMLOG
@@ -80,6 +98,7 @@ namespace {
 
 constexpr const char kUsage[] =
     "usage: compass-replay [--mode rls|buffered] [--config FILE] [--skip-bad] [--quiet]\n"
+    "                      [--soft-iron on|off] [--soft-iron-correction W]\n"
     "                      [--channel NAME] INPUT.csv|INPUT.lcmlog -o OUTPUT.csv\n"
     "                      (\"-\" = stdin / stdout)\n";
 
@@ -95,6 +114,11 @@ constexpr const char kHelp[] =
     "  --config FILE        the daemon's TOML config ([calibration], [heading],\n"
     "                       [heading.filter] are used)\n"
     "  -o, --output FILE    output CSV (required; - = stdout)\n"
+    "  --soft-iron on|off   the soft-iron stage (default: [calibration.soft_iron]\n"
+    "                       enabled of the config; off = the sphere alone)\n"
+    "  --soft-iron-correction a,b,c | w11,...,w33\n"
+    "                       a known soft-iron correction W (diagonal or row major,\n"
+    "                       symmetric positive definite), used as given\n"
     "  --channel NAME       raw_t channel of an LCM log input (default COMPASS_RAW)\n"
     "  --skip-bad           skip malformed rows (reported on stderr) instead of failing\n"
     "  --quiet              no summary on stderr\n"
@@ -116,7 +140,10 @@ const std::vector<std::string> kOutputColumns = {
     "time_s",        "offset_x_uT",  "offset_y_uT",   "offset_z_uT", "field_uT",
     "mag_cal_x_uT",  "mag_cal_y_uT", "mag_cal_z_uT",  "heading_deg", "pitch_deg",
     "roll_deg",      "state",        "confidence",    "disturbed",   "heading_valid",
-    "accepted",      "heading_raw_deg", "true_heading_deg", "declination_deg"};
+    "accepted",      "heading_raw_deg", "true_heading_deg", "declination_deg",
+    "soft_iron_source", "soft_iron_coverage", "soft_iron_deviation",
+    "soft_iron_xx",  "soft_iron_xy", "soft_iron_xz",  "soft_iron_yx", "soft_iron_yy",
+    "soft_iron_yz",  "soft_iron_zx", "soft_iron_zy",  "soft_iron_zz"};
 
 struct Arguments {
   std::string input;
@@ -127,7 +154,36 @@ struct Arguments {
   CalibratorMode mode = CalibratorMode::kRls;
   bool skip_bad = false;
   bool quiet = false;
+  int soft_iron = -1;  // --soft-iron: -1 = as configured, 0 = off, 1 = on
+  bool correction_given = false;
+  Eigen::Matrix3d correction = Eigen::Matrix3d::Identity();  // --soft-iron-correction
 };
+
+// "a,b,c" (diagonal) or nine row-major values.
+bool ParseCorrection(const std::string& text, Eigen::Matrix3d* w) {
+  std::vector<double> values;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t comma = text.find(',', start);
+    const std::string cell =
+        text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+    char* end = nullptr;
+    const double value = std::strtod(cell.c_str(), &end);
+    if (cell.empty() || end != cell.c_str() + cell.size() || !std::isfinite(value)) return false;
+    values.push_back(value);
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  if (values.size() == 3) {
+    *w = Eigen::Vector3d(values[0], values[1], values[2]).asDiagonal();
+    return true;
+  }
+  if (values.size() != 9) return false;
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) (*w)(r, c) = values[static_cast<std::size_t>(3 * r + c)];
+  }
+  return true;
+}
 
 // Returns -1 to continue, else an exit status.
 int ParseArguments(int argc, char** argv, Arguments* args) {
@@ -159,6 +215,17 @@ int ParseArguments(int argc, char** argv, Arguments* args) {
           return UsageError("--mode: '" + value + "' is not a calibrator (rls or buffered)");
         }
         args->mode_given = true;
+      } else if (take_value("--soft-iron")) {
+        if (value != "on" && value != "off") {
+          return UsageError("--soft-iron: '" + value + "' is neither on nor off");
+        }
+        args->soft_iron = value == "on" ? 1 : 0;
+      } else if (take_value("--soft-iron-correction")) {
+        if (!ParseCorrection(value, &args->correction)) {
+          return UsageError("--soft-iron-correction: '" + value +
+                            "' is not 3 (diagonal) or 9 (row-major) numbers separated by commas");
+        }
+        args->correction_given = true;
       } else if (take_value("--channel")) {
         if (value.empty()) return UsageError("--channel: empty channel name");
         args->channel = value;
@@ -226,6 +293,19 @@ int Run(const Arguments& args) {
 #endif
   }
   if (args.mode_given) calibrator_options.mode = args.mode;
+  if (args.soft_iron == 0) {
+    calibrator_options.soft_iron.enabled = false;
+    calibrator_options.soft_iron.use_known_correction = false;
+  } else if (args.soft_iron == 1) {
+    calibrator_options.soft_iron.enabled = true;
+  }
+  if (args.correction_given) {
+    if (args.soft_iron == 0) {
+      return UsageError("--soft-iron-correction with --soft-iron off: the stage is off");
+    }
+    calibrator_options.soft_iron.use_known_correction = true;
+    calibrator_options.soft_iron.known_correction = args.correction;
+  }
   std::string error;
   if (!calibrator_options.Validate(&error) || !heading_options.Validate(&error) ||
       !filter_options.Validate(&error) || !vertical_check_options.Validate(&error)) {
@@ -367,6 +447,13 @@ int Run(const Arguments& args) {
     writer.AddNumber(heading.valid() ? heading.magnetic_heading_deg : kEmpty, 3);
     writer.AddNumber(filtered.valid ? filtered.true_heading_deg : kEmpty, 3);
     writer.AddNumber(heading_options.declination_deg, 3);
+    const SoftIronStatus soft_iron = SoftIronStatusOf(*calibrator);
+    writer.AddText(ToString(soft_iron.source));
+    writer.AddNumber(soft_iron.coverage, 4);
+    writer.AddNumber(soft_iron.deviation, 6);
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c) writer.AddNumber(soft_iron.correction(r, c), 6);
+    }
     if (!writer.EndRow(&error)) {
       std::cerr << "compass-replay: " << error << "\n";
       discard_output();
@@ -402,6 +489,14 @@ int Run(const Arguments& args) {
             << (filter_options.enabled ? " (filtered)" : " (heading filter off)");
     if (cost.fits > 0) {
       summary << ", " << cost.fits << " fits, " << cost.total_fit_cpu_ns / 1e6 << " ms fit CPU";
+    }
+    const SoftIronStatus soft_iron = SoftIronStatusOf(*calibrator);
+    if (soft_iron.source != SoftIronSource::kOff) {
+      summary << "; soft iron " << ToString(soft_iron.source) << ", deviation "
+              << soft_iron.deviation << ", coverage " << soft_iron.coverage << ", "
+              << soft_iron.fits << " ellipsoid fits (" << soft_iron.adoptions << " adopted, "
+              << soft_iron.fallbacks << " fallbacks, " << soft_iron.fit_cpu_ns / 1e6
+              << " ms CPU)";
     }
     std::cerr << summary.str() << "\n";
   }

@@ -3,6 +3,7 @@
 #include <sys/wait.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -11,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/LU>
 #include <gtest/gtest.h>
 
 #include "io/replay_reader.h"
@@ -233,6 +235,111 @@ TEST_F(ToolsTest, ReplayUsageErrors) {
   const Result help = Run(Replay() + " --help");
   EXPECT_EQ(help.exit_status, 0);
   EXPECT_NE(help.out.find("--skip-bad"), std::string::npos);
+}
+
+// The soft-iron stage in compass-replay (issue 10): --soft-iron on|off,
+// --soft-iron-correction, and W / its source / coverage / deviation in
+// every output row.
+TEST_F(ToolsTest, ReplaySoftIronFlagsAndColumns) {
+  // A device with a symmetric soft iron S (m = S B + c); its correction is
+  // S^-1 (scaled to det 1 by the stage).
+  const std::string s = "1.06,0.03,-0.02,0.03,0.95,0.04,-0.02,0.04,1.0";
+  ASSERT_EQ(Run(Sim() + " --scenario paper_a --repetitions 3 --seed 4 --soft-iron " + s +
+                " --no-linear-accel -o in.csv").exit_status, 0);
+  Eigen::Matrix3d soft;
+  soft << 1.06, 0.03, -0.02, 0.03, 0.95, 0.04, -0.02, 0.04, 1.0;
+  Eigen::Matrix3d w = soft.inverse();
+  w /= std::cbrt(w.determinant());
+  ReplayRecording input;
+  std::string error;
+  ASSERT_TRUE(ReadReplayFile(Path("in.csv").string(), &input, &error)) << error;
+  const char* kW[9] = {"soft_iron_xx", "soft_iron_xy", "soft_iron_xz", "soft_iron_yx",
+                       "soft_iron_yy", "soft_iron_yz", "soft_iron_zx", "soft_iron_zy",
+                       "soft_iron_zz"};
+
+  // Off: the sphere alone; W is the identity in every row.
+  const Result off = Run(Replay() + " --soft-iron off in.csv -o off.csv");
+  ASSERT_EQ(off.exit_status, 0) << off.err;
+  EXPECT_EQ(off.err.find("soft iron"), std::string::npos) << off.err;
+  const Output out_off = ParseOutput(ReadAll(Path("off.csv")));
+  ASSERT_EQ(out_off.rows.size(), input.rows.size());
+  for (size_t i = 0; i < out_off.rows.size(); i += 97) {
+    EXPECT_EQ(out_off.rows[i][static_cast<size_t>(out_off.Column("soft_iron_source"))], "off");
+    EXPECT_EQ(out_off.Number(i, "soft_iron_deviation"), 0.0);
+    for (int k = 0; k < 9; ++k) EXPECT_EQ(out_off.Number(i, kW[k]), k % 4 == 0 ? 1.0 : 0.0);
+  }
+
+  // A known W: used as given from the first row; mag_cal = W (m - offset).
+  char known_arg[256];
+  std::snprintf(known_arg, sizeof known_arg, "%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g",
+                w(0, 0), w(0, 1), w(0, 2), w(1, 0), w(1, 1), w(1, 2), w(2, 0), w(2, 1), w(2, 2));
+  const Result known =
+      Run(Replay() + " --soft-iron-correction " + known_arg + " in.csv -o known.csv");
+  ASSERT_EQ(known.exit_status, 0) << known.err;
+  EXPECT_NE(known.err.find("soft iron known"), std::string::npos) << known.err;
+  const Output out_known = ParseOutput(ReadAll(Path("known.csv")));
+  ASSERT_EQ(out_known.rows.size(), input.rows.size());
+  for (size_t i = 0; i < out_known.rows.size(); i += 97) {
+    EXPECT_EQ(out_known.rows[i][static_cast<size_t>(out_known.Column("soft_iron_source"))],
+              "known");
+    Eigen::Matrix3d row_w;
+    for (int k = 0; k < 9; ++k) row_w(k / 3, k % 3) = out_known.Number(i, kW[k]);
+    EXPECT_LT((row_w - w).norm(), 1e-5) << i;
+    EXPECT_NEAR(out_known.Number(i, "soft_iron_deviation"), (w - Eigen::Matrix3d::Identity()).norm(),
+                1e-5);
+    EXPECT_EQ(out_known.Number(i, "soft_iron_coverage"), 0.0);
+    const Eigen::Vector3d offset(out_known.Number(i, "offset_x_uT"),
+                                 out_known.Number(i, "offset_y_uT"),
+                                 out_known.Number(i, "offset_z_uT"));
+    const Eigen::Vector3d cal = row_w * (input.rows[i].sample.mag_device_uT - offset);
+    EXPECT_NEAR(out_known.Number(i, "mag_cal_x_uT"), cal.x(), 2e-3) << i;
+    EXPECT_NEAR(out_known.Number(i, "mag_cal_z_uT"), cal.z(), 2e-3) << i;
+  }
+  // The known correction makes the heading better than the sphere does.
+  auto heading_rms = [&](const Output& output) {
+    double sum = 0.0;
+    int n = 0;
+    for (size_t i = 0; i < output.rows.size(); ++i) {
+      const ReplayRow& row = input.rows[i];
+      if (row.time_s < 3.0 || row.truth.disturbed == 1.0 || std::abs(row.truth.y_up) > 0.9) continue;
+      if (output.Number(i, "heading_valid") != 1.0) continue;
+      const double e = AngleDiffDeg(output.Number(i, "heading_raw_deg"), row.truth.heading_deg);
+      sum += e * e;
+      ++n;
+    }
+    return n > 100 ? std::sqrt(sum / n) : 1e9;
+  };
+  const double rms_off = heading_rms(out_off), rms_known = heading_rms(out_known);
+  std::cout << "per-sample heading RMS: sphere " << rms_off << " deg, known W " << rms_known
+            << " deg\n";
+  EXPECT_LT(rms_known, rms_off);
+
+  // On: the stage learns (identity until it adopts a W); the same numbers
+  // run after run (the fits run inline at fixed sample counts).
+  const Result on = Run(Replay() + " --soft-iron on in.csv -o on.csv");
+  ASSERT_EQ(on.exit_status, 0) << on.err;
+  EXPECT_NE(on.err.find("; soft iron "), std::string::npos) << on.err;
+  const Output out_on = ParseOutput(ReadAll(Path("on.csv")));
+  const std::string last_source =
+      out_on.rows.back()[static_cast<size_t>(out_on.Column("soft_iron_source"))];
+  EXPECT_TRUE(last_source == "identity" || last_source == "learnt") << last_source;
+  EXPECT_GT(out_on.Number(out_on.rows.size() - 1, "soft_iron_coverage"), 0.0);
+  ASSERT_EQ(Run(Replay() + " --quiet --soft-iron on in.csv -o on2.csv").exit_status, 0);
+  EXPECT_EQ(ReadAll(Path("on.csv")), ReadAll(Path("on2.csv")));
+
+  // Usage errors name the flag.
+  for (const std::string& args :
+       {std::string("--soft-iron maybe in.csv -o x.csv"),
+        std::string("--soft-iron-correction 1,2 in.csv -o x.csv"),
+        std::string("--soft-iron-correction 1,x,1 in.csv -o x.csv"),
+        std::string("--soft-iron off --soft-iron-correction 1,1,1 in.csv -o x.csv")}) {
+    const Result result = Run(Replay() + " " + args);
+    EXPECT_EQ(result.exit_status, 2) << args;
+    EXPECT_NE(result.err.find("--soft-iron"), std::string::npos) << args << result.err;
+  }
+  const Result not_spd = Run(Replay() + " --soft-iron-correction 1,0,0,0,-1,0,0,0,1 in.csv -o x.csv");
+  EXPECT_EQ(not_spd.exit_status, 2);
+  EXPECT_NE(not_spd.err.find("calibration.soft_iron.correction"), std::string::npos) << not_spd.err;
 }
 
 TEST_F(ToolsTest, ReplayUsesTheConfigFile) {
