@@ -20,10 +20,13 @@
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <random>
 #include <sstream>
 #include <string>
 #include <string_view>
 #include <vector>
+
+#include <Eigen/LU>
 
 #include "io/replay_format.h"
 #include "io/replay_writer.h"
@@ -56,6 +59,9 @@ constexpr const char kHelp[] =
     "  --accel-noise-mps2 X     accelerometer noise sigma (default 0.02)\n"
     "  --offset-uT x,y,z        hard-iron offset (default 45,-30,80)\n"
     "  --soft-iron a,b,c        soft-iron matrix: diagonal (3 values) or row-major (9 values)\n"
+    "  --soft-iron-random A     a random symmetric soft iron S = I + (E + E^T)/2, every\n"
+    "                           entry of E uniform in [-A, A] (0 <= A <= 0.3), drawn from\n"
+    "                           --seed; S and its correction W are printed on stderr\n"
     "  --field-uT F             Earth's field magnitude (default 48)\n"
     "  --dip-deg D              inclination, + = downwards (default 65)\n"
     "  --no-linear-accel        accelerometer sees gravity only\n"
@@ -98,6 +104,17 @@ bool ParseList(std::string_view text, std::vector<double>* values) {
     if (comma == std::string_view::npos) return true;
     start = comma + 1;
   }
+}
+
+// The soft-iron model: S = I + (E + Eᵀ)/2, every entry of E uniform
+// in [−a, a], from its own generator seeded by `seed` (the samples' noise
+// stream is not disturbed by drawing it).
+Eigen::Matrix3d RandomSoftIron(double a, uint64_t seed) {
+  std::mt19937_64 rng(seed ^ 0x50F7150F7150F715ull);
+  std::uniform_real_distribution<double> uniform(-a, a);
+  Eigen::Matrix3d e;
+  for (int k = 0; k < 9; ++k) e(k / 3, k % 3) = uniform(rng);
+  return Eigen::Matrix3d::Identity() + 0.5 * (e + e.transpose());
 }
 
 void PrintList() {
@@ -164,6 +181,8 @@ int Main(int argc, char** argv) {
   bool have_scenario = false, list = false, print_phases = false;
   std::string output, all_dir;
   std::vector<double> values;
+  bool soft_iron_given = false;
+  double soft_iron_random = -1.0;  // --soft-iron-random A (< 0: not given)
   for (int i = 1; i < argc; ++i) {
     const std::string_view arg = argv[i];
     if (arg == "-h" || arg == "--help") {
@@ -230,7 +249,11 @@ int Main(int argc, char** argv) {
       ok = need_number(&options.device.accel_noise_mps2);
     } else if (name == "--offset-uT") {
       ok = need_vector(&options.device.hard_iron_offset_uT);
+    } else if (name == "--soft-iron-random") {
+      ok = need_number(&soft_iron_random) && soft_iron_random >= 0.0 && soft_iron_random <= 0.3;
+      if (!ok) return UsageError("--soft-iron-random: '" + value + "' is not a number in [0, 0.3]");
     } else if (name == "--soft-iron") {
+      soft_iron_given = true;
       ok = ParseList(value, &values) && (values.size() == 3 || values.size() == 9);
       if (ok && values.size() == 3) {
         options.device.soft_iron = Eigen::Vector3d(values[0], values[1], values[2]).asDiagonal();
@@ -265,6 +288,21 @@ int Main(int argc, char** argv) {
   if (list) {
     PrintList();
     return kExitOk;
+  }
+  if (soft_iron_random >= 0.0) {
+    if (soft_iron_given) return UsageError("--soft-iron-random excludes --soft-iron");
+    options.device.soft_iron = RandomSoftIron(soft_iron_random, options.device.seed);
+    const Eigen::Matrix3d& m = options.device.soft_iron;
+    Eigen::Matrix3d w = m.inverse();
+    w /= std::cbrt(w.determinant());
+    std::ostringstream text;
+    text.precision(6);
+    text << "compass-sim: soft iron S (a = " << soft_iron_random << ", seed "
+         << options.device.seed << "), row major: ";
+    for (int k = 0; k < 9; ++k) text << (k ? "," : "") << m(k / 3, k % 3);
+    text << "\ncompass-sim: its correction W = S^-1 / cbrt(det S^-1), row major: ";
+    for (int k = 0; k < 9; ++k) text << (k ? "," : "") << w(k / 3, k % 3);
+    std::cerr << text.str() << "\n";
   }
   if (!all_dir.empty()) {
     if (have_scenario || !output.empty()) return UsageError("--all excludes --scenario and -o");

@@ -2,6 +2,7 @@
 // user would run them (through /bin/sh), their files parsed back.
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -497,6 +498,62 @@ TEST_F(ToolsTest, SimOptionsAreApplied) {
   EXPECT_EQ(row.truth.offset_uT, Eigen::Vector3d(1, 2, 3));
   EXPECT_NEAR((row.sample.mag_device_uT - row.truth.offset_uT).norm(), 30.0, 1e-3);
   EXPECT_EQ(row.truth.still, 1.0);
+}
+
+// compass-sim's soft iron (issue 10): a full 9-value matrix is applied
+// (m − c = S B), and --soft-iron-random draws the issue's model from the
+// seed, prints S and W, and is reproducible.
+TEST_F(ToolsTest, SimSoftIronMatrixAndRandomModel) {
+  ASSERT_EQ(Run(Sim() + " --scenario tilted_turn --seed 2 --noise-uT 0 --no-linear-accel "
+                        "--soft-iron 1.1,0.05,0,0.05,0.9,0,0,0,1 -o s.csv").exit_status, 0);
+  ReplayRecording recording;
+  std::string error;
+  ASSERT_TRUE(ReadReplayFile(Path("s.csv").string(), &recording, &error)) << error;
+  double lo = 1e9, hi = 0.0;
+  for (const ReplayRow& row : recording.rows) {
+    const double r = (row.sample.mag_device_uT - row.truth.offset_uT).norm();
+    lo = std::min(lo, r);
+    hi = std::max(hi, r);
+  }
+  EXPECT_GT(hi / lo, 1.05) << "an ellipsoid, not the sphere (" << lo << ".." << hi << ")";
+
+  const Result a = Run(Sim() + " --scenario tilted_turn --seed 7 --soft-iron-random 0.15 -o a.csv");
+  ASSERT_EQ(a.exit_status, 0) << a.err;
+  EXPECT_NE(a.err.find("soft iron S (a = 0.15, seed 7), row major: "), std::string::npos) << a.err;
+  EXPECT_NE(a.err.find("its correction W = S^-1 / cbrt(det S^-1), row major: "), std::string::npos);
+  const Result b = Run(Sim() + " --scenario tilted_turn --seed 7 --soft-iron-random 0.15 -o b.csv");
+  EXPECT_EQ(a.err, b.err);
+  EXPECT_EQ(ReadAll(Path("a.csv")), ReadAll(Path("b.csv")));
+  const Result c = Run(Sim() + " --scenario tilted_turn --seed 8 --soft-iron-random 0.15 -o c.csv");
+  EXPECT_NE(a.err, c.err) << "another seed, another matrix";
+  // The printed S is symmetric, within a of the identity, and is the one applied.
+  const std::string key = "row major: ";
+  const std::string line = a.err.substr(a.err.find(key) + key.size());
+  std::vector<double> v;
+  std::istringstream cells(line.substr(0, line.find('\n')));
+  for (std::string cell; std::getline(cells, cell, ',');) v.push_back(std::stod(cell));
+  ASSERT_EQ(v.size(), 9u);
+  Eigen::Matrix3d sm;
+  for (int k = 0; k < 9; ++k) sm(k / 3, k % 3) = v[static_cast<size_t>(k)];
+  EXPECT_LT((sm - sm.transpose()).norm(), 1e-5);
+  EXPECT_LE((sm - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff(), 0.15 + 1e-6);
+  ASSERT_EQ(Run(Sim() + " --scenario tilted_turn --seed 7 --soft-iron " + line.substr(0, line.find('\n')) +
+                " -o d.csv").exit_status, 0);
+  ReplayRecording random_run, explicit_run;
+  ASSERT_TRUE(ReadReplayFile(Path("a.csv").string(), &random_run, &error)) << error;
+  ASSERT_TRUE(ReadReplayFile(Path("d.csv").string(), &explicit_run, &error)) << error;
+  ASSERT_EQ(random_run.rows.size(), explicit_run.rows.size());
+  EXPECT_LT((random_run.rows[500].sample.mag_device_uT - explicit_run.rows[500].sample.mag_device_uT)
+                .norm(), 1e-3);
+
+  for (const std::string& args : {std::string("--scenario rest --soft-iron-random 0.5 -o x"),
+                                  std::string("--scenario rest --soft-iron-random -1 -o x"),
+                                  std::string("--scenario rest --soft-iron-random 0.1 "
+                                              "--soft-iron 1,1,1 -o x")}) {
+    const Result result = Run(Sim() + " " + args);
+    EXPECT_EQ(result.exit_status, 2) << args;
+    EXPECT_NE(result.err.find("--soft-iron-random"), std::string::npos) << args << result.err;
+  }
 }
 
 TEST_F(ToolsTest, SimUsageErrors) {
