@@ -20,6 +20,8 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/LU>
+
 #include "compassd/calibrator_options.h"
 #include "compassd/soft_iron_status.h"
 #include "config/config_loader.h"
@@ -426,6 +428,8 @@ void Daemon::StartPublisher() {
   bool lcm_ok = false;
   sink_.reset();  // the old sink first: it hands its counts to publish_counts_ (lcm_sink.h)
   sink_ = MakeSink(&lcm_ok);
+  // (The loop is stopped here: the estimate can be read.)
+  publisher_soft_iron_ = calibrator_->estimate().soft_iron_correction;
   heading_sink_ = lcm_ok ? MakeHeadingSink() : nullptr;
   loop_->set_heading_sink(heading_sink_.get());  // the loop is not running here
   publisher_stop_ = false;
@@ -450,6 +454,9 @@ void Daemon::PublisherMain() {
   double cost_sum_ns = 0.0;
   int cost_periods = 0;
   CalibrationState last_state = calibrator_->estimate().state;
+  // W of the latest calibration record: the first-heading log's offset is
+  // raw − W⁻¹ · corrected.
+  Eigen::Matrix3d soft_iron = publisher_soft_iron_;
   uint64_t next_send_error_warning = 1;  // loop send errors: warn at 1, 10, 100, ...
   for (;;) {
     const uint32_t seen = outputs_->publisher_wake.load(std::memory_order_acquire);
@@ -504,7 +511,8 @@ void Daemon::PublisherMain() {
       if (!record.published_in_loop) sink_->PublishHeading(record);
       if (!first_heading_logged && record.sensor_ok) {
         first_heading_logged = true;
-        const Eigen::Vector3d offset = record.raw.mag_device_uT - record.mag_cal_device_uT;
+        const Eigen::Vector3d offset =
+            record.raw.mag_device_uT - soft_iron.inverse() * record.mag_cal_device_uT;
         LogInfo(Format("first heading %.1f deg (%s), calibration %s, offset (%.3f, %.3f, %.3f) "
                        "uT%s",
                        record.heading.magnetic_heading_deg,
@@ -516,6 +524,7 @@ void Daemon::PublisherMain() {
     CalibrationRecord calibration;
     while (outputs_->calibrations.TryPop(&calibration)) {
       sink_->PublishCalibration(calibration);
+      soft_iron = calibration.estimate.soft_iron_correction;
       if (calibration.estimate.state != last_state) {
         const auto& e = calibration.estimate;
         LogInfo(Format("calibration %s -> %s: offset (%.2f, %.2f, %.2f) uT, field %.2f uT, "

@@ -126,6 +126,9 @@ class Daemon {
   // [frames] of the running calibration: the state file records it (format
   // 3) and a file of another mount is not applied (persistence.h).
   SensorMount mount_;
+  // The soft-iron correction when the publisher thread starts (read with the
+  // loop stopped), for its first-heading log line.
+  Eigen::Matrix3d publisher_soft_iron_ = Eigen::Matrix3d::Identity();
   std::unique_ptr<Calibrator> calibrator_;
   std::unique_ptr<LoopOutputs> outputs_;
   LoopControl control_;

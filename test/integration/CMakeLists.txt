@@ -13,6 +13,16 @@ if(TARGET compassd AND TARGET compassctl AND COMPASSD_LCM_TEST_PYTHONPATH)
   set_tests_properties(lcm_daemon_replay PROPERTIES
     LABELS integration TIMEOUT 300
     ENVIRONMENT "PYTHONPATH=${COMPASSD_LCM_TEST_PYTHONPATH}")
+  # The soft-iron correction through the real daemon: a format-2 state file
+  # with a learnt W restores and is published (calibration_t version 2),
+  # printed (compassctl status, --watch), saved as format 3 with the mount,
+  # and not applied under another mount (issue 10).
+  add_test(NAME lcm_daemon_soft_iron
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/lcm_daemon_soft_iron_test.py
+                   $<TARGET_FILE:compassd> $<TARGET_FILE:compassctl>)
+  set_tests_properties(lcm_daemon_soft_iron PROPERTIES
+    LABELS integration TIMEOUT 120
+    ENVIRONMENT "PYTHONPATH=${COMPASSD_LCM_TEST_PYTHONPATH}")
 endif()
 
 # ---- daemon: the process (command line, config errors, restart with the
