@@ -90,6 +90,14 @@ bool ReadLog(const std::string& path, const std::vector<std::string>& channels, 
       calibration_t m;
       ok = DecodeLcmLogEvent(path, event, "compassd.calibration_t", &m, error);
       if (ok) log->calibrations.push_back(m), log->calibration_us.push_back(event.log_time_us);
+      // calibration_t version 1 (before the soft_iron_* fields; its
+      // fingerprint, as calibration_t.lcm states): say so.
+      constexpr int64_t kCalibrationV1Fingerprint = static_cast<int64_t>(0xc3268cfbcf91b5a2ull);
+      if (!ok && LcmLogFingerprint(event) == kCalibrationV1Fingerprint) {
+        *error += " (a calibration_t of version 1, recorded from a compassd before the "
+                  "soft-iron fields; this compass-report reads version 2: record the log again "
+                  "with this compassd, or report it with the compass-report of its version)";
+      }
     } else if (event.channel == channels[2]) {
       status_t m;
       ok = DecodeLcmLogEvent(path, event, "compassd.status_t", &m, error);

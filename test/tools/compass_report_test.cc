@@ -148,6 +148,16 @@ TEST(CompassReport, BadLogAndMissingArguments) {
   const std::string err = testing::ReadBytes(bad + ".err");
   EXPECT_NE(err.find(bad + ": no compassd message"), std::string::npos) << err;
   EXPECT_NE(err.find("SOMETHING_ELSE (1)"), std::string::npos) << err;
+  // A calibration_t of version 1 (before the soft_iron_* fields): its
+  // fingerprint is named as such.
+  testing::LogEvent old_calibration = testing::Encoded("COMPASS_CALIBRATION", calibration_t{});
+  const uint64_t v1 = 0xc3268cfbcf91b5a2ull;
+  for (int i = 0; i < 8; ++i) old_calibration.data[static_cast<size_t>(i)] =
+      static_cast<uint8_t>(v1 >> (56 - 8 * i));
+  ASSERT_TRUE(testing::WriteLog(bad, {old_calibration}));
+  EXPECT_EQ(Shell(COMPASS_REPORT " " + bad + " -o " + bad + ".d 2>" + bad + ".err"), 2);
+  const std::string old_err = testing::ReadBytes(bad + ".err");
+  EXPECT_NE(old_err.find("a calibration_t of version 1"), std::string::npos) << old_err;
   ::unlink(bad.c_str());
 }
 
