@@ -15,7 +15,10 @@
 #include <thread>
 #include <vector>
 
+#include <Eigen/LU>
+
 #include "compassd/calibrator_options.h"
+#include "compassd/soft_iron_status.h"
 #include "sim/handheld_simulator.h"
 #include "counting_allocator.h"
 #include "sources/replay_source.h"
@@ -84,7 +87,10 @@ class RealtimeLoopTest : public ::testing::Test {
     HeadingRecord h;
     while (outputs_.headings.TryPop(&h)) headings_.push_back(h);
     CalibrationRecord c;
-    while (outputs_.calibrations.TryPop(&c)) ++calibration_records_;
+    while (outputs_.calibrations.TryPop(&c)) {
+      ++calibration_records_;
+      last_calibration_ = c;
+    }
     StatusRecord s;
     while (outputs_.statuses.TryPop(&s)) statuses_.push_back(s);
     LoopEvent e;
@@ -124,8 +130,38 @@ class RealtimeLoopTest : public ::testing::Test {
   std::vector<StatusRecord> statuses_;
   std::vector<LoopEvent> events_;
   int calibration_records_ = 0;
+  CalibrationRecord last_calibration_;
   int snapshots_ = 0;
 };
+
+// The calibration records carry the soft-iron status of the running
+// calibrator (calibration_t's soft_iron_* fields, issue 10): off for the
+// sphere, known with its W for a configured correction.
+TEST_F(RealtimeLoopTest, CalibrationRecordsCarryTheSoftIronStatus) {
+  WriteRecording(csv_, 300);
+  for (const bool known : {false, true}) {
+    ReplaySource source(FastReplay());
+    ASSERT_TRUE(Opens(&source));
+    CalibratorOptions options;
+    Eigen::Matrix3d w;
+    w << 1.02, 0.01, 0.0, 0.01, 0.99, 0.0, 0.0, 0.0, 1.0;
+    w /= std::cbrt(w.determinant());
+    options.soft_iron.use_known_correction = known;
+    options.soft_iron.known_correction = w;
+    auto calibrator = MakeCalibrator(options);
+    RealtimeLoop loop(LoopSettings{}, &source, calibrator.get(), &outputs_, &control_);
+    calibration_records_ = 0;
+    StepAndDrain(&loop, 50);
+    ASSERT_GE(calibration_records_, 1);
+    const SoftIronStatus& status = last_calibration_.soft_iron;
+    EXPECT_EQ(status.source, known ? SoftIronSource::kKnown : SoftIronSource::kOff);
+    EXPECT_LT((status.correction - (known ? w : Eigen::Matrix3d::Identity())).norm(), 1e-12);
+    EXPECT_LT((last_calibration_.estimate.soft_iron_correction - status.correction).norm(), 1e-12);
+    if (known) {
+      EXPECT_GT(status.deviation, 0.01);
+    }
+  }
+}
 
 TEST_F(RealtimeLoopTest, ReplayCalibratesAndPublishesEverySample) {
   const std::vector<Truth> truth = WriteRecording(csv_, 9000);
