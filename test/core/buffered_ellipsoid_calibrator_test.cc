@@ -148,7 +148,7 @@ TEST(BufferedEllipsoidCalibratorTest, LargeBufferIsSubsampled) {
   options.min_sample_spacing_uT = 0.3;
   options.min_fill_fraction = 0.9;  // the fits start above kMaxFitPoints samples
   BufferedEllipsoidCalibrator cal(options, Enabled());
-  Feed(&cal, SoftIron(), 60.0, 0.4);
+  Feed(&cal, SoftIron(), 16.0, 0.4);  // full after about 14 s
   ASSERT_GT(cal.sphere().buffered_samples(), BufferedEllipsoidCalibrator::kMaxFitPoints);
   ASSERT_TRUE(cal.adopted()) << cal.last_fit().why_not;
   EXPECT_LE(cal.last_fit().samples, BufferedEllipsoidCalibrator::kMaxFitPoints);
