@@ -2,7 +2,9 @@
 // user would run them (through /bin/sh), their files parsed back.
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -11,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/LU>
 #include <gtest/gtest.h>
 
 #include "io/replay_reader.h"
@@ -235,6 +238,111 @@ TEST_F(ToolsTest, ReplayUsageErrors) {
   EXPECT_NE(help.out.find("--skip-bad"), std::string::npos);
 }
 
+// The soft-iron stage in compass-replay (issue 10): --soft-iron on|off,
+// --soft-iron-correction, and W / its source / coverage / deviation in
+// every output row.
+TEST_F(ToolsTest, ReplaySoftIronFlagsAndColumns) {
+  // A device with a symmetric soft iron S (m = S B + c); its correction is
+  // S^-1 (scaled to det 1 by the stage).
+  const std::string s = "1.06,0.03,-0.02,0.03,0.95,0.04,-0.02,0.04,1.0";
+  ASSERT_EQ(Run(Sim() + " --scenario paper_a --repetitions 3 --seed 4 --soft-iron " + s +
+                " --no-linear-accel -o in.csv").exit_status, 0);
+  Eigen::Matrix3d soft;
+  soft << 1.06, 0.03, -0.02, 0.03, 0.95, 0.04, -0.02, 0.04, 1.0;
+  Eigen::Matrix3d w = soft.inverse();
+  w /= std::cbrt(w.determinant());
+  ReplayRecording input;
+  std::string error;
+  ASSERT_TRUE(ReadReplayFile(Path("in.csv").string(), &input, &error)) << error;
+  const char* kW[9] = {"soft_iron_xx", "soft_iron_xy", "soft_iron_xz", "soft_iron_yx",
+                       "soft_iron_yy", "soft_iron_yz", "soft_iron_zx", "soft_iron_zy",
+                       "soft_iron_zz"};
+
+  // Off: the sphere alone; W is the identity in every row.
+  const Result off = Run(Replay() + " --soft-iron off in.csv -o off.csv");
+  ASSERT_EQ(off.exit_status, 0) << off.err;
+  EXPECT_EQ(off.err.find("soft iron"), std::string::npos) << off.err;
+  const Output out_off = ParseOutput(ReadAll(Path("off.csv")));
+  ASSERT_EQ(out_off.rows.size(), input.rows.size());
+  for (size_t i = 0; i < out_off.rows.size(); i += 97) {
+    EXPECT_EQ(out_off.rows[i][static_cast<size_t>(out_off.Column("soft_iron_source"))], "off");
+    EXPECT_EQ(out_off.Number(i, "soft_iron_deviation"), 0.0);
+    for (int k = 0; k < 9; ++k) EXPECT_EQ(out_off.Number(i, kW[k]), k % 4 == 0 ? 1.0 : 0.0);
+  }
+
+  // A known W: used as given from the first row; mag_cal = W (m - offset).
+  char known_arg[256];
+  std::snprintf(known_arg, sizeof known_arg, "%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g",
+                w(0, 0), w(0, 1), w(0, 2), w(1, 0), w(1, 1), w(1, 2), w(2, 0), w(2, 1), w(2, 2));
+  const Result known =
+      Run(Replay() + " --soft-iron-correction " + known_arg + " in.csv -o known.csv");
+  ASSERT_EQ(known.exit_status, 0) << known.err;
+  EXPECT_NE(known.err.find("soft iron known"), std::string::npos) << known.err;
+  const Output out_known = ParseOutput(ReadAll(Path("known.csv")));
+  ASSERT_EQ(out_known.rows.size(), input.rows.size());
+  for (size_t i = 0; i < out_known.rows.size(); i += 97) {
+    EXPECT_EQ(out_known.rows[i][static_cast<size_t>(out_known.Column("soft_iron_source"))],
+              "known");
+    Eigen::Matrix3d row_w;
+    for (int k = 0; k < 9; ++k) row_w(k / 3, k % 3) = out_known.Number(i, kW[k]);
+    EXPECT_LT((row_w - w).norm(), 1e-5) << i;
+    EXPECT_NEAR(out_known.Number(i, "soft_iron_deviation"), (w - Eigen::Matrix3d::Identity()).norm(),
+                1e-5);
+    EXPECT_EQ(out_known.Number(i, "soft_iron_coverage"), 0.0);
+    const Eigen::Vector3d offset(out_known.Number(i, "offset_x_uT"),
+                                 out_known.Number(i, "offset_y_uT"),
+                                 out_known.Number(i, "offset_z_uT"));
+    const Eigen::Vector3d cal = row_w * (input.rows[i].sample.mag_device_uT - offset);
+    EXPECT_NEAR(out_known.Number(i, "mag_cal_x_uT"), cal.x(), 2e-3) << i;
+    EXPECT_NEAR(out_known.Number(i, "mag_cal_z_uT"), cal.z(), 2e-3) << i;
+  }
+  // The known correction makes the heading better than the sphere does.
+  auto heading_rms = [&](const Output& output) {
+    double sum = 0.0;
+    int n = 0;
+    for (size_t i = 0; i < output.rows.size(); ++i) {
+      const ReplayRow& row = input.rows[i];
+      if (row.time_s < 3.0 || row.truth.disturbed == 1.0 || std::abs(row.truth.y_up) > 0.9) continue;
+      if (output.Number(i, "heading_valid") != 1.0) continue;
+      const double e = AngleDiffDeg(output.Number(i, "heading_raw_deg"), row.truth.heading_deg);
+      sum += e * e;
+      ++n;
+    }
+    return n > 100 ? std::sqrt(sum / n) : 1e9;
+  };
+  const double rms_off = heading_rms(out_off), rms_known = heading_rms(out_known);
+  std::cout << "per-sample heading RMS: sphere " << rms_off << " deg, known W " << rms_known
+            << " deg\n";
+  EXPECT_LT(rms_known, rms_off);
+
+  // On: the stage learns (identity until it adopts a W); the same numbers
+  // run after run (the fits run inline at fixed sample counts).
+  const Result on = Run(Replay() + " --soft-iron on in.csv -o on.csv");
+  ASSERT_EQ(on.exit_status, 0) << on.err;
+  EXPECT_NE(on.err.find("; soft iron "), std::string::npos) << on.err;
+  const Output out_on = ParseOutput(ReadAll(Path("on.csv")));
+  const std::string last_source =
+      out_on.rows.back()[static_cast<size_t>(out_on.Column("soft_iron_source"))];
+  EXPECT_TRUE(last_source == "identity" || last_source == "learnt") << last_source;
+  EXPECT_GT(out_on.Number(out_on.rows.size() - 1, "soft_iron_coverage"), 0.0);
+  ASSERT_EQ(Run(Replay() + " --quiet --soft-iron on in.csv -o on2.csv").exit_status, 0);
+  EXPECT_EQ(ReadAll(Path("on.csv")), ReadAll(Path("on2.csv")));
+
+  // Usage errors name the flag.
+  for (const std::string& args :
+       {std::string("--soft-iron maybe in.csv -o x.csv"),
+        std::string("--soft-iron-correction 1,2 in.csv -o x.csv"),
+        std::string("--soft-iron-correction 1,x,1 in.csv -o x.csv"),
+        std::string("--soft-iron off --soft-iron-correction 1,1,1 in.csv -o x.csv")}) {
+    const Result result = Run(Replay() + " " + args);
+    EXPECT_EQ(result.exit_status, 2) << args;
+    EXPECT_NE(result.err.find("--soft-iron"), std::string::npos) << args << result.err;
+  }
+  const Result not_spd = Run(Replay() + " --soft-iron-correction 1,0,0,0,-1,0,0,0,1 in.csv -o x.csv");
+  EXPECT_EQ(not_spd.exit_status, 2);
+  EXPECT_NE(not_spd.err.find("calibration.soft_iron.correction"), std::string::npos) << not_spd.err;
+}
+
 TEST_F(ToolsTest, ReplayUsesTheConfigFile) {
   ASSERT_EQ(Run(Sim() + " --scenario flat_turns --repetitions 1 -o in.csv").exit_status, 0);
   Write("east.toml", "[heading]\ndeclination_deg = 10.0\n\n[calibration]\nmode = \"rls\"\n");
@@ -390,6 +498,62 @@ TEST_F(ToolsTest, SimOptionsAreApplied) {
   EXPECT_EQ(row.truth.offset_uT, Eigen::Vector3d(1, 2, 3));
   EXPECT_NEAR((row.sample.mag_device_uT - row.truth.offset_uT).norm(), 30.0, 1e-3);
   EXPECT_EQ(row.truth.still, 1.0);
+}
+
+// compass-sim's soft iron (issue 10): a full 9-value matrix is applied
+// (m − c = S B), and --soft-iron-random draws the issue's model from the
+// seed, prints S and W, and is reproducible.
+TEST_F(ToolsTest, SimSoftIronMatrixAndRandomModel) {
+  ASSERT_EQ(Run(Sim() + " --scenario tilted_turn --seed 2 --noise-uT 0 --no-linear-accel "
+                        "--soft-iron 1.1,0.05,0,0.05,0.9,0,0,0,1 -o s.csv").exit_status, 0);
+  ReplayRecording recording;
+  std::string error;
+  ASSERT_TRUE(ReadReplayFile(Path("s.csv").string(), &recording, &error)) << error;
+  double lo = 1e9, hi = 0.0;
+  for (const ReplayRow& row : recording.rows) {
+    const double r = (row.sample.mag_device_uT - row.truth.offset_uT).norm();
+    lo = std::min(lo, r);
+    hi = std::max(hi, r);
+  }
+  EXPECT_GT(hi / lo, 1.05) << "an ellipsoid, not the sphere (" << lo << ".." << hi << ")";
+
+  const Result a = Run(Sim() + " --scenario tilted_turn --seed 7 --soft-iron-random 0.15 -o a.csv");
+  ASSERT_EQ(a.exit_status, 0) << a.err;
+  EXPECT_NE(a.err.find("soft iron S (a = 0.15, seed 7), row major: "), std::string::npos) << a.err;
+  EXPECT_NE(a.err.find("its correction W = S^-1 / cbrt(det S^-1), row major: "), std::string::npos);
+  const Result b = Run(Sim() + " --scenario tilted_turn --seed 7 --soft-iron-random 0.15 -o b.csv");
+  EXPECT_EQ(a.err, b.err);
+  EXPECT_EQ(ReadAll(Path("a.csv")), ReadAll(Path("b.csv")));
+  const Result c = Run(Sim() + " --scenario tilted_turn --seed 8 --soft-iron-random 0.15 -o c.csv");
+  EXPECT_NE(a.err, c.err) << "another seed, another matrix";
+  // The printed S is symmetric, within a of the identity, and is the one applied.
+  const std::string key = "row major: ";
+  const std::string line = a.err.substr(a.err.find(key) + key.size());
+  std::vector<double> v;
+  std::istringstream cells(line.substr(0, line.find('\n')));
+  for (std::string cell; std::getline(cells, cell, ',');) v.push_back(std::stod(cell));
+  ASSERT_EQ(v.size(), 9u);
+  Eigen::Matrix3d sm;
+  for (int k = 0; k < 9; ++k) sm(k / 3, k % 3) = v[static_cast<size_t>(k)];
+  EXPECT_LT((sm - sm.transpose()).norm(), 1e-5);
+  EXPECT_LE((sm - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff(), 0.15 + 1e-6);
+  ASSERT_EQ(Run(Sim() + " --scenario tilted_turn --seed 7 --soft-iron " + line.substr(0, line.find('\n')) +
+                " -o d.csv").exit_status, 0);
+  ReplayRecording random_run, explicit_run;
+  ASSERT_TRUE(ReadReplayFile(Path("a.csv").string(), &random_run, &error)) << error;
+  ASSERT_TRUE(ReadReplayFile(Path("d.csv").string(), &explicit_run, &error)) << error;
+  ASSERT_EQ(random_run.rows.size(), explicit_run.rows.size());
+  EXPECT_LT((random_run.rows[500].sample.mag_device_uT - explicit_run.rows[500].sample.mag_device_uT)
+                .norm(), 1e-3);
+
+  for (const std::string& args : {std::string("--scenario rest --soft-iron-random 0.5 -o x"),
+                                  std::string("--scenario rest --soft-iron-random -1 -o x"),
+                                  std::string("--scenario rest --soft-iron-random 0.1 "
+                                              "--soft-iron 1,1,1 -o x")}) {
+    const Result result = Run(Sim() + " " + args);
+    EXPECT_EQ(result.exit_status, 2) << args;
+    EXPECT_NE(result.err.find("--soft-iron-random"), std::string::npos) << args << result.err;
+  }
 }
 
 TEST_F(ToolsTest, SimUsageErrors) {
