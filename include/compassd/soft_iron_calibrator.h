@@ -97,7 +97,6 @@ class SoftIronCalibrator final : public Calibrator {
  public:
   static constexpr double kQuarantineS = 0.5;
   static constexpr double kSwapSigmas = 3.0;
-  static constexpr double kMinSpacingUt = 1.0;
   static constexpr double kPreAdoptionGate = 0.2;
 
   // Takes ownership of `inner` (a sphere calibrator). field_min/max_uT: the
@@ -162,7 +161,6 @@ class SoftIronCalibrator final : public Calibrator {
   double pending_time_s_[kPendingCapacity] = {};
   int pending_head_ = 0;
   int pending_count_ = 0;
-  Eigen::Vector3d last_binned_uT_ = Eigen::Vector3d::Constant(1e300);
   CalibrationEstimate estimate_;
 };
 

@@ -140,7 +140,7 @@ struct SoftIronOptions {
   bool use_known_correction = false;
   Eigen::Matrix3d known_correction = Eigen::Matrix3d::Identity();
   double min_coverage = 0.15;          // fraction of direction bins filled, (0, 1]
-  double max_shape_sigma = 0.04;       // 1-σ bound of the shape parameters, (0, 1]
+  double max_shape_sigma = 0.03;       // 1-σ bound of the shape parameters, (0, 1]
   double min_f_ratio = 25.0;           // significance of ellipsoid vs sphere, [1, 1e6]
   double max_condition = 2.0;          // condition number of W, [1, 10]
   int refit_interval_samples = 200;    // binned samples between fits, [10, 100000]
@@ -164,52 +164,63 @@ struct EllipsoidFitResult {
   double condition = 0.0;       // of W
   double rms_sphere_uT = 0.0;   // algebraic residual RMS, converted to µT (× s/2)
   double rms_ellipsoid_uT = 0.0;
-  int trimmed = 0;              // samples the trimmed refit dropped
+  double noise_uT = 0.0;        // σ per axis of the noise the adjusted fit removed
+  int trimmed = 0;              // always 0 (no trimmed refit any more; kept for compatibility)
 };
 
 class SoftIronEstimator {
  public:
+  using Vector10d = Eigen::Matrix<double, 10, 1>;
+  using Matrix10d = Eigen::Matrix<double, 10, 10>;
   static constexpr int kFaces = 6;
   static constexpr int kGrid = 4;
   static constexpr int kBinCount = kFaces * kGrid * kGrid;
-  static constexpr int kPerBin = 8;
-  static constexpr int kCapacity = kBinCount * kPerBin;
+  // Weight cap of one bin (samples): beyond it the bin's moments fade by
+  // (kPerBin − 1)/weight per new sample, so every direction weighs at most
+  // kPerBin and a bin remembers about its last kPerBin samples.
+  static constexpr int kPerBin = 64;
+  static constexpr int kCapacity = kBinCount * kPerBin;  // largest total weight
   static constexpr int kMinFitSamples = 50;
-  // Trimmed refit: residuals beyond kTrimSigmas robust σ (1.4826 × median
-  // |residual|), or kTrimFloorUt if larger, are dropped.
-  static constexpr double kTrimSigmas = 3.5;
-  static constexpr double kTrimFloorUt = 0.5;
 
   // Direction bin of a (non-zero) vector: cube-map face and cell.
   static int BinOf(const Eigen::Vector3d& direction) noexcept;
+
+  // The frame u = (m − centre)/scale the moments are accumulated in; takes
+  // effect only while the estimator is empty (after Clear()). Without it the
+  // first Insert() centres the frame on its own sample. The fit does not
+  // depend on the frame (translation invariance), only its rounding does.
+  void SetFrame(const Eigen::Vector3d& centre_uT, double scale_uT) noexcept;
 
   // Adds raw sample m (device frame, µT) to the bin of `direction` (the
   // corrected field W (m − c)). O(1), noexcept, no allocation.
   void Insert(const Eigen::Vector3d& mag_device_uT, const Eigen::Vector3d& direction) noexcept;
   void Clear() noexcept;
 
-  int samples() const noexcept { return samples_; }
+  // Total weight of the bins (≈ the samples they remember), rounded.
+  int samples() const noexcept { return static_cast<int>(total_weight_ + 0.5); }
   int filled_bins() const noexcept { return filled_bins_; }
   double coverage() const noexcept {
     return static_cast<double>(filled_bins_) / static_cast<double>(kBinCount);
   }
 
-  // Fits the ellipsoid to the stored samples, centred on centre_uT and
-  // scaled by scale_uT (the current sphere's c and R), and runs the
-  // adoption tests. noexcept, no allocation, O(kCapacity).
+  // Fits the ellipsoid to the bins' moments and runs the adoption tests.
+  // centre_uT/scale_uT are accepted for source compatibility and unused (the
+  // moments carry their own frame). noexcept, no allocation, O(kBinCount).
   EllipsoidFitResult Fit(const Eigen::Vector3d& centre_uT, double scale_uT,
                          const SoftIronOptions& options, double field_min_uT,
                          double field_max_uT) const noexcept;
 
  private:
   struct Bin {
-    Eigen::Vector3d mag_uT[kPerBin];
-    int count = 0;
-    int next = 0;
+    Matrix10d moments = Matrix10d::Zero();  // Σ w ψψᵀ, lower triangle
+    double weight = 0.0;
   };
   Bin bins_[kBinCount];
-  int samples_ = 0;
+  double total_weight_ = 0.0;
   int filled_bins_ = 0;
+  Eigen::Vector3d frame_centre_uT_ = Eigen::Vector3d::Zero();
+  double frame_scale_uT_ = 1.0;
+  bool frame_set_ = false;
 };
 
 // The ellipsoid fit of FitEllipsoid above over n raw samples (the

@@ -65,7 +65,6 @@ void SoftIronCalibrator::Reset() noexcept {
   fit_cpu_ns_ = 0.0;
   first_adoption_s_ = std::numeric_limits<double>::quiet_NaN();
   pending_head_ = pending_count_ = 0;
-  last_binned_uT_.setConstant(std::numeric_limits<double>::infinity());
   Publish();
 }
 
@@ -87,7 +86,12 @@ SampleVerdict SoftIronCalibrator::AddSample(double time_s,
   const SampleVerdict verdict = inner_->AddSample(time_s, whitened);
   if (learning() && mag_device_uT.allFinite()) {
     const uint64_t relearns = inner_->relearn_count();
-    if (relearns != seen_relearns_) {
+    if (relearns != seen_relearns_ && !adopted_) {
+      // Before W is adopted the sphere's challenger is fooled by the
+      // ellipsoid itself (its residuals reach ±0.15 R at a = 0.15): the
+      // moments, which do not depend on the offset, are kept.
+      seen_relearns_ = relearns;
+    } else if (relearns != seen_relearns_) {
       // A new offset: the binned samples lie on the old ellipsoid.
       seen_relearns_ = relearns;
       estimator_.Clear();
@@ -102,9 +106,9 @@ SampleVerdict SoftIronCalibrator::AddSample(double time_s,
                  : std::abs(verdict.residual_uT) > kPreAdoptionGate * inner.field_uT;
     if (disturbed) {
       pending_count_ = 0;  // the rising edge of the disturbance
-    } else if (inner.state != CalibrationState::kUncalibrated &&
-               (mag_device_uT - last_binned_uT_).squaredNorm() >= kMinSpacingUt * kMinSpacingUt) {
-      last_binned_uT_ = mag_device_uT;
+    } else if (inner.state != CalibrationState::kUncalibrated) {
+      if (estimator_.samples() == 0 && pending_count_ == 0)
+        estimator_.SetFrame(correction_inverse_ * inner.offset_uT, inner.field_uT);
       if (pending_count_ == kPendingCapacity) {  // full: the oldest goes in early
         estimator_.Insert(pending_mag_uT_[pending_head_], pending_direction_[pending_head_]);
         ++binned_since_fit_;

@@ -14,151 +14,99 @@ namespace {
 
 using Vector9d = Eigen::Matrix<double, 9, 1>;
 using Matrix9d = Eigen::Matrix<double, 9, 9>;
+using Vector10d = SoftIronEstimator::Vector10d;
+using Matrix10d = SoftIronEstimator::Matrix10d;
 
-// Normal equations of the 9-parameter trace-normalised quadric fit.
-struct Accumulator {
-  Matrix9d H = Matrix9d::Zero();
-  Vector9d g = Vector9d::Zero();
-  double tt = 0.0;  // Σ t², t = −|u|²
-  int n = 0;
-  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
-  double inv_scale = 1.0;
+// ζ = (x², y², z², xy, xz, yz, x, y, z, 1): the monomials of degree ≤ 2.
+// The bins accumulate Σ w ζζᵀ; every entry is a sum of one monomial of
+// degree ≤ 4, which is what the noise correction below needs.
+Vector10d Monomials(const Eigen::Vector3d& u) noexcept {
+  const double x = u.x(), y = u.y(), z = u.z();
+  Vector10d zeta;
+  zeta << x * x, y * y, z * z, x * y, x * z, y * z, x, y, z, 1.0;
+  return zeta;
+}
+constexpr int kExp[10][3] = {{2, 0, 0}, {0, 2, 0}, {0, 0, 2}, {1, 1, 0}, {1, 0, 1},
+                             {0, 1, 1}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {0, 0, 0}};
 
-  void Add(const Eigen::Vector3d& m) noexcept {
-    const Eigen::Vector3d u = (m - centre) * inv_scale;
-    const double x = u.x(), y = u.y(), z = u.z();
-    Vector9d phi;
-    phi << x * x - z * z, y * y - z * z, 2 * x * y, 2 * x * z, 2 * y * z, x, y, z, 1.0;
-    const double t = -u.squaredNorm();
-    H.selfadjointView<Eigen::Lower>().rankUpdate(phi);
-    g += phi * t;
-    tt += t * t;
-    ++n;
+// ψ = T ζ = (x² − z², y² − z², 2xy, 2xz, 2yz, x, y, z, 1, −|u|²).
+Matrix10d RegressorMap() noexcept {
+  Matrix10d t = Matrix10d::Zero();
+  t(0, 0) = 1, t(0, 2) = -1, t(1, 1) = 1, t(1, 2) = -1, t(2, 3) = 2, t(3, 4) = 2, t(4, 5) = 2;
+  t(5, 6) = 1, t(6, 7) = 1, t(7, 8) = 1, t(8, 9) = 1, t(9, 0) = -1, t(9, 1) = -1, t(9, 2) = -1;
+  return t;
+}
+
+// The monomial sums S[a][b][c] = Σ w xᵃ yᵇ zᶜ (a + b + c ≤ 4) read off the
+// moment matrix, and their noise-corrected versions: with isotropic
+// Gaussian noise of variance v per axis, E[h_k(x + n)] = x^k for the
+// Hermite-like h0 = 1, h1 = x, h2 = x² − v, h3 = x³ − 3vx,
+// h4 = x⁴ − 6vx² + 3v², and independent axes multiply, so
+// Σ w h_a(x) h_b(y) h_c(z) estimates the noise-free sum without bias.
+struct MonomialSums {
+  double s[5][5][5] = {};
+  explicit MonomialSums(const Matrix10d& m_lower) noexcept {
+    for (int i = 0; i < 10; ++i)
+      for (int j = 0; j <= i; ++j)
+        s[kExp[i][0] + kExp[j][0]][kExp[i][1] + kExp[j][1]][kExp[i][2] + kExp[j][2]] =
+            m_lower(i, j);
+  }
+  // Corrected moment matrix Σ w ζζᵀ of the noise-free samples.
+  Matrix10d Corrected(double v) const noexcept {
+    // h_k(x) = Σ_j coef[k][j] x^j.
+    const double coef[5][5] = {{1, 0, 0, 0, 0},
+                               {0, 1, 0, 0, 0},
+                               {-v, 0, 1, 0, 0},
+                               {0, -3 * v, 0, 1, 0},
+                               {3 * v * v, 0, -6 * v, 0, 1}};
+    Matrix10d out;
+    for (int i = 0; i < 10; ++i)
+      for (int j = 0; j <= i; ++j) {
+        const int a = kExp[i][0] + kExp[j][0], b = kExp[i][1] + kExp[j][1],
+                  c = kExp[i][2] + kExp[j][2];
+        double sum = 0.0;
+        for (int p = a; p >= 0; p -= 2)
+          for (int q = b; q >= 0; q -= 2)
+            for (int r = c; r >= 0; r -= 2) sum += coef[a][p] * coef[b][q] * coef[c][r] * s[p][q][r];
+        out(i, j) = out(j, i) = sum;
+      }
+    return out;
   }
 };
 
-// Gauss–Newton refinement of the geometric residuals (see the header) in
-// the centred, scaled coordinates u: the ellipsoid |M (u − u_c)| = 1 (M
-// symmetric, 6 parameters, and u_c) and the sphere |u − u_c| = ρ.
-constexpr int kGaussNewtonIterations = 5;
-
-// Symmetric-matrix parameter k ↔ entry (i, j): diagonal first.
-constexpr int kRow[6] = {0, 1, 2, 0, 0, 1};
-constexpr int kCol[6] = {0, 1, 2, 1, 2, 2};
-
-struct GeometricFit {
-  Eigen::Matrix3d M = Eigen::Matrix3d::Identity();
-  Eigen::Vector3d centre_u = Eigen::Vector3d::Zero();
-  double rss = 0.0;
-  Matrix9d normal = Matrix9d::Identity();  // JᵀJ at the solution
-  bool ok = false;
-};
-
-// J, JᵀJ, Jᵀr and the RSS of the ellipsoid model at (M, u_c).
-double EvaluateEllipsoid(const Eigen::Vector3d* u, int n, const Eigen::Matrix3d& M,
-                         const Eigen::Vector3d& centre_u, Matrix9d* jtj, Vector9d* jtr) noexcept {
-  jtj->setZero();
-  jtr->setZero();
-  double rss = 0.0;
-  for (int i = 0; i < n; ++i) {
-    const Eigen::Vector3d v = u[i] - centre_u;
-    const Eigen::Vector3d y = M * v;
-    const double rho = y.norm();
-    if (!(rho > 0.0)) continue;
-    const Eigen::Vector3d nrm = y / rho;
-    const double r = rho - 1.0;
-    Vector9d j;
-    for (int k = 0; k < 6; ++k)
-      j(k) = kRow[k] == kCol[k] ? nrm(kRow[k]) * v(kRow[k])
-                                : nrm(kRow[k]) * v(kCol[k]) + nrm(kCol[k]) * v(kRow[k]);
-    j.tail<3>() = -(M * nrm);
-    jtj->selfadjointView<Eigen::Lower>().rankUpdate(j);
-    *jtr += j * r;
-    rss += r * r;
-  }
-  *jtj = jtj->selfadjointView<Eigen::Lower>();
-  return rss;
+// Q = T M Tᵀ: the moments of ψ = (φ, t) from those of ζ.
+Matrix10d RegressorMoments(const Matrix10d& m) noexcept {
+  static const Matrix10d t = RegressorMap();
+  return t * m * t.transpose();
 }
 
-// Levenberg–Marquardt: a step is taken only if it lowers the RSS.
-GeometricFit RefineEllipsoid(const Eigen::Vector3d* u, int n, const Eigen::Matrix3d& m0,
-                             const Eigen::Vector3d& c0) noexcept {
-  GeometricFit f;
-  f.M = m0;
-  f.centre_u = c0;
-  Vector9d jtr;
-  f.rss = EvaluateEllipsoid(u, n, f.M, f.centre_u, &f.normal, &jtr);
-  double lambda = 1e-3;
-  for (int iteration = 0; iteration < 4 * kGaussNewtonIterations; ++iteration) {
-    Matrix9d damped = f.normal;
-    damped.diagonal() *= 1.0 + lambda;
-    const Eigen::LDLT<Matrix9d> ldlt(damped);
-    if (ldlt.info() != Eigen::Success) break;
-    const Vector9d step = ldlt.solve(-jtr);
-    if (!step.allFinite()) break;
-    Eigen::Matrix3d m = f.M;
-    for (int k = 0; k < 6; ++k) {
-      m(kRow[k], kCol[k]) += step(k);
-      if (kRow[k] != kCol[k]) m(kCol[k], kRow[k]) += step(k);
-    }
-    const Eigen::Vector3d c = f.centre_u + step.tail<3>();
-    Matrix9d jtj_new;
-    Vector9d jtr_new;
-    const double rss = EvaluateEllipsoid(u, n, m, c, &jtj_new, &jtr_new);
-    if (rss < f.rss) {
-      const bool converged = f.rss - rss < 1e-12 * f.rss;
-      f.M = m, f.centre_u = c, f.rss = rss, f.normal = jtj_new, jtr = jtr_new;
-      lambda = std::max(lambda * 0.1, 1e-9);
-      if (converged) break;
-    } else {
-      lambda *= 10.0;
-      if (lambda > 1e6) break;
-    }
-  }
-  f.ok = f.M.allFinite() && f.centre_u.allFinite();
-  return f;
+// min over θ of Σ (t − φᵀθ)² for the moment matrix q: the Schur complement
+// tt − gᵀH⁻¹g; NaN if H is not positive definite.
+double MinimumRss(const Matrix10d& q, Vector9d* theta) noexcept {
+  const Matrix9d H = q.topLeftCorner<9, 9>();
+  const Eigen::LDLT<Matrix9d> ldlt(H);
+  if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > 0.0)) return NAN;
+  *theta = ldlt.solve(q.col(9).head<9>());
+  return q(9, 9) - theta->dot(q.col(9).head<9>());
 }
 
-double RefineSphereRss(const Eigen::Vector3d* u, int n, Eigen::Vector3d centre_u,
-                       double radius) noexcept {
-  double rss = 0.0;
-  for (int iteration = 0; iteration <= kGaussNewtonIterations; ++iteration) {
-    Eigen::Matrix4d jtj = Eigen::Matrix4d::Zero();
-    Eigen::Vector4d jtr = Eigen::Vector4d::Zero();
-    rss = 0.0;
-    for (int i = 0; i < n; ++i) {
-      const Eigen::Vector3d v = u[i] - centre_u;
-      const double rho = v.norm();
-      if (!(rho > 0.0)) continue;
-      const double r = rho - radius;
-      Eigen::Vector4d j;
-      j.head<3>() = -v / rho;
-      j(3) = -1.0;
-      jtj += j * j.transpose();
-      jtr += j * r;
-      rss += r * r;
-    }
-    if (iteration == kGaussNewtonIterations) break;
-    const Eigen::Vector4d step = jtj.ldlt().solve(-jtr);
-    if (!step.allFinite() || step.norm() > 0.5) break;  // a sphere near the start: small steps
-    centre_u += step.head<3>();
-    radius += step(3);
-  }
-  return rss;
-}
-
-EllipsoidFitResult Solve(Accumulator* acc, const Eigen::Vector3d* u, double scale_uT,
-                         double coverage, const SoftIronOptions& options, double field_min_uT,
-                         double field_max_uT) noexcept {
+// The fit and its adoption tests from the moment matrix Q = Σ w ψψᵀ
+// (lower triangle), total weight n, in the frame (centre_uT, scale_uT).
+EllipsoidFitResult SolveMoments(const Matrix10d& m_lower, double n, const Eigen::Vector3d& centre_uT,
+                                double scale_uT, double coverage, const SoftIronOptions& options,
+                                double field_min_uT, double field_max_uT) noexcept {
   EllipsoidFitResult r;
-  r.samples = acc->n;
+  r.samples = static_cast<int>(std::lround(n));
   r.coverage = coverage;
-  if (acc->n < SoftIronEstimator::kMinFitSamples) {
+  if (!(n >= SoftIronEstimator::kMinFitSamples)) {
     r.why_not = "too few samples";
     return r;
   }
-  // 1. The algebraic fit: the starting point.
-  const Matrix9d H = acc->H.selfadjointView<Eigen::Lower>();
+  const MonomialSums sums(m_lower);
+  const Matrix10d q = RegressorMoments(sums.Corrected(0.0));
+  const Matrix9d H = q.topLeftCorner<9, 9>();
+  const Vector9d g = q.col(9).head<9>();
+  const double tt = q(9, 9);
   const Eigen::LDLT<Matrix9d> ldlt(H);
   const Eigen::Matrix4d Hs = H.bottomRightCorner<4, 4>();
   const Eigen::LDLT<Eigen::Matrix4d> ldlt_sphere(Hs);
@@ -168,8 +116,55 @@ EllipsoidFitResult Solve(Accumulator* acc, const Eigen::Vector3d* u, double scal
     r.why_not = "the samples do not determine an ellipsoid (singular normal matrix)";
     return r;
   }
-  const Vector9d theta = ldlt.solve(acc->g);
-  const Eigen::Vector4d theta_sphere = ldlt_sphere.solve(acc->g.tail<4>());
+  // Adjusted least squares: the noise variance v (frame units) at which
+  // the noise-corrected residual minimum vanishes (see the header); found
+  // by a safeguarded secant on f(v) = min_θ RSS_v(θ), decreasing in v.
+  Vector9d theta = ldlt.solve(g);
+  const double rss0 = tt - theta.dot(g);
+  double v = 0.0;
+  if (rss0 > 0.0) {
+    double lo = 0.0, f_lo = rss0, hi = rss0 / n, f_hi = NAN;
+    Vector9d th;
+    for (int k = 0; k < 8 && !(f_hi < 0.0); ++k, hi *= 2.0) {
+      f_hi = MinimumRss(RegressorMoments(sums.Corrected(hi)), &th);
+      if (std::isnan(f_hi)) f_hi = -1.0;  // over-corrected: H indefinite
+      if (f_hi < 0.0) break;
+      lo = hi, f_lo = f_hi;
+    }
+    if (f_hi < 0.0) {
+      for (int k = 0; k < 40; ++k) {
+        double mid = lo - f_lo * (hi - lo) / (f_hi - f_lo);
+        if (!(mid > lo && mid < hi) || k % 3 == 2) mid = 0.5 * (lo + hi);
+        double f = MinimumRss(RegressorMoments(sums.Corrected(mid)), &th);
+        if (std::isnan(f)) f = -1.0;
+        if (f >= 0.0) lo = mid, f_lo = f; else hi = mid, f_hi = f;
+        if (hi - lo <= 1e-6 * hi) break;
+      }
+      v = lo;
+    }
+  }
+  const Matrix10d q_c = RegressorMoments(sums.Corrected(v));
+  const double f_c = MinimumRss(q_c, &theta);
+  if (std::isnan(f_c) || !theta.allFinite()) {
+    r.why_not = "the samples do not determine an ellipsoid (singular normal matrix)";
+    return r;
+  }
+  const Eigen::LDLT<Eigen::Matrix4d> ldlt_sphere_c(q_c.block<4, 4>(5, 5));
+  if (ldlt_sphere_c.info() != Eigen::Success || !(ldlt_sphere_c.vectorD().minCoeff() > 0.0)) {
+    r.why_not = "the samples do not determine an ellipsoid (singular normal matrix)";
+    return r;
+  }
+  const Eigen::Vector4d theta_sphere = ldlt_sphere_c.solve(q_c.col(9).segment<4>(5));
+  // Residual sums of the corrected estimates on the measured samples.
+  Eigen::Matrix<double, 10, 1> ext;
+  ext.head<9>() = -theta;
+  ext(9) = 1.0;
+  const double rss = std::max(ext.dot(q * ext), 0.0);
+  Eigen::Matrix<double, 10, 1> ext_s = Eigen::Matrix<double, 10, 1>::Zero();
+  ext_s.segment<4>(5) = -theta_sphere;
+  ext_s(9) = 1.0;
+  const double rss_sphere = std::max(ext_s.dot(q * ext_s), rss);
+  r.noise_uT = std::sqrt(v) * scale_uT;
   Eigen::Matrix3d A;
   A << 1 + theta(0), theta(2), theta(3),
        theta(2), 1 + theta(1), theta(4),
@@ -180,55 +175,40 @@ EllipsoidFitResult Solve(Accumulator* acc, const Eigen::Vector3d* u, double scal
     r.why_not = "the fitted quadric is not an ellipsoid";
     return r;
   }
-  const Eigen::Vector3d centre_alg = -0.5 * shape.eigenvectors() *
-                                     (shape.eigenvectors().transpose() * theta.segment<3>(5))
-                                         .cwiseQuotient(lambda);
-  const double k = centre_alg.dot(A * centre_alg) - theta(8);
+  const Eigen::Matrix3d& V = shape.eigenvectors();
+  const Eigen::Vector3d centre_u =
+      -0.5 * V * (V.transpose() * theta.segment<3>(5)).cwiseQuotient(lambda);
+  const double k = centre_u.dot(A * centre_u) - theta(8);
   if (!(k > 0.0)) {
     r.why_not = "the fitted quadric is not an ellipsoid";
     return r;
   }
-  const Eigen::Matrix3d m0 = shape.eigenvectors() * (lambda / k).cwiseSqrt().asDiagonal() *
-                             shape.eigenvectors().transpose();
-  // 2. Geometric refinement of both models.
-  const GeometricFit geo = RefineEllipsoid(u, acc->n, m0, centre_alg);
-  const Eigen::Vector3d sphere_centre = -0.5 * theta_sphere.head<3>();
-  const double sphere_r2 = sphere_centre.squaredNorm() - theta_sphere(3);
-  const double rss_sphere_geo =
-      RefineSphereRss(u, acc->n, sphere_centre, sphere_r2 > 0.0 ? std::sqrt(sphere_r2) : 1.0);
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> m_shape(geo.M);
-  if (!geo.ok || m_shape.info() != Eigen::Success || !(m_shape.eigenvalues().minCoeff() > 0.0)) {
-    r.why_not = "the fitted quadric is not an ellipsoid";
-    return r;
-  }
-  const double det_m = m_shape.eigenvalues().prod();
-  const double cbrt_det = std::cbrt(det_m);
-  r.correction = geo.M / cbrt_det;
+  // |M (u − u_c)| = 1 with M = (A/k)^½; W = M/∛det M, R = s/∛det M.
+  const Eigen::Vector3d m_eig = (lambda / k).cwiseSqrt();
+  const double cbrt_det = std::cbrt(m_eig.prod());
+  r.correction = V * (m_eig / cbrt_det).asDiagonal() * V.transpose();
   r.correction = (0.5 * (r.correction + r.correction.transpose())).eval();
-  r.offset_uT = acc->centre + scale_uT * geo.centre_u;
+  r.offset_uT = centre_uT + scale_uT * centre_u;
   r.field_uT = scale_uT / cbrt_det;
-  r.condition = m_shape.eigenvalues().maxCoeff() / m_shape.eigenvalues().minCoeff();
-  const double dof = static_cast<double>(acc->n - 9);
-  // The residuals are relative (|M v| − 1 ≈ (|W (m − c)| − R)/R): × R is µT.
-  const double rss = geo.rss;
-  const double rss_sphere = std::max(rss_sphere_geo, rss);
-  r.rms_ellipsoid_uT = r.field_uT * std::sqrt(rss / acc->n);
-  r.rms_sphere_uT = r.field_uT * std::sqrt(rss_sphere / acc->n);
+  r.condition = m_eig.maxCoeff() / m_eig.minCoeff();
+  // Algebraic residual e = t − φᵀθ ≈ −2 (ρ − 1) in units of s: × R/2 is µT.
+  r.rms_ellipsoid_uT = 0.5 * r.field_uT * std::sqrt(rss / n);
+  r.rms_sphere_uT = 0.5 * r.field_uT * std::sqrt(rss_sphere / n);
+  const double dof = n - 9.0;
   const double sigma2 = rss / dof;
   r.f_ratio = rss > 0.0 ? ((rss_sphere - rss) / 5.0) / sigma2
                         : (rss_sphere > 0.0 ? INFINITY : 0.0);
-  // σ of the entries of M (≈ of W): σ_r · √diag((JᵀJ)⁻¹).
-  const Eigen::LDLT<Matrix9d> normal(geo.normal);
-  double max_var = INFINITY;
-  if (normal.info() == Eigen::Success && normal.vectorD().minCoeff() > 0.0) {
-    max_var = 0.0;
-    for (int i = 0; i < 6; ++i) {
-      Vector9d e = Vector9d::Zero();
-      e(i) = 1.0;
-      max_var = std::max(max_var, normal.solve(e)(i));
-    }
-  }
-  r.shape_sigma = std::sqrt(std::max(sigma2, 0.0) * max_var) / cbrt_det;
+  // Covariance of p1…p5: σ² (H⁻¹) top-left; D's six entries are linear in
+  // them (D22 = −p1 − p2) and W ≈ I + D/2 to first order.
+  Eigen::Matrix<double, 9, 5> unit = Eigen::Matrix<double, 9, 5>::Zero();
+  unit.topRows<5>().setIdentity();
+  const Eigen::Matrix<double, 9, 5> h_inv_cols = ldlt.solve(unit);
+  const Eigen::Matrix<double, 5, 5> cov_p = sigma2 * h_inv_cols.topRows<5>();
+  Eigen::Matrix<double, 6, 5> l = Eigen::Matrix<double, 6, 5>::Zero();
+  l(0, 0) = 1, l(1, 1) = 1, l(2, 0) = -1, l(2, 1) = -1, l(3, 2) = 1, l(4, 3) = 1, l(5, 4) = 1;
+  const Eigen::Matrix<double, 6, 1> var_d = (l * cov_p * l.transpose()).diagonal();
+  r.shape_sigma = 0.5 * std::sqrt(std::max(var_d.maxCoeff(), 0.0));
+  if (!std::isfinite(r.shape_sigma)) r.shape_sigma = INFINITY;
 
   if (coverage < options.min_coverage) {
     r.why_not = "too little coverage of directions";
@@ -253,49 +233,6 @@ EllipsoidFitResult Solve(Accumulator* acc, const Eigen::Vector3d* u, double scal
   }
   r.adoptable = true;
   return r;
-}
-
-// Fits points[0..n) (raw, µT): the algebraic fit, a trimmed refit without
-// the outliers of the first, each refined geometrically.
-EllipsoidFitResult FitPoints(const Eigen::Vector3d* points, int n, const Eigen::Vector3d& centre_uT,
-                             double scale_uT, double coverage, const SoftIronOptions& options,
-                             double field_min_uT, double field_max_uT) noexcept {
-  static_assert(SoftIronEstimator::kCapacity <= 1024);
-  Eigen::Vector3d u[1024];
-  if (n > 1024) n = 1024;
-  Accumulator acc;
-  acc.centre = centre_uT;
-  acc.inv_scale = 1.0 / scale_uT;
-  for (int i = 0; i < n; ++i) {
-    acc.Add(points[i]);
-    u[i] = (points[i] - centre_uT) * acc.inv_scale;
-  }
-  EllipsoidFitResult first =
-      Solve(&acc, u, scale_uT, coverage, options, field_min_uT, field_max_uT);
-  if (first.samples < SoftIronEstimator::kMinFitSamples || !(first.field_uT > 0.0)) return first;
-  double residual[1024];
-  double sorted[1024];
-  for (int i = 0; i < n; ++i) {
-    residual[i] = std::abs((first.correction * (points[i] - first.offset_uT)).norm() -
-                           first.field_uT);
-    sorted[i] = residual[i];
-  }
-  std::nth_element(sorted, sorted + n / 2, sorted + n);
-  const double limit = std::max(SoftIronEstimator::kTrimSigmas * 1.4826 * sorted[n / 2],
-                                SoftIronEstimator::kTrimFloorUt);
-  Accumulator trimmed;
-  trimmed.centre = centre_uT;
-  trimmed.inv_scale = acc.inv_scale;
-  int kept = 0;
-  for (int i = 0; i < n; ++i)
-    if (residual[i] <= limit) {
-      trimmed.Add(points[i]);
-      u[kept++] = (points[i] - centre_uT) * acc.inv_scale;
-    }
-  EllipsoidFitResult second =
-      Solve(&trimmed, u, scale_uT, coverage, options, field_min_uT, field_max_uT);
-  second.trimmed = n - kept;
-  return second;
 }
 
 }  // namespace
@@ -340,40 +277,67 @@ int SoftIronEstimator::BinOf(const Eigen::Vector3d& d) noexcept {
   return (face * kGrid + cell(s)) * kGrid + cell(t);
 }
 
+void SoftIronEstimator::SetFrame(const Eigen::Vector3d& centre_uT, double scale_uT) noexcept {
+  if (total_weight_ > 0.0 || !centre_uT.allFinite() || !(scale_uT > 0.0)) return;
+  frame_centre_uT_ = centre_uT;
+  frame_scale_uT_ = scale_uT;
+  frame_set_ = true;
+}
+
 void SoftIronEstimator::Insert(const Eigen::Vector3d& m, const Eigen::Vector3d& direction) noexcept {
   if (!m.allFinite() || !direction.allFinite() || direction.squaredNorm() == 0.0) return;
-  Bin& bin = bins_[BinOf(direction)];
-  bin.mag_uT[bin.next] = m;
-  bin.next = (bin.next + 1) % kPerBin;
-  if (bin.count < kPerBin) {
-    if (bin.count == 0) ++filled_bins_;
-    ++bin.count;
-    ++samples_;
+  if (!frame_set_) {  // no frame given: centred on the first sample, scaled by |direction|
+    frame_centre_uT_ = m;
+    frame_scale_uT_ = direction.norm();
+    frame_set_ = true;
   }
+  Bin& bin = bins_[BinOf(direction)];
+  if (bin.weight + 1.0 > kPerBin) {  // capped: the bin's older samples fade
+    const double keep = (kPerBin - 1.0) / bin.weight;
+    bin.moments.triangularView<Eigen::Lower>() *= keep;
+    total_weight_ -= bin.weight * (1.0 - keep);
+    bin.weight *= keep;
+  }
+  if (bin.weight == 0.0) ++filled_bins_;
+  const Vector10d zeta = Monomials((m - frame_centre_uT_) / frame_scale_uT_);
+  bin.moments.selfadjointView<Eigen::Lower>().rankUpdate(zeta);
+  bin.weight += 1.0;
+  total_weight_ += 1.0;
 }
 
 void SoftIronEstimator::Clear() noexcept {
-  for (Bin& bin : bins_) bin.count = bin.next = 0;
-  samples_ = filled_bins_ = 0;
+  for (Bin& bin : bins_) {
+    bin.moments.setZero();
+    bin.weight = 0.0;
+  }
+  total_weight_ = 0.0;
+  filled_bins_ = 0;
+  frame_set_ = false;
 }
 
-EllipsoidFitResult SoftIronEstimator::Fit(const Eigen::Vector3d& centre_uT, double scale_uT,
+EllipsoidFitResult SoftIronEstimator::Fit(const Eigen::Vector3d&, double,
                                           const SoftIronOptions& options, double field_min_uT,
                                           double field_max_uT) const noexcept {
-  Eigen::Vector3d points[kCapacity];
-  int n = 0;
+  Matrix10d q = Matrix10d::Zero();
   for (const Bin& bin : bins_)
-    for (int i = 0; i < bin.count; ++i) points[n++] = bin.mag_uT[i];
-  return FitPoints(points, n, centre_uT, scale_uT, coverage(), options, field_min_uT,
-                   field_max_uT);
+    if (bin.weight > 0.0) q.triangularView<Eigen::Lower>() += bin.moments;
+  return SolveMoments(q, total_weight_, frame_centre_uT_, frame_scale_uT_, coverage(), options,
+                      field_min_uT, field_max_uT);
 }
 
 EllipsoidFitResult FitEllipsoid(const Eigen::Vector3d* mag_uT, int n,
                                 const Eigen::Vector3d& centre_uT, double scale_uT,
                                 double coverage, const SoftIronOptions& options,
                                 double field_min_uT, double field_max_uT) noexcept {
-  return FitPoints(mag_uT, n, centre_uT, scale_uT, coverage, options, field_min_uT,
-                   field_max_uT);
+  Matrix10d q = Matrix10d::Zero();
+  int used = 0;
+  for (int i = 0; i < n; ++i) {
+    if (!mag_uT[i].allFinite()) continue;
+    q.selfadjointView<Eigen::Lower>().rankUpdate(Monomials((mag_uT[i] - centre_uT) / scale_uT));
+    ++used;
+  }
+  return SolveMoments(q, used, centre_uT, scale_uT, coverage, options, field_min_uT,
+                      field_max_uT);
 }
 
 double SoftIronDeviation(const Eigen::Matrix3d& w) noexcept {

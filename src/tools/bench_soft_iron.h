@@ -21,6 +21,7 @@
 
 struct SoftIronRun {
   double heading_raw_rms_deg = NAN, heading_filtered_rms_deg = NAN;
+  double peer_raw_rms_deg = NAN, peer_filtered_rms_deg = NAN;  // NXP-style buffered fit
   double truth_raw_rms_deg = NAN, truth_filtered_rms_deg = NAN;
   double first_adoption_s = NAN;
   double first_adoption_figures = NAN;
@@ -36,6 +37,52 @@ Eigen::Matrix3d RandomSoftIron(double a, uint64_t seed) {
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) e(r, c) = u(rng);
   return Eigen::Matrix3d::Identity() + 0.5 * (e + e.transpose());
+}
+
+// The peer: an NXP-style 10-element ellipsoid fit (as in MotionCal), buffered
+// over every sample it is given. The quadric xᵀAx + bᵀx + d = 0 with the
+// 10 coefficients normalised to unit length is the eigenvector of the
+// smallest eigenvalue of the 10×10 moment matrix of (x², y², z², 2xy, 2xz,
+// 2yz, x, y, z, 1) (samples centred on their mean for the rounding); then
+// c = −A⁻¹b/2 and W = A^½ scaled to det 1. Written independently of
+// compassd's own fit (which normalises trace A = 3 instead) so the two can
+// be compared.
+struct PeerFit {
+  bool ok = false;
+  Eigen::Vector3d offset_uT = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d correction = Eigen::Matrix3d::Identity();
+};
+PeerFit NxpStyleEllipsoidFit(const std::vector<Eigen::Vector3d>& m) {
+  PeerFit fit;
+  if (m.size() < 10) return fit;
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3d& x : m) mean += x;
+  mean /= static_cast<double>(m.size());
+  double scale = 0.0;
+  for (const Eigen::Vector3d& x : m) scale += (x - mean).norm();
+  scale /= static_cast<double>(m.size());
+  Eigen::Matrix<double, 10, 10> q = Eigen::Matrix<double, 10, 10>::Zero();
+  for (const Eigen::Vector3d& x : m) {
+    const Eigen::Vector3d u = (x - mean) / scale;
+    Eigen::Matrix<double, 10, 1> v;
+    v << u.x() * u.x(), u.y() * u.y(), u.z() * u.z(), 2 * u.x() * u.y(), 2 * u.x() * u.z(),
+        2 * u.y() * u.z(), u.x(), u.y(), u.z(), 1.0;
+    q += v * v.transpose();
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 10, 10>> eig(q);
+  Eigen::Matrix<double, 10, 1> th = eig.eigenvectors().col(0);
+  Eigen::Matrix3d a;
+  a << th(0), th(3), th(4), th(3), th(1), th(5), th(4), th(5), th(2);
+  if (a.trace() < 0) a = -a, th = -th;
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> ae(a);
+  if (!(ae.eigenvalues().minCoeff() > 0.0)) return fit;
+  const Eigen::Vector3d centre_u = -0.5 * a.inverse() * th.segment<3>(6);
+  const Eigen::Matrix3d root = ae.eigenvectors() * ae.eigenvalues().cwiseSqrt().asDiagonal() *
+                               ae.eigenvectors().transpose();
+  fit.correction = root / std::cbrt(root.determinant());
+  fit.offset_uT = mean + scale * centre_u;
+  fit.ok = fit.correction.allFinite() && fit.offset_uT.allFinite();
+  return fit;
 }
 
 const SoftIronCalibrator* AsSoftIron(const Calibrator& cal) {
@@ -54,6 +101,9 @@ SoftIronRun RunSoftIronSeed(const BenchOptions& options, bool stage_on, double a
   fig.device.soft_iron = s;
   SimScenarioOptions turn = Scenario(SimScenario::kTiltedTurn, 1, 900 + seed, offset);
   turn.device.soft_iron = s;
+  // The turn: 20–25° of tilt (pitch 20°, roll 10°: 22.3°).
+  turn.tilt_pitch_deg = 20.0;
+  turn.tilt_roll_deg = 10.0;
   ScenarioSimulator sim_fig(fig), sim_turn(turn);
   // The figures only: the carry into the (empty) coil is cut off.
   std::vector<SimSample> first = sim_fig.GenerateAll();
@@ -65,6 +115,12 @@ SoftIronRun RunSoftIronSeed(const BenchOptions& options, bool stage_on, double a
   const std::vector<SimSample> samples = Concatenate(first, sim_turn.GenerateAll());
   const double figures_start = first.front().time_s + 1.0;  // after the start rest
   const double turn_start = first.back().time_s + 2.0 + 1.0;  // after the tilt-up
+  std::vector<Eigen::Vector3d> figure_samples;
+  for (const SimSample& x : first)
+    if (x.time_s >= figures_start) figure_samples.push_back(x.imu.mag_device_uT);
+  const PeerFit peer = NxpStyleEllipsoidFit(figure_samples);
+  HeadingFilter peer_filter(options.heading_filter);
+  double sum_peer = 0, sum_peer_raw = 0;
   BenchOptions o = options;
   o.calibrator.soft_iron.enabled = stage_on;
   auto cal = Make(o, CalibratorMode::kRls);
@@ -84,12 +140,19 @@ SoftIronRun RunSoftIronSeed(const BenchOptions& options, bool stage_on, double a
     const HeadingSolution tru = SolveHeading(tru_mag, x.imu.accel_device_mps2, options.heading);
     const FilteredHeading est_f = est_filter.Update(x.time_s, est, est_mag, x.imu.accel_device_mps2);
     const FilteredHeading tru_f = tru_filter.Update(x.time_s, tru, tru_mag, x.imu.accel_device_mps2);
+    const Eigen::Vector3d peer_mag = peer.correction * (x.imu.mag_device_uT - peer.offset_uT);
+    const HeadingSolution pee = SolveHeading(peer_mag, x.imu.accel_device_mps2, options.heading);
+    const FilteredHeading pee_f =
+        peer_filter.Update(x.time_s, pee, peer_mag, x.imu.accel_device_mps2);
     if (x.time_s < turn_start || !est.valid() || !tru.valid()) continue;
     const double e = WrapDeg(est_f.magnetic_heading_deg - x.truth.heading_deg);
     const double et = WrapDeg(tru_f.magnetic_heading_deg - x.truth.heading_deg);
     const double er = WrapDeg(est.magnetic_heading_deg - x.truth.heading_deg);
     const double etr = WrapDeg(tru.magnetic_heading_deg - x.truth.heading_deg);
     sum += e * e, sum_truth += et * et, sum_raw += er * er, sum_truth_raw += etr * etr, ++n;
+    const double ep = WrapDeg(pee_f.magnetic_heading_deg - x.truth.heading_deg);
+    const double epr = pee.valid() ? WrapDeg(pee.magnetic_heading_deg - x.truth.heading_deg) : 180.0;
+    sum_peer += ep * ep, sum_peer_raw += epr * epr;
   }
   SoftIronRun run;
   if (n > 0) {
@@ -97,6 +160,10 @@ SoftIronRun RunSoftIronSeed(const BenchOptions& options, bool stage_on, double a
     run.truth_filtered_rms_deg = std::sqrt(sum_truth / n);
     run.heading_raw_rms_deg = std::sqrt(sum_raw / n);
     run.truth_raw_rms_deg = std::sqrt(sum_truth_raw / n);
+    if (peer.ok) {
+      run.peer_filtered_rms_deg = std::sqrt(sum_peer / n);
+      run.peer_raw_rms_deg = std::sqrt(sum_peer_raw / n);
+    }
   }
   const Eigen::Matrix3d w = cal->estimate().soft_iron_correction;
   run.deviation = SoftIronDeviation(w);
@@ -105,6 +172,20 @@ SoftIronRun RunSoftIronSeed(const BenchOptions& options, bool stage_on, double a
   if (const SoftIronCalibrator* si = AsSoftIron(*cal)) {
     run.first_adoption_s = si->first_adoption_s() - figures_start;
     run.first_adoption_figures = run.first_adoption_s / fig.motion_period_s;
+    if (std::getenv("COMPASS_BENCH_SOFT_IRON_DEBUG") != nullptr) {
+      const EllipsoidFitResult& f = si->last_fit();
+      std::printf("    a %.2f seed %2d: on %.3f peer %.3f true %.3f deg; adopt %.1f s; fits %lu "
+                  "adopt %lu fallback %lu relearn %lu; last fit n %d cov %.2f sigma %.4f F %.1f "
+                  "cond %.3f '%s'; |W-Wt| %.4f offset err %.3f uT\n",
+                  a, static_cast<int>(seed), run.heading_raw_rms_deg, run.peer_raw_rms_deg,
+                  run.truth_raw_rms_deg, run.first_adoption_s,
+                  static_cast<unsigned long>(si->soft_iron_fits()),
+                  static_cast<unsigned long>(si->soft_iron_adoptions()),
+                  static_cast<unsigned long>(si->soft_iron_fallbacks()),
+                  static_cast<unsigned long>(si->relearn_count()), f.samples, f.coverage,
+                  f.shape_sigma, f.f_ratio, f.condition, f.why_not, run.error_to_truth_W,
+                  run.offset_error_uT);
+    }
   }
   return run;
 }
@@ -128,6 +209,7 @@ void RunSoftIronSim(const BenchOptions& options) {
   std::printf("\n== Soft iron (simulated): S = I + (E + E^T)/2, E uniform in [-a, a]; "
               "3 figures of eight, then a slow tilted 360 deg turn; %d seeds ==\n", seeds);
   for (double a : {0.0, 0.05, 0.15}) {
+    std::vector<double> peer_raw, peer_filt;
     std::vector<double> on_raw, on_filt, off_raw, off_filt, tr_raw, tr_filt, adopt_s, adopt_fig,
         dev, werr, off_err, on_off_err;
     int adopted = 0;
@@ -136,6 +218,7 @@ void RunSoftIronSim(const BenchOptions& options) {
       const SoftIronRun off = RunSoftIronSeed(options, false, a, static_cast<uint64_t>(seed));
       on_raw.push_back(on.heading_raw_rms_deg), on_filt.push_back(on.heading_filtered_rms_deg);
       off_raw.push_back(off.heading_raw_rms_deg), off_filt.push_back(off.heading_filtered_rms_deg);
+      peer_raw.push_back(on.peer_raw_rms_deg), peer_filt.push_back(on.peer_filtered_rms_deg);
       tr_raw.push_back(on.truth_raw_rms_deg), tr_filt.push_back(on.truth_filtered_rms_deg);
       adopt_s.push_back(on.first_adoption_s), adopt_fig.push_back(on.first_adoption_figures);
       if (!std::isnan(on.first_adoption_s)) ++adopted;
@@ -148,6 +231,9 @@ void RunSoftIronSim(const BenchOptions& options) {
                 a, MedianOf(on_raw), MaxOf(on_raw), MedianOf(off_raw), MaxOf(off_raw),
                 MedianOf(tr_raw), MaxOf(tr_raw), MedianOf(on_filt), MaxOf(on_filt),
                 MedianOf(off_filt), MaxOf(off_filt), MedianOf(tr_filt), MaxOf(tr_filt));
+    std::printf("           peer (NXP-style ellipsoid fit buffered over the figures' samples): "
+                "per-sample median %.3f worst %.3f deg, filtered median %.3f worst %.3f deg\n",
+                MedianOf(peer_raw), MaxOf(peer_raw), MedianOf(peer_filt), MaxOf(peer_filt));
     std::printf("           adopted in %d/%d; first adoption after median %.1f s (%.2f figures) "
                 "worst %.1f s (%.2f figures) of motion; |W/cbrt(det W) - I|_F median %.4f max "
                 "%.4f; |W - W_true|_F median %.4f max %.4f; offset error median %.3f max %.3f uT "

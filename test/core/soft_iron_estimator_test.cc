@@ -112,7 +112,8 @@ TEST(SoftIronFitTest, PlanarMotionIsRefused) {
                                                      -std::sin(dip));
                             });
   const EllipsoidFitResult fit = Fit(flat, Eigen::Vector3d(5, 5, 5), 48.0);
-  EXPECT_FALSE(fit.adoptable);
+  EXPECT_FALSE(fit.adoptable) << "sigma " << fit.shape_sigma << " F " << fit.f_ratio << " cond "
+                              << fit.condition << " noise " << fit.noise_uT;
   EXPECT_FALSE(fit.sphere_suffices);  // not "sphere": undecided, W is kept
 }
 
