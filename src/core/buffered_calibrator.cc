@@ -206,9 +206,12 @@ bool BufferedCalibrator::Restore(const CalibrationSnapshot& snapshot, std::strin
   if (!ValidateCalibrationSnapshot(snapshot, kMaxMagnitudeUt, options_.field_min_uT,
                                    options_.field_max_uT, error))
     return false;
-  if (!snapshot.soft_iron_correction.isIdentity(1e-12))
-    return Fail(error, "calibration snapshot has a soft-iron correction; the buffered "
-                       "calibrator estimates none");
+  // A soft-iron correction saved while [calibration.soft_iron] was on
+  // restores as hard iron: the offset c is the raw-space centre either way
+  // (mag_cal = W (m − c)), W is dropped (the caller warns; persistence.cc).
+  if (!snapshot.soft_iron_correction.isIdentity(1e-12) &&
+      !internal::CheckSoftIronCorrection(snapshot.soft_iron_correction, 10.0, error))
+    return false;
   Reset();
   estimate_.offset_uT = snapshot.offset_uT;
   estimate_.field_uT = snapshot.field_uT;

@@ -7,6 +7,8 @@
 #include <string>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <Eigen/LU>
 
 namespace compassd {
 namespace internal {
@@ -20,6 +22,21 @@ std::string Num(double value) {
 bool Fail(std::string* error, const std::string& message) {
   if (error != nullptr) *error = message;
   return false;
+}
+
+bool CheckSoftIronCorrection(const Eigen::Matrix3d& w, double max_condition, std::string* error) {
+  if (!w.allFinite() || (w - w.transpose()).norm() > 1e-9 * std::max(1.0, w.norm()))
+    return Fail(error, "calibration snapshot soft_iron_correction is not a finite symmetric "
+                       "matrix");
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(w);
+  const Eigen::Vector3d l = eig.eigenvalues();
+  if (!(l.minCoeff() > 0.0) || l.maxCoeff() / l.minCoeff() > max_condition)
+    return Fail(error, "calibration snapshot soft_iron_correction is not positive definite "
+                       "with a condition number <= " + Num(max_condition));
+  if (std::abs(w.determinant() - 1.0) > 1e-6)
+    return Fail(error, "calibration snapshot soft_iron_correction must have determinant 1, "
+                       "got " + Num(w.determinant()));
+  return true;
 }
 
 bool CheckRange(std::string_view table, std::string_view key, double value, double lo,

@@ -29,6 +29,12 @@ bool Fail(std::string* error, const std::string& message);
 bool CheckRange(std::string_view table, std::string_view key, double value, double lo,
                 double hi, bool lo_open, std::string* error);
 
+// A saved soft-iron correction W as the soft-iron stage writes it: finite,
+// symmetric, positive definite, condition number <= max_condition and
+// det W = 1 (to 1e-6). Returns false with a "calibration snapshot
+// soft_iron_correction ..." message otherwise.
+bool CheckSoftIronCorrection(const Eigen::Matrix3d& w, double max_condition, std::string* error);
+
 }  // namespace internal
 
 // Checks the calibrator-independent invariants of `snapshot`, in this order:

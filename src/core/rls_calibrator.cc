@@ -515,9 +515,12 @@ bool RlsCalibrator::Restore(const CalibrationSnapshot& snapshot, std::string* er
   if (!ValidateCalibrationSnapshot(snapshot, kMaxPlausibleMagnitudeUt, options_.field_min_uT,
                                    options_.field_max_uT, error))
     return false;
-  if (!snapshot.soft_iron_correction.isIdentity(1e-12))
-    return Fail(error, "calibration snapshot has a soft-iron correction; the RLS calibrator "
-                       "estimates none");
+  // A soft-iron correction saved while [calibration.soft_iron] was on
+  // restores as hard iron: the offset c is the raw-space centre either way
+  // (mag_cal = W (m − c)), W is dropped (the caller warns; persistence.cc).
+  if (!snapshot.soft_iron_correction.isIdentity(1e-12) &&
+      !internal::CheckSoftIronCorrection(snapshot.soft_iron_correction, 10.0, error))
+    return false;
 
   Reset();
   InitFilter(&primary_, snapshot.offset_uT, snapshot.field_uT);

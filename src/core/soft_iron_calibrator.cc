@@ -3,6 +3,7 @@
 
 #include <time.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -145,9 +146,9 @@ void SoftIronCalibrator::RunFit(double time_s) noexcept {
   last_fit_ = estimator_.Fit(centre, scale, options_, field_min_uT_, field_max_uT_);
   ++fits_;
   if (last_fit_.adoptable) {
-    // 1-σ of an entry of W ≈ shape_sigma / 2 (D ≈ 2 (W − I)).
+    // shape_sigma is the 1-σ of an entry of W.
     const double change = (last_fit_.correction - correction_).norm();
-    if (!adopted_ || change > kSwapSigmas * 0.5 * last_fit_.shape_sigma) {
+    if (!adopted_ || change > kSwapSigmas * last_fit_.shape_sigma) {
       if (Adopt(last_fit_)) {
         ++adoptions_;
         if (std::isnan(first_adoption_s_)) first_adoption_s_ = time_s;
@@ -190,22 +191,15 @@ CalibrationSnapshot SoftIronCalibrator::Snapshot() const noexcept {
 
 bool SoftIronCalibrator::Restore(const CalibrationSnapshot& snapshot, std::string* error) {
   const Eigen::Matrix3d& w = snapshot.soft_iron_correction;
-  if (!w.allFinite() || (w - w.transpose()).norm() > 1e-9 * std::max(1.0, w.norm()))
-    return internal::Fail(error, "calibration snapshot soft_iron_correction is not a finite "
-                                 "symmetric matrix");
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(w);
-  const Eigen::Vector3d l = eig.eigenvalues();
-  if (!(l.minCoeff() > 0.0) || l.maxCoeff() / l.minCoeff() > options_.max_condition)
-    return internal::Fail(error, "calibration snapshot soft_iron_correction is not positive "
-                                 "definite with a condition number <= " +
-                                     internal::Num(options_.max_condition));
-  if (std::abs(w.determinant() - 1.0) > 1e-6)
-    return internal::Fail(error, "calibration snapshot soft_iron_correction must have "
-                                 "determinant 1, got " + internal::Num(w.determinant()));
+  if (!w.isIdentity(1e-12) && !internal::CheckSoftIronCorrection(w, 10.0, error)) return false;
+  // A saved W more elongated than max_condition allows restores as hard
+  // iron only (as with the stage off): the offset is kept, W relearnt.
+  const bool saved_usable = w.isIdentity(1e-12) ||
+                            internal::CheckSoftIronCorrection(w, options_.max_condition, nullptr);
   // A configured W wins over a saved one; without learning a saved W is
   // not used either (the stage is off: hard iron only).
   const Eigen::Matrix3d use = options_.use_known_correction ? InitialCorrection()
-                              : options_.enabled           ? Eigen::Matrix3d(w)
+                              : options_.enabled && saved_usable ? Eigen::Matrix3d(w)
                                                            : Eigen::Matrix3d::Identity();
   CalibrationSnapshot inner = snapshot;
   inner.soft_iron_correction.setIdentity();

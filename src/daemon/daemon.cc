@@ -233,6 +233,7 @@ void Daemon::LoadState() {
                      state_path_.c_str(), ModeName(s.mode).c_str(), StateName(s.state).c_str(),
                      s.offset_uT.x(), s.offset_uT.y(), s.offset_uT.z(), s.field_uT,
                      s.confidence, static_cast<unsigned long long>(save_sequence_.load())));
+      if (!result.warning.empty()) LogWarning(result.warning);
       std::lock_guard<std::mutex> lock(policy_mutex_);
       policy_.MarkSaved(calibrator_->Snapshot(), MonotonicSeconds());
       break;

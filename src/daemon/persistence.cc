@@ -445,6 +445,11 @@ LoadResult LoadCalibrationState(const std::string& path, const SensorIdentity& e
         result.outcome = LoadOutcome::kRestored;
         result.state = state;
         result.message = "restored calibration from " + path;
+        if (!state.snapshot.soft_iron_correction.isIdentity(1e-12) &&
+            calibrator->Snapshot().soft_iron_correction.isIdentity(1e-12))
+          result.warning = "saved calibration " + path + " has a soft-iron correction that is "
+                           "not used ([calibration.soft_iron] is off, or its max_condition is "
+                           "lower than the saved W's): restored the hard-iron offset only";
         return result;
       }
       problem = StateFileProblem::kRejected;

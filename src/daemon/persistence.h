@@ -114,6 +114,9 @@ struct LoadResult {
   StateFileProblem problem = StateFileProblem::kNone;
   std::string message;           // human-readable, names the file and why
   std::string quarantined_path;  // "<path>.bad" when quarantined
+  // kRestored with a caveat worth a warning (e.g. a saved soft-iron
+  // correction dropped because [calibration.soft_iron] is off); else empty.
+  std::string warning;
   PersistedCalibration state;    // valid when kRestored
 };
 

@@ -279,4 +279,178 @@ void RunSoftIronSim(const BenchOptions& options) {
   }
 }
 
+// `--scenario broad-softiron`: real motion with a known soft iron. Each
+// undisturbed BROAD trial's magnetometer columns are distorted about the
+// recording's own centre c (the truth column): m' = c + S (m − c), with S
+// symmetric of condition number 1.15 or 1.30 (eigenvalues 1/√κ … √κ scaled
+// to det 1, two fixed axis rotations). The true correction W = S⁻¹ maps m'
+// back onto the recording, so the known-correction floor is the truth
+// sphere's heading of the unmodified trial. Reported per trial and S: when
+// the offset comes within 0.5 µT of c for good (seconds after the first
+// motion), the share of samples the calibrator calls disturbed, the
+// per-sample heading RMS on the BROAD table's scored rows for the stage, the
+// sphere alone and the floor, ‖W − W_true‖_F at the end. Then the unmodified
+// trials with the stage on: per-sample heading against the whole-trial
+// ellipsoid fit (the BROAD table's reference) and the truth sphere, and
+// ‖W/∛det W − I‖_F.
+Eigen::Matrix3d InjectedSoftIron(double condition, int which) {
+  const double r = std::sqrt(condition);
+  const Eigen::Vector3d axes = Eigen::Vector3d(1.0 / r, 1.0, r) / std::cbrt(1.0);
+  const Eigen::Matrix3d rot =
+      which == 0 ? Eigen::AngleAxisd(0.6, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix()
+                 : Eigen::AngleAxisd(2.1, Eigen::Vector3d(-2, 1, 1).normalized()).toRotationMatrix();
+  return rot * axes.asDiagonal() * rot.transpose();
+}
+
+struct BroadSoftIronRun {
+  double settle_s = NAN;          // offset within 0.5 µT for good, from the first motion
+  double disturbed_share = NAN;   // samples in state "disturbed" / all samples
+  double head_raw_deg = NAN, floor_raw_deg = NAN;
+  double w_error = NAN, deviation = NAN;
+  double final_offset_error_uT = NAN;
+  int scored = 0;
+};
+
+BroadSoftIronRun RunBroadSoftIronTrial(const BenchOptions& options, const ReplayRecording& rec,
+                                       const Eigen::Matrix3d& s, bool stage_on) {
+  BroadSoftIronRun run;
+  BenchOptions o = options;
+  o.calibrator.soft_iron.enabled = stage_on;
+  auto cal = Make(o, CalibratorMode::kRls);
+  VerticalFieldMonitor monitor(options.vertical_check);
+  double first_motion = NAN, last_bad = NAN;
+  long disturbed = 0;
+  std::vector<double> est_diff, floor_diff;
+  const Eigen::Matrix3d w_true = s.inverse();
+  for (const ReplayRow& row : rec.rows) {
+    const Eigen::Vector3d& c = row.truth.offset_uT;
+    const Eigen::Vector3d m = c + s * (row.sample.mag_device_uT - c);
+    AddMonitored(cal.get(), &monitor, row.time_s, m, row.sample.accel_device_mps2);
+    if (std::isnan(first_motion) && row.truth.still == 0.0) first_motion = row.time_s;
+    if (cal->estimate().state == CalibrationState::kDisturbed) ++disturbed;
+    const double e = (cal->estimate().offset_uT - c).norm();
+    if (e > 0.5) last_bad = row.time_s;
+    run.final_offset_error_uT = e;
+    if (row.truth.still == 1.0 && row.truth.has_heading() && std::abs(row.truth.y_up) < 0.8 &&
+        row.time_s >= first_motion + 15.0) {
+      const HeadingSolution est = SolveHeading(cal->estimate().Correct(m),
+                                               row.sample.accel_device_mps2, options.heading);
+      const HeadingSolution flo = SolveHeading(w_true * (m - c), row.sample.accel_device_mps2,
+                                               options.heading);
+      if (est.valid() && flo.valid()) {
+        est_diff.push_back(WrapDeg(est.magnetic_heading_deg - row.truth.heading_deg));
+        floor_diff.push_back(WrapDeg(flo.magnetic_heading_deg - row.truth.heading_deg));
+      }
+    }
+  }
+  auto rms_about = [](const std::vector<double>& d, const std::vector<double>& ref) -> double {
+    if (d.empty()) return NAN;
+    const double mean = CircularMeanDeg(ref);
+    double sum = 0;
+    for (double v : d) sum += WrapDeg(v - mean) * WrapDeg(v - mean);
+    return std::sqrt(sum / d.size());
+  };
+  run.settle_s = std::isnan(last_bad) ? 0.0 : last_bad - first_motion;
+  run.disturbed_share = static_cast<double>(disturbed) / static_cast<double>(rec.rows.size());
+  run.head_raw_deg = rms_about(est_diff, floor_diff);
+  run.floor_raw_deg = rms_about(floor_diff, floor_diff);
+  run.scored = static_cast<int>(est_diff.size());
+  const Eigen::Matrix3d w = cal->estimate().soft_iron_correction;
+  run.w_error = (w - w_true / std::cbrt(w_true.determinant())).norm();
+  run.deviation = SoftIronDeviation(w);
+  return run;
+}
+
+void RunBroadSoftIron(const BenchOptions& options) {
+  std::printf("\n== BROAD with an injected soft iron (%s): m' = c + S (m - c) about the "
+              "recording's own centre; stage on vs sphere only ==\n", options.broad_dir.c_str());
+  const char* files[] = {"03_undisturbed_slow_rotation_C.csv",
+                         "05_undisturbed_slow_rotation_with_breaks_B.csv",
+                         "21_undisturbed_fast_combined.csv",
+                         "29_disturbed_stationary_magnet_B.csv",
+                         "34_disturbed_attached_magnet_3cm.csv"};
+  std::printf("%-6s %-6s %-6s %10s %11s %10s %10s %10s %9s %8s\n", "trial", "cond", "stage",
+              "settle_s", "disturbed%", "head_raw", "floor_raw", "diff", "|W-Wt|", "final_uT");
+  for (int f = 0; f < 3; ++f) {
+    ReplayRecording rec;
+    std::string error;
+    if (!ReadReplayFile(options.broad_dir + "/" + files[f], &rec, &error)) {
+      std::fprintf(stderr, "compass-bench: %s\n", error.c_str());
+      continue;
+    }
+    const std::string trial(files[f], 2);
+    for (int k = 0; k < 2; ++k) {
+      const double condition = k == 0 ? 1.15 : 1.30;
+      const Eigen::Matrix3d s = InjectedSoftIron(condition, k);
+      for (bool on : {true, false}) {
+        const BroadSoftIronRun r = RunBroadSoftIronTrial(options, rec, s, on);
+        std::printf("%-6s %-6.2f %-6s %10.1f %11.2f %10.3f %10.3f %+10.3f %9.4f %8.3f\n",
+                    trial.c_str(), condition, on ? "on" : "sphere", r.settle_s,
+                    100.0 * r.disturbed_share, r.head_raw_deg, r.floor_raw_deg,
+                    r.head_raw_deg - r.floor_raw_deg, r.w_error, r.final_offset_error_uT);
+      }
+    }
+  }
+  std::printf("  settle_s: seconds from the first motion until the offset stays within 0.5 uT "
+              "of the truth; disturbed%%: samples in state 'disturbed'; head_raw: per-sample "
+              "heading RMS on the BROAD table's scored rows; floor_raw: the known correction "
+              "W = S^-1 about the truth offset\n");
+  std::printf("  unmodified trials, stage on (per-sample heading RMS, scored rows):\n");
+  for (const char* file : files) {
+    ReplayRecording rec;
+    std::string error;
+    if (!ReadReplayFile(options.broad_dir + "/" + file, &rec, &error)) continue;
+    const std::string trial(file, 2);
+    std::vector<bool> disturbed_row;
+    FindOffsetDisturbances(rec.rows, &disturbed_row);
+    const EllipsoidFit ellipsoid = FitEllipsoid(
+        rec.rows, FitSphere(rec.rows, [&](size_t i) { return !disturbed_row[i]; }),
+        [&](size_t i) { return !disturbed_row[i]; });
+    BenchOptions o = options;
+    o.calibrator.soft_iron.enabled = true;
+    auto cal = Make(o, CalibratorMode::kRls);
+    VerticalFieldMonitor monitor(options.vertical_check);
+    double first_motion = NAN;
+    std::vector<double> est, ell, tru;
+    for (const ReplayRow& row : rec.rows) {
+      AddMonitored(cal.get(), &monitor, row.time_s, row.sample.mag_device_uT,
+                   row.sample.accel_device_mps2);
+      if (std::isnan(first_motion) && row.truth.still == 0.0) first_motion = row.time_s;
+      if (!(row.truth.still == 1.0 && row.truth.has_heading() && std::abs(row.truth.y_up) < 0.8 &&
+            row.time_s >= first_motion + 15.0))
+        continue;
+      const Eigen::Vector3d& a = row.sample.accel_device_mps2;
+      const HeadingSolution e = SolveHeading(cal->estimate().Correct(row.sample.mag_device_uT), a,
+                                             options.heading);
+      const HeadingSolution t =
+          SolveHeading(row.sample.mag_device_uT - row.truth.offset_uT, a, options.heading);
+      const HeadingSolution l =
+          ellipsoid.ok() ? SolveHeading(ellipsoid.correction *
+                                            (row.sample.mag_device_uT - ellipsoid.center_uT),
+                                        a, options.heading)
+                         : HeadingSolution{};
+      if (!e.valid() || !t.valid()) continue;
+      est.push_back(WrapDeg(e.magnetic_heading_deg - row.truth.heading_deg));
+      tru.push_back(WrapDeg(t.magnetic_heading_deg - row.truth.heading_deg));
+      if (l.valid()) ell.push_back(WrapDeg(l.magnetic_heading_deg - row.truth.heading_deg));
+    }
+    auto rms_self = [](const std::vector<double>& d) -> double {
+      if (d.empty()) return NAN;
+      const double mean = CircularMeanDeg(d);
+      double sum = 0;
+      for (double v : d) sum += WrapDeg(v - mean) * WrapDeg(v - mean);
+      return std::sqrt(sum / d.size());
+    };
+    const SoftIronCalibrator* si = AsSoftIron(*cal);
+    std::printf("    trial %s: stage %.3f deg, whole-trial ellipsoid %.3f (diff %+.3f), truth "
+                "sphere %.3f (diff %+.3f); |W/cbrt(det W) - I|_F %.4f; adoptions %lu, "
+                "fallbacks %lu\n",
+                trial.c_str(), rms_self(est), rms_self(ell), rms_self(est) - rms_self(ell),
+                rms_self(tru), rms_self(est) - rms_self(tru),
+                SoftIronDeviation(cal->estimate().soft_iron_correction),
+                si ? static_cast<unsigned long>(si->soft_iron_adoptions()) : 0ul,
+                si ? static_cast<unsigned long>(si->soft_iron_fallbacks()) : 0ul);
+  }
+}
+
 #endif  // COMPASSD_TOOLS_BENCH_SOFT_IRON_H_

@@ -76,7 +76,8 @@ struct BenchOptions {
 
 void Usage() {
   std::printf(
-      "usage: compass-bench [--out-dir DIR] [--scenario all|paper|cost|extra|broad|softiron]\n"
+      "usage: compass-bench [--out-dir DIR] [--scenario all|paper|cost|extra|broad|softiron|\n"
+      "                     broad-softiron]\n"
       "                     [--broad-dir DIR] [--seeds N] [--quick] [--config FILE]\n"
       "  --out-dir DIR    where the PNG plots go (default: .; created if missing)\n"
       "  --scenario S     which part to run (default: all)\n"
@@ -1023,9 +1024,10 @@ bool ParseArgs(int argc, char** argv, BenchOptions* options) {
       options->scenario = v;
       if (options->scenario != "all" && options->scenario != "paper" &&
           options->scenario != "cost" && options->scenario != "extra" &&
-          options->scenario != "broad" && options->scenario != "softiron") {
-        std::fprintf(stderr, "compass-bench: --scenario must be all, paper, cost, extra, broad or "
-                             "softiron, got '%s'\n", v);
+          options->scenario != "broad" && options->scenario != "softiron" &&
+          options->scenario != "broad-softiron") {
+        std::fprintf(stderr, "compass-bench: --scenario must be all, paper, cost, extra, broad, "
+                             "softiron or broad-softiron, got '%s'\n", v);
         return false;
       }
     } else if (arg == "--broad-dir") {
@@ -1092,6 +1094,7 @@ int main(int argc, char** argv) {
     if (s == "all" || s == "extra") compassd::RunExtra(options);
     if (s == "all" || s == "broad") compassd::RunBroad(options);
     if (s == "all" || s == "softiron") compassd::RunSoftIronSim(options);
+    if (s == "all" || s == "broad-softiron") compassd::RunBroadSoftIron(options);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "compass-bench: %s\n", e.what());
     return 1;

@@ -372,6 +372,57 @@ TEST_F(PersistenceTest, LearntSoftIronRoundTrips) {
   EXPECT_NE(error.find("determinant 1"), std::string::npos) << error;
 }
 
+// A learnt W saved with [calibration.soft_iron] on and loaded with it off
+// (the bare RLS or buffered calibrator): restored as hard iron, the offset
+// kept and W dropped with a warning; loaded with the stage on, W restored.
+TEST_F(PersistenceTest, SavedSoftIronLoadedWithTheStageOffRestoresAsHardIron) {
+  Eigen::Matrix3d w;
+  w << 1.04, 0.02, -0.01, 0.02, 0.97, 0.03, -0.01, 0.03, 1.0;
+  for (CalibratorMode mode : {CalibratorMode::kRls, CalibratorMode::kBuffered}) {
+    CalibratorOptions on;
+    on.mode = mode;
+    on.soft_iron.enabled = true;
+    CalibrationSnapshot with_w = snapshot_;
+    with_w.mode = mode;
+    with_w.soft_iron_correction = w / std::cbrt(w.determinant());
+    auto learnt = MakeCalibrator(on);
+    std::string error;
+    ASSERT_TRUE(learnt->Restore(with_w, &error)) << error;
+    PersistedCalibration state;
+    state.sensor = SimIdentity();
+    state.snapshot = learnt->Snapshot();
+    ASSERT_FALSE(state.snapshot.soft_iron_correction.isIdentity(1e-12));
+    WriteFile(path_, FormatStateFile(state));
+
+    CalibratorOptions off = on;
+    off.soft_iron.enabled = false;
+    auto sphere = MakeCalibrator(off);
+    const LoadResult result = LoadCalibrationState(path_, SimIdentity(), sphere.get());
+    ASSERT_EQ(result.outcome, LoadOutcome::kRestored) << result.message;
+    EXPECT_TRUE(Exists(path_)) << "not quarantined";
+    EXPECT_NE(result.warning.find("soft-iron correction"), std::string::npos) << result.warning;
+    EXPECT_NE(result.warning.find(path_), std::string::npos) << result.warning;
+    EXPECT_LT((sphere->estimate().offset_uT - state.snapshot.offset_uT).norm(), 1e-9)
+        << "the offset is kept";
+    EXPECT_TRUE(sphere->estimate().soft_iron_correction.isIdentity(0.0));
+
+    auto stage = MakeCalibrator(on);
+    const LoadResult again = LoadCalibrationState(path_, SimIdentity(), stage.get());
+    ASSERT_EQ(again.outcome, LoadOutcome::kRestored) << again.message;
+    EXPECT_TRUE(again.warning.empty()) << again.warning;
+    EXPECT_LT((stage->estimate().soft_iron_correction - state.snapshot.soft_iron_correction).norm(),
+              1e-12);
+    EXPECT_LT((stage->estimate().offset_uT - state.snapshot.offset_uT).norm(), 1e-9);
+    EXPECT_TRUE(stage->estimate().soft_iron_adopted);
+  }
+  // A saved W that is not a valid correction is still refused (quarantined).
+  CalibrationSnapshot bad = snapshot_;
+  bad.soft_iron_correction = 2.0 * Eigen::Matrix3d::Identity();
+  std::string error;
+  EXPECT_FALSE(MakeCalibrator(CalibratorOptions{})->Restore(bad, &error));
+  EXPECT_NE(error.find("determinant 1"), std::string::npos) << error;
+}
+
 TEST_F(PersistenceTest, ForeignSensorIsQuarantined) {
   std::string bad = Replace(GoodFile(), "mag_chip = sim\n", "mag_chip = hmc5883l\n");
   ExpectQuarantined(Rechecksum(bad), StateFileProblem::kForeignSensor, "different sensor");
