@@ -10,3 +10,8 @@ compassd_add_test(handheld_calibration_test SOURCES handheld_calibration_test.cc
 # The soft-iron stage with soft-iron matrices (owner: softiron).
 compassd_add_test(soft_iron_sim_test SOURCES soft_iron_sim_test.cc
                   LIBS compassd_sim compassd_core)
+# The soft-iron stage on BROAD with an injected soft iron (owner: softiron).
+if(TARGET compassd_io)
+  compassd_add_test(soft_iron_broad_test SOURCES soft_iron_broad_test.cc
+                    LIBS compassd_io compassd_core)
+endif()
