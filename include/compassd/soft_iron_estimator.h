@@ -165,6 +165,9 @@ struct EllipsoidFitResult {
   double rms_sphere_uT = 0.0;   // algebraic residual RMS, converted to µT (× s/2)
   double rms_ellipsoid_uT = 0.0;
   double noise_uT = 0.0;        // σ per axis of the noise the adjusted fit removed
+  // The fit failed the residual test (kMaxResidualFraction): the bins hold
+  // samples of a disturbance.
+  bool disturbed_bins() const noexcept;
   int trimmed = 0;              // always 0 (no trimmed refit any more; kept for compatibility)
 };
 
@@ -181,6 +184,11 @@ class SoftIronEstimator {
   static constexpr int kPerBin = 64;
   static constexpr int kCapacity = kBinCount * kPerBin;  // largest total weight
   static constexpr int kMinFitSamples = 50;
+  // Largest RMS residual of an adoptable fit, as a fraction of R: 0.04 R
+  // (1.9 µT at 48 µT). Fits of undisturbed data leave sensor noise: 0.4 µT
+  // on the simulator, 0.5–0.7 µT on BROAD; a magnet in the bins leaves
+  // 20 µT (BROAD trial 29). Above it the bins are cleared.
+  static constexpr double kMaxResidualFraction = 0.08;
 
   // Direction bin of a (non-zero) vector: cube-map face and cell.
   static int BinOf(const Eigen::Vector3d& direction) noexcept;

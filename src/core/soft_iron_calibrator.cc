@@ -154,6 +154,11 @@ void SoftIronCalibrator::RunFit(double time_s) noexcept {
         if (std::isnan(first_adoption_s_)) first_adoption_s_ = time_s;
       }
     }
+  } else if (last_fit_.disturbed_bins()) {
+    // A disturbance reached the bins (a magnet inside the pre-adoption
+    // gate): start them afresh; W, if any, is kept.
+    estimator_.Clear();
+    pending_count_ = 0;
   } else if (last_fit_.sphere_suffices && adopted_) {
     EllipsoidFitResult sphere = last_fit_;
     sphere.correction.setIdentity();

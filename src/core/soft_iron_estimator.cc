@@ -12,6 +12,8 @@
 namespace compassd {
 namespace {
 
+constexpr const char* kDisturbedBins =
+    "the residuals are too large for an undisturbed ellipsoid (a disturbance in the bins)";
 using Vector9d = Eigen::Matrix<double, 9, 1>;
 using Matrix9d = Eigen::Matrix<double, 9, 9>;
 using Vector10d = SoftIronEstimator::Vector10d;
@@ -226,6 +228,10 @@ EllipsoidFitResult SolveMoments(const Matrix10d& m_lower, double n, const Eigen:
     r.why_not = "implausible field magnitude";
     return r;
   }
+  if (!(r.rms_ellipsoid_uT <= SoftIronEstimator::kMaxResidualFraction * r.field_uT)) {
+    r.why_not = kDisturbedBins;
+    return r;
+  }
   if (!(r.f_ratio >= options.min_f_ratio)) {
     r.why_not = "the sphere explains the samples as well";
     r.sphere_suffices = true;
@@ -339,6 +345,8 @@ EllipsoidFitResult FitEllipsoid(const Eigen::Vector3d* mag_uT, int n,
   return SolveMoments(q, used, centre_uT, scale_uT, coverage, options, field_min_uT,
                       field_max_uT);
 }
+
+bool EllipsoidFitResult::disturbed_bins() const noexcept { return why_not == kDisturbedBins; }
 
 double SoftIronDeviation(const Eigen::Matrix3d& w) noexcept {
   const double det = w.determinant();

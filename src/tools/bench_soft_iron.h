@@ -412,10 +412,24 @@ void RunBroadSoftIron(const BenchOptions& options) {
     VerticalFieldMonitor monitor(options.vertical_check);
     double first_motion = NAN;
     std::vector<double> est, ell, tru;
+    const bool debug = std::getenv("COMPASS_BENCH_SOFT_IRON_DEBUG") != nullptr;
+    uint64_t seen_fits = 0;
     for (const ReplayRow& row : rec.rows) {
       AddMonitored(cal.get(), &monitor, row.time_s, row.sample.mag_device_uT,
                    row.sample.accel_device_mps2);
       if (std::isnan(first_motion) && row.truth.still == 0.0) first_motion = row.time_s;
+      if (const SoftIronCalibrator* d = debug ? AsSoftIron(*cal) : nullptr;
+          d != nullptr && d->soft_iron_fits() != seen_fits) {
+        seen_fits = d->soft_iron_fits();
+        const EllipsoidFitResult& f = d->last_fit();
+        std::printf("      %s t %.1f: n %d cov %.2f sigma %.4f F %.0f rms %.2f/%.2f noise %.2f "
+                    "'%s' |c_fit - c_true| %.2f |c - c_true| %.2f adoptions %lu\n",
+                    trial.c_str(), row.time_s, f.samples, f.coverage, f.shape_sigma, f.f_ratio,
+                    f.rms_ellipsoid_uT, f.rms_sphere_uT, f.noise_uT, f.why_not,
+                    (f.offset_uT - row.truth.offset_uT).norm(),
+                    (cal->estimate().offset_uT - row.truth.offset_uT).norm(),
+                    static_cast<unsigned long>(d->soft_iron_adoptions()));
+      }
       if (!(row.truth.still == 1.0 && row.truth.has_heading() && std::abs(row.truth.y_up) < 0.8 &&
             row.time_s >= first_motion + 15.0))
         continue;

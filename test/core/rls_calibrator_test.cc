@@ -481,7 +481,8 @@ TEST(RlsCalibratorTest, RestoreRejectsBadSnapshotsAndStaysUnchanged) {
       {"residual", [](CalibrationSnapshot* x) { x->residual_rms_uT = -1.0; }},
       {"confidence", [](CalibrationSnapshot* x) { x->confidence = 1.5; }},
       {"state", [](CalibrationSnapshot* x) { x->state = static_cast<CalibrationState>(9); }},
-      {"soft-iron", [](CalibrationSnapshot* x) { x->soft_iron_correction(0, 0) = 1.1; }},
+      // Not det 1: refused (a valid saved W restores as hard iron instead).
+      {"soft_iron_correction", [](CalibrationSnapshot* x) { x->soft_iron_correction(0, 0) = 1.1; }},
   };
   for (const Case& c : cases) {
     CalibrationSnapshot bad = good;
