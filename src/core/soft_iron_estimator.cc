@@ -134,13 +134,23 @@ EllipsoidFitResult SolveMoments(const Matrix10d& m_lower, double n, const Eigen:
       lo = hi, f_lo = f_hi;
     }
     if (f_hi < 0.0) {
-      for (int k = 0; k < 40; ++k) {
+      // f is nearly linear in v (its v² terms are O(v²) against O(v)):
+      // regula falsi reaches 1e-4 of v in a few steps; a step that stalls
+      // (the same end moved twice) bisects.
+      int same_side = 0;
+      for (int k = 0; k < 30; ++k) {
         double mid = lo - f_lo * (hi - lo) / (f_hi - f_lo);
-        if (!(mid > lo && mid < hi) || k % 3 == 2) mid = 0.5 * (lo + hi);
+        if (!(mid > lo && mid < hi) || same_side >= 2) mid = 0.5 * (lo + hi), same_side = 0;
         double f = MinimumRss(RegressorMoments(sums.Corrected(mid)), &th);
         if (std::isnan(f)) f = -1.0;
-        if (f >= 0.0) lo = mid, f_lo = f; else hi = mid, f_hi = f;
-        if (hi - lo <= 1e-6 * hi) break;
+        if (f >= 0.0) {
+          same_side = f_lo >= 0.0 && lo > 0.0 ? same_side + 1 : 0;
+          lo = mid, f_lo = f;
+        } else {
+          hi = mid, f_hi = f;
+          same_side = 0;
+        }
+        if (hi - lo <= 1e-4 * hi || std::abs(f) <= 1e-9 * rss0) break;
       }
       v = lo;
     }

@@ -19,6 +19,7 @@
 #include "../core/calibration_test_util.h"
 #include "compassd/buffered_calibrator.h"
 #include "compassd/rls_calibrator.h"
+#include "compassd/soft_iron_calibrator.h"
 
 namespace compassd {
 namespace {
@@ -58,6 +59,38 @@ void BM_RlsAddSample(benchmark::State& state) {
 }
 // Arg = min_sample_spacing_uT × 10: 15 = default, 0 = every sample updates.
 BENCHMARK(BM_RlsAddSample)->Arg(15)->Arg(0);
+
+// The soft-iron stage ([calibration.soft_iron] enabled) around the default
+// RLS, on the same samples with a soft iron (condition ≈ 1.2) applied:
+// whitening, binning (a 10×10 rank-1 moment update), the quarantine ring,
+// and the inline fit every refit_interval_samples binned samples, amortised.
+// Compare with BM_RlsAddSample/15 of the same run (the bound: ≤ 2×).
+void BM_SoftIronAddSample(benchmark::State& state) {
+  std::vector<Eigen::Vector3d> samples = TumbleSamples(false);
+  Eigen::Matrix3d s;
+  s << 1.08, 0.03, -0.02, 0.03, 0.95, 0.04, -0.02, 0.04, 1.0;
+  const Eigen::Vector3d c(152.0, -87.0, 231.0);
+  for (Eigen::Vector3d& m : samples) m = c + s * (m - c);
+  SoftIronOptions options;
+  options.enabled = true;
+  SoftIronCalibrator cal(std::make_unique<RlsCalibrator>(RlsCalibratorOptions{}), options, 22.0,
+                         67.0);
+  double t = 0.0;
+  for (const auto& m : samples) cal.AddSample(t += 0.01, m);  // converge and adopt first
+  const uint64_t fits_before = cal.soft_iron_fits();
+  const double fit_ns_before = cal.soft_iron_fit_cpu_ns();
+  size_t i = 0;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(cal.AddSample(t += 0.01, samples[i]));
+    i = (i + 1) % samples.size();
+  }
+  const double fits = static_cast<double>(cal.soft_iron_fits() - fits_before);
+  state.counters["adopted"] = cal.estimate().soft_iron_adopted ? 1.0 : 0.0;
+  state.counters["fits_per_sample"] = fits / static_cast<double>(state.iterations());
+  state.counters["us_per_fit"] =
+      fits > 0 ? 1e-3 * (cal.soft_iron_fit_cpu_ns() - fit_ns_before) / fits : 0.0;
+}
+BENCHMARK(BM_SoftIronAddSample);
 
 // Worst case: disturbed samples with the challenger estimator running too
 // (two 4×4 updates per sample).
