@@ -65,6 +65,40 @@ TEST(SoftIronSimTest, KnownCorrectionReachesTheTrueOffset) {
   }
 }
 
+// The learning stage on the handheld simulator (turns, rests, tilts,
+// wobbles, passing magnets) with a = 0.05 and a = 0.15 soft irons over four
+// seeds each: after 3 minutes W is adopted and within 0.03 of the true
+// correction (Frobenius; measured 0.0017–0.011) and the offset within 1 µT
+// (measured 0.08–0.71 µT).
+TEST(SoftIronSimTest, LearnsTheSoftIronOnTheHandheldSimulator) {
+  for (double a : {0.05, 0.15}) {
+    for (uint64_t seed : {11u, 12u, 13u, 14u}) {
+      SimDeviceOptions device;
+      device.seed = seed;
+      device.hard_iron_offset_uT = Eigen::Vector3d(-60.0, 35.0, 120.0);
+      device.soft_iron = SoftIron(a, 100 + seed);
+      HandheldSimulator sim(device, HandheldOptions{});
+      CalibratorOptions options;
+      options.soft_iron.enabled = true;
+      auto stage = MakeCalibrator(options);
+      SimSample s;
+      for (int i = 0; i < 180 * 100; ++i) {
+        sim.Next(&s);
+        stage->AddSample(s.time_s, s.imu.mag_device_uT);
+      }
+      const Eigen::Matrix3d w_true =
+          device.soft_iron.inverse() / std::cbrt(device.soft_iron.inverse().determinant());
+      const double w_error = (stage->estimate().soft_iron_correction - w_true).norm();
+      const double offset_error = (stage->estimate().offset_uT - device.hard_iron_offset_uT).norm();
+      std::printf("a %.2f seed %lu: |W - W_true| %.4f, offset error %.3f uT\n", a,
+                  static_cast<unsigned long>(seed), w_error, offset_error);
+      EXPECT_TRUE(stage->estimate().soft_iron_adopted) << a << " " << seed;
+      EXPECT_LT(w_error, 0.03) << a << " " << seed;
+      EXPECT_LT(offset_error, 1.0) << a << " " << seed;
+    }
+  }
+}
+
 TEST(SoftIronSimTest, NoSoftIronIsInventedOnASphereDevice) {
   for (uint64_t seed : {4u, 5u, 6u}) {
     SimDeviceOptions device;
