@@ -22,36 +22,39 @@
 //
 // LEARNING W
 // ----------
-// Samples enter the SoftIronEstimator's direction bins only when they can
-// be trusted as points of the device's own ellipsoid: the inner estimate is
-// calibrated (locked, so its gate is active), the sample passed the gate
-// (accepted, not disturbed) and it survived a quarantine of kQuarantineS
-// (0.5 s: a disturbance's rising edge lies inside the gate, and is dropped
-// with the quarantine when the gate trips later — the inner RLS does the
-// same for its own update with 0.25 s; the longer window covers both the
-// rising edge and the inner quarantine). A magnet passing by therefore
-// never reaches the bins, and a magnet riding along changes the offset,
-// which the inner calibrator re-learns (relearn_count()): the bins are then
-// cleared, since samples of the old offset are not on the new ellipsoid.
+// Samples enter the SoftIronEstimator's direction bins once the inner
+// estimate exists (not uncalibrated) and the sample is not disturbed:
+// after adoption by the inner calibrator's own verdict (in the corrected
+// space); before it by a gate relative to the field, | |v − c'| − R | ≤
+// kPreAdoptionGate·R (0.2 R, 9.6 µT at 48 µT: an a = 0.15 ellipsoid departs
+// from the sphere by ±0.15 R, and the sphere's gate would reject its own
+// device). Each candidate waits kQuarantineS (0.5 s) in a ring: a
+// disturbance's rising edge lies inside the gate and is dropped with the
+// ring when the gate trips later. Every sample counts (no spacing rule: the
+// bins' caps balance the directions). A re-learnt offset (relearn_count())
+// clears the bins once W is adopted (samples of the old offset are not on
+// the new ellipsoid); BEFORE adoption it does not: the sphere's challenger
+// is then fooled by the ellipsoid itself (a = 0.15, compass-bench seeds 4
+// and 16 lost their bins to it), and the moments do not depend on the
+// offset. A fit that fails the residual test (a disturbance in the bins)
+// clears them.
 // Samples are binned by the direction of the corrected field W (m − c).
 //
 // Every refit_interval_samples binned samples the ellipsoid is fitted to the
 // bins, INLINE, on the sample that completes the interval: fixed-size 9×9
-// algebra over at most 384 samples, allocation-free and noexcept (its CPU
-// time is measured with the thread CPU clock and reported in
-// soft_iron_fit_cpu_ns(); calibrator_benchmark gives the figure). Running
-// it inline at fixed sample counts makes every result independent of
-// thread timing: the daemon, compass-replay, compass-bench and the tests
-// compute the same numbers run after run. The realtime loop's budget is
-// not at risk: one fit every ≥ 200 binned samples (seconds of motion) costs
-// tens of microseconds against a 10 ms period.
+// and 10×10 algebra over the 96 bins' sums, allocation-free and noexcept
+// (about 25 µs; soft_iron_fit_cpu_ns() totals it, calibrator_benchmark's
+// BM_SoftIronAddSample reports it). Running it inline at fixed sample
+// counts makes every result independent of thread timing: the daemon,
+// compass-replay, compass-bench and the tests compute the same numbers run
+// after run.
 //
 // ADOPTION, KEEPING, REFITTING, FALLING BACK
 // ------------------------------------------
 //   * A fit that passes every adoption test (coverage, conditioning,
-//     significance, shape; soft_iron_estimator.h) is adopted if W is still
-//     the identity, or if it differs from the current W by more than
-//     kSwapSigmas (3) times its own 1-σ (≈ shape_sigma/2 per entry of W):
+//     significance, shape, residual; soft_iron_estimator.h) is adopted if W
+//     is still the identity, or if it differs from the current W by more
+//     than kSwapSigmas (3) times its own 1-σ (shape_sigma, per entry of W):
 //     refits that agree within their noise do not disturb the inner
 //     calibrator.
 //   * Adopting W₁ re-expresses the inner estimate in the new space: its
@@ -64,12 +67,15 @@
 //   * A fit with enough coverage and conditioning that the sphere explains
 //     as well (the significance test fails) falls back to W = I: the soft
 //     iron went away, or was never there.
-//   * A re-learnt offset clears the bins; W is kept until the refit over
-//     the new samples decides (adopt, or fall back).
+//   * A re-learnt offset (after adoption) clears the bins; W is kept until
+//     the refit over the new samples decides (adopt, or fall back).
 //   * Reset() (compassctl reset) forgets a learnt W.
 //   * A known W (use_known_correction) is used as given and never learnt.
 //   * Snapshot() carries W; Restore() of a snapshot with W = I (every state
 //     file written before the stage existed) restores the hard iron only.
+//     A saved W restores as W with the stage on; with it off (the bare RLS
+//     or buffered calibrator, or a W beyond max_condition) the offset is
+//     restored and W dropped, and the daemon warns (persistence.cc).
 //     A saved W belongs to the sensor and its mount matrix like the offset:
 //     the daemon stores both in the same file for the same sensor identity.
 //

@@ -20,102 +20,102 @@
 // the geometric-mean radius of the ellipsoid, so R stays the ambient field
 // magnitude's estimate within the soft iron's own scaling (a few percent).
 //
-// THE FIT (FitEllipsoid)
-// ----------------------
-// In coordinates centred on and scaled by the current sphere estimate,
-// u = (m − c0)/s (s = the sphere's R: every quantity below is O(1)), the
-// ellipsoid is a quadric uᵀAu + bᵀu + d = 0 with A positive definite. Its
-// scale is fixed by trace A = 3 (A = I + D, D symmetric and traceless: five
-// parameters p1…p5), which is a LINEAR normalisation that no near-sphere
-// violates, so the fit is ordinary least squares in nine parameters:
+// THE FIT (FitEllipsoid, SoftIronEstimator::Fit): ADJUSTED LEAST SQUARES
+// ---------------------------------------------------------------------
+// In a frame u = (m − c0)/s (c0, s: the sphere estimate when the bins
+// started; every quantity is O(1)) the ellipsoid is a quadric
+// uᵀAu + bᵀu + d = 0 with A positive definite. Its scale is fixed by
+// trace A = 3 (A = I + D, D symmetric and traceless: p1…p5), a LINEAR
+// normalisation no near-sphere violates, so the fit is least squares in
+// nine parameters θ = (p1…p5, b, d):
 //
-//     −|u|² = p1(x²−z²) + p2(y²−z²) + 2p3·xy + 2p4·xz + 2p5·yz + bᵀu + d
-//           = φ(u)ᵀθ,     θ = (p1…p5, b, d),
-//     H θ = g,  H = Σ φφᵀ (9×9),  g = Σ φ·(−|u|²), solved by LDLT.
+//     t = −|u|² = p1(x²−z²) + p2(y²−z²) + 2p3·xy + 2p4·xz + 2p5·yz + bᵀu + d
+//       = φ(u)ᵀθ.
 //
-// On noiseless ellipsoid samples the residuals vanish and the fit recovers
-// (c, W, R) exactly, whatever the normalisation (test/core checks it). Then
-// u_c = −A⁻¹b/2, k = u_cᵀ A u_c − d (> 0 for an ellipsoid), and back in µT
+// The fit depends on the samples only through the moment matrix
+// Σ ζζᵀ of the ten monomials ζ = (x², y², z², xy, xz, yz, x, y, z, 1)
+// (ψ = (φ, t) is a fixed linear map of ζ), and the trace-normalised
+// quadric is closed under translation, so the result does not depend on the
+// frame (only its rounding does). The bins below therefore keep moment
+// sums, not samples.
+// Plain least squares is biased by the noise in the regressors (errors in
+// variables), and the bias is amplified by the poorly conditioned directions
+// of partial coverage: on 3 figures of eight of a SPHERE device it invented
+// ‖W − I‖ ≈ 0.16 with the offset 12 µT off (compass-bench --scenario
+// softiron, seeds 0/14/15 of a = 0). The fit is therefore ADJUSTED (Kukush,
+// Markovsky, Van Huffel's consistent estimator for implicit quadratic
+// models): with isotropic Gaussian noise of variance v per axis,
+// E[h_k(x + n)] = x^k for h0 = 1, h1 = x, h2 = x² − v, h3 = x³ − 3vx,
+// h4 = x⁴ − 6vx² + 3v², independent axes multiply, so replacing every
+// monomial sum Σ xᵃyᵇzᶜ (a + b + c ≤ 4, all read off the moment matrix) by
+// Σ h_a h_b h_c gives the moments of the noise-FREE samples without bias.
+// v is unknown: it is the value at which the corrected residual minimum
+// f(v) = min_θ Σ_corrected (t − φᵀθ)² vanishes (noise-free samples lie on the
+// ellipsoid exactly); f decreases in v, and a safeguarded regula falsi
+// finds the root to 1e-4 of v in a few steps. noise_uT = √v·s is reported.
+// Then, from the corrected θ,
 //
-//     c = c0 + s·u_c,   W = A^½ / det(A)^{1/6},   R = s·√k / det(A)^{1/6}
+//     u_c = −A⁻¹b/2,  k = u_cᵀ A u_c − d (> 0),  M = (A/k)^½,
+//     c = c0 + s·u_c,  W = M/∛det M,  R = s/∛det M
 //
-// (A^½ from the symmetric eigen-decomposition; W is SPD by construction once
-// every eigenvalue of A is positive, which is checked).
-// That algebraic solution is only the STARTING POINT: with partial coverage
-// its errors-in-variables bias is amplified by the poorly conditioned
-// directions of H (on 3 figures of eight of a SPHERE device it was 0.15 off
-// the identity). Both models are therefore refined on the geometric
-// residuals, r = |M (u − u_c)| − 1 for the ellipsoid (M symmetric, 9
-// parameters with u_c) and r = |u − u_c| − ρ for the sphere (4), by
-// Levenberg–Marquardt (a step is taken only if it lowers Σr²), and the
-// tests below use the refined fits; then W = M/∛det M, c = c0 + s·u_c,
-// R = s/∛det M.
-// The algebraic SPHERE is the sub-model D = 0 (the four parameters b, d alone) of the
-// same least-squares problem: its solution comes from the 4×4 lower-right
-// block of H. The two residual sums RSS_sphere ≥ RSS_ellipsoid are exact
-// quadratic forms (RSS = Σt² − θᵀg at the optimum) and nested, which is
-// what the significance test below needs.
+// (A^½ from the symmetric eigen-decomposition, SPD by construction once
+// every eigenvalue of A is positive, which is checked). On noiseless samples
+// v = 0 and the fit recovers (c, W, R) exactly (test/core checks it).
+// The SPHERE is the sub-model D = 0 (b, d alone), adjusted the same way.
+// Both are scored by their residual sums on the MEASURED moments,
+// RSS = [−θ; 1]ᵀ Q [−θ; 1], nested (RSS_sphere ≥ RSS_ellipsoid), which the
+// significance test needs. rms_*_uT = (R/2)·√(RSS/N) (the algebraic
+// residual is ≈ 2(ρ − 1) in units of s).
 //
 // ADOPTION TESTS (all must hold; why_not names the first that fails)
 // -----------------------------------------------------------------
-// 1. Samples: at least kMinFitSamples (50), so the 9-parameter fit has
-//    ≥ 40 degrees of freedom for its noise estimate.
+// 1. Samples: a bin weight of at least kMinFitSamples (50), so the
+//    9-parameter fit has ≥ 40 degrees of freedom for its noise estimate.
 // 2. Coverage of directions: the fraction of the kBinCount direction bins
 //    (below) holding a sample is at least min_coverage (default 0.15: 3
-//    figures of eight fill 0.18–0.36 of them on the simulator). An ellipsoid is
-//    observable only from rotations in all directions: one plane of turns
+//    figures of eight fill 0.15–0.39 of them on the simulator). An ellipsoid
+//    is observable only from rotations in all directions: one plane of turns
 //    (flat on a table) or a few poses leave components of D unresolved.
-// 3. Conditioning, as a statistical statement: the covariance of the
-//    refined parameters is σ_r² (JᵀJ)⁻¹ with σ_r² = RSS_ellipsoid/(N − 9);
-//    the largest 1-σ of the six entries of M (scaled like W) must be at most
-//    max_shape_sigma. A W that is wrong by δ turns the corrected field by up
-//    to δ rad. The default 0.04 is loose (up to ~2° in the worst direction):
-//    with the stricter 0.004 that the heading targets would need, 3 figures
-//    of eight never adopt (their σ is 0.01–0.03, compass-bench --scenario
-//    softiron), and with 0.04 the adopted W is not accurate enough — which
-//    is why the stage ships off (test/bench/README.md). Unobservable
-//    directions (planar motion) give a singular or near-singular JᵀJ and an
-//    unbounded σ: refused. This test also covers the noise.
-// 4. Significance: the ellipsoid explains the samples significantly better
-//    than the sphere. With the nested models above,
-//        F = ((RSS_sphere − RSS_ellipsoid)/5) / (RSS_ellipsoid/(N − 9))
-//    follows an F(5, N − 9) distribution if the device is a sphere; it must
-//    exceed min_f_ratio (default 25: for N − 9 ≥ 40 the chance of reaching it
-//    from noise alone is below 10⁻¹⁰, so a sphere device never adopts a
-//    soft iron by chance, while the smallest soft iron the issue measures,
-//    a = 0.05, gives F in the thousands). When the fit passes 1–3 but not
-//    this test, the data say "sphere": the caller falls back to W = I.
-// 5. Shape: A positive definite, k > 0, the condition number of W at most
-//    max_condition (default 2: the simulator accepts up to 10, real devices
-//    measured at ≤ 1.35) and R plausible.
+// 3. Conditioning, as a statistical statement: cov θ = σ² H⁻¹ with
+//    σ² = RSS_ellipsoid/(N − 9); D's six entries are linear in p1…p5
+//    (D22 = −p1 − p2) and W ≈ I + D/2, so shape_sigma = ½·max σ(D_ij) is the
+//    largest 1-σ of an entry of W. It must be at most max_shape_sigma
+//    (default 0.03, ≈ 1.7° in the worst direction: 3 figures of eight give
+//    0.003–0.017 on the simulator; a flat turn with ±10° of wobble gives
+//    0.038, test/core). Unobservable directions give a singular H: refused.
+// 4. Shape: A positive definite, k > 0, the condition number of W at most
+//    max_condition (default 2: real devices measured at ≤ 1.35), R within
+//    the field range.
+// 5. Residual: rms_ellipsoid_uT ≤ kMaxResidualFraction·R (0.08 R, 3.8 µT at
+//    48 µT). An ellipsoid of undisturbed samples leaves the sensor noise
+//    (0.4 µT on the simulator, 0.5–0.7 µT on BROAD); a magnet standing by
+//    inside the pre-adoption gate left 20 µT (BROAD trial 29, which
+//    otherwise threw the offset 35 µT off). disturbed_bins() says so, and
+//    the calibrator clears the bins.
+// 6. Significance: F = ((RSS_sphere − RSS_ellipsoid)/5)/σ² (≈ F(5, N − 9)
+//    for a sphere device) must exceed min_f_ratio (default 25: far beyond
+//    chance for N − 9 ≥ 40; a = 0.05 gives F in the hundreds). When only
+//    this test fails the data say "sphere" (sphere_suffices): the caller
+//    falls back to W = I.
 //
-// THE SAMPLE SET (SoftIronEstimator)
-// ----------------------------------
-// A fit over the whole history would need unbounded memory and be dominated
-// by wherever the device happened to rest or turn most. Samples are instead
-// binned by the DIRECTION of the corrected field (the caller's current
-// W (m − c)): a cube map, kFaces = 6 faces of kGrid × kGrid cells (96 bins),
-// each bin a ring of kPerBin = 8 raw samples, the newest replacing the
-// oldest. Every direction the device visited therefore counts about equally
-// (the fit is balanced by construction), a device that rests or turns flat
-// only refreshes the bins it visits and keeps the rest (the fit keeps its
-// coverage), and memory is fixed: 768 samples, 18 KiB. Insert() is O(1), no
-// allocation; Fit() is O(kCapacity) per Levenberg–Marquardt step with
-// fixed-size 9×9 algebra (about 340 µs in all: calibrator_allocation_test
-// prints it), allocation-free too.
-//
-// ROBUSTNESS: A TRIMMED REFIT
-// ---------------------------
-// Before W is known the sphere calibrator cannot tell soft iron from a
-// disturbance (an a = 0.15 ellipsoid departs from the sphere by ±7 µT, more
-// than its gate), so the bins cannot rely on its disturbance verdicts alone.
-// Fit() therefore fits twice: over every stored sample, then over those
-// whose residual |W (m − c)| − R against the first fit is within kTrimSigmas
-// (3.5) robust standard deviations (1.4826 × the median |residual|, the
-// Gaussian-consistent scale) or kTrimFloorUt (0.5 µT, a little above the
-// sensor noise σ of the simulator and BROAD), whichever is larger. The few
-// bins a passing magnet reached are outliers of the first fit and do not
-// enter the second; the adoption tests run on the second.
+// THE SAMPLE SET (SoftIronEstimator): PER-BIN MOMENT SUMS
+// -------------------------------------------------------
+// Samples are binned by the DIRECTION of the corrected field (the caller's
+// current W (m − c)): a cube map, kFaces = 6 faces of kGrid × kGrid cells
+// (96 bins). Each bin keeps the 10×10 moment sum Σ ζζᵀ of its samples and
+// their weight, capped at kPerBin = 64: beyond it the bin's sum is scaled by
+// (kPerBin − 1)/weight before the new sample is added, so a bin remembers
+// about its last 64 samples and every direction weighs at most 64 — a
+// device that rests for an hour counts as one direction, not as the fit.
+// 3 figures of eight (600 samples at 100 Hz) fit inside the caps whole (the
+// old 8 raw samples per bin kept 200 of them). A device that rests or turns
+// flat only refreshes the bins it visits and keeps the rest (the fit keeps
+// its coverage). Memory is fixed (96 × 808 B ≈ 76 KiB). Insert() is one
+// rank-1 update of a 10×10 lower triangle (and a scaling once a bin is
+// full): O(1), no allocation. Fit() sums the 96 bins and solves 9×9
+// systems (about 25 µs; calibrator_benchmark reports it), allocation-free.
+// There is no trimmed refit: the gates in front of the bins (the calibrator
+// header), the residual test 5 and the per-bin fading take its place.
 //
 // What goes into the bins (undisturbed, quarantined samples of a locked
 // estimate), when the fit runs and how its result is swapped in: see
@@ -132,8 +132,8 @@ namespace compassd {
 
 // Tuning of the soft-iron stage: the [calibration.soft_iron] table.
 struct SoftIronOptions {
-  // Learn W while the device is used. Off by default: the learnt W does not
-  // meet the heading targets yet (test/bench/README.md).
+  // Learn W while the device is used. Off by default: with it on, the BROAD
+  // tables move by more than their noise (test/bench/README.md).
   bool enabled = false;
   // A known W (e.g. from a bench calibration): used as given, never learnt.
   // Must be symmetric positive definite; it is scaled to det W = 1.
