@@ -249,6 +249,7 @@ void Daemon::LoadState() {
                      s.offset_uT.x(), s.offset_uT.y(), s.offset_uT.z(), s.field_uT,
                      s.confidence, std::string(ToString(soft.source)).c_str(), soft.deviation,
                      static_cast<unsigned long long>(save_sequence_.load())));
+      if (!result.warning.empty()) LogWarning(result.warning);
       std::lock_guard<std::mutex> lock(policy_mutex_);
       policy_.MarkSaved(calibrator_->Snapshot(), MonotonicSeconds());
       break;
