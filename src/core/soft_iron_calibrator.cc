@@ -3,6 +3,7 @@
 
 #include <time.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -65,7 +66,6 @@ void SoftIronCalibrator::Reset() noexcept {
   fit_cpu_ns_ = 0.0;
   first_adoption_s_ = std::numeric_limits<double>::quiet_NaN();
   pending_head_ = pending_count_ = 0;
-  last_binned_uT_.setConstant(std::numeric_limits<double>::infinity());
   Publish();
 }
 
@@ -87,7 +87,12 @@ SampleVerdict SoftIronCalibrator::AddSample(double time_s,
   const SampleVerdict verdict = inner_->AddSample(time_s, whitened);
   if (learning() && mag_device_uT.allFinite()) {
     const uint64_t relearns = inner_->relearn_count();
-    if (relearns != seen_relearns_) {
+    if (relearns != seen_relearns_ && !adopted_) {
+      // Before W is adopted the sphere's challenger is fooled by the
+      // ellipsoid itself (its residuals reach ±0.15 R at a = 0.15): the
+      // moments, which do not depend on the offset, are kept.
+      seen_relearns_ = relearns;
+    } else if (relearns != seen_relearns_) {
       // A new offset: the binned samples lie on the old ellipsoid.
       seen_relearns_ = relearns;
       estimator_.Clear();
@@ -102,9 +107,9 @@ SampleVerdict SoftIronCalibrator::AddSample(double time_s,
                  : std::abs(verdict.residual_uT) > kPreAdoptionGate * inner.field_uT;
     if (disturbed) {
       pending_count_ = 0;  // the rising edge of the disturbance
-    } else if (inner.state != CalibrationState::kUncalibrated &&
-               (mag_device_uT - last_binned_uT_).squaredNorm() >= kMinSpacingUt * kMinSpacingUt) {
-      last_binned_uT_ = mag_device_uT;
+    } else if (inner.state != CalibrationState::kUncalibrated) {
+      if (estimator_.samples() == 0 && pending_count_ == 0)
+        estimator_.SetFrame(correction_inverse_ * inner.offset_uT, inner.field_uT);
       if (pending_count_ == kPendingCapacity) {  // full: the oldest goes in early
         estimator_.Insert(pending_mag_uT_[pending_head_], pending_direction_[pending_head_]);
         ++binned_since_fit_;
@@ -141,14 +146,19 @@ void SoftIronCalibrator::RunFit(double time_s) noexcept {
   last_fit_ = estimator_.Fit(centre, scale, options_, field_min_uT_, field_max_uT_);
   ++fits_;
   if (last_fit_.adoptable) {
-    // 1-σ of an entry of W ≈ shape_sigma / 2 (D ≈ 2 (W − I)).
+    // shape_sigma is the 1-σ of an entry of W.
     const double change = (last_fit_.correction - correction_).norm();
-    if (!adopted_ || change > kSwapSigmas * 0.5 * last_fit_.shape_sigma) {
+    if (!adopted_ || change > kSwapSigmas * last_fit_.shape_sigma) {
       if (Adopt(last_fit_)) {
         ++adoptions_;
         if (std::isnan(first_adoption_s_)) first_adoption_s_ = time_s;
       }
     }
+  } else if (last_fit_.disturbed_bins()) {
+    // A disturbance reached the bins (a magnet inside the pre-adoption
+    // gate): start them afresh; W, if any, is kept.
+    estimator_.Clear();
+    pending_count_ = 0;
   } else if (last_fit_.sphere_suffices && adopted_) {
     EllipsoidFitResult sphere = last_fit_;
     sphere.correction.setIdentity();
@@ -186,22 +196,15 @@ CalibrationSnapshot SoftIronCalibrator::Snapshot() const noexcept {
 
 bool SoftIronCalibrator::Restore(const CalibrationSnapshot& snapshot, std::string* error) {
   const Eigen::Matrix3d& w = snapshot.soft_iron_correction;
-  if (!w.allFinite() || (w - w.transpose()).norm() > 1e-9 * std::max(1.0, w.norm()))
-    return internal::Fail(error, "calibration snapshot soft_iron_correction is not a finite "
-                                 "symmetric matrix");
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(w);
-  const Eigen::Vector3d l = eig.eigenvalues();
-  if (!(l.minCoeff() > 0.0) || l.maxCoeff() / l.minCoeff() > options_.max_condition)
-    return internal::Fail(error, "calibration snapshot soft_iron_correction is not positive "
-                                 "definite with a condition number <= " +
-                                     internal::Num(options_.max_condition));
-  if (std::abs(w.determinant() - 1.0) > 1e-6)
-    return internal::Fail(error, "calibration snapshot soft_iron_correction must have "
-                                 "determinant 1, got " + internal::Num(w.determinant()));
+  if (!w.isIdentity(1e-12) && !internal::CheckSoftIronCorrection(w, 10.0, error)) return false;
+  // A saved W more elongated than max_condition allows restores as hard
+  // iron only (as with the stage off): the offset is kept, W relearnt.
+  const bool saved_usable = w.isIdentity(1e-12) ||
+                            internal::CheckSoftIronCorrection(w, options_.max_condition, nullptr);
   // A configured W wins over a saved one; without learning a saved W is
   // not used either (the stage is off: hard iron only).
   const Eigen::Matrix3d use = options_.use_known_correction ? InitialCorrection()
-                              : options_.enabled           ? Eigen::Matrix3d(w)
+                              : options_.enabled && saved_usable ? Eigen::Matrix3d(w)
                                                            : Eigen::Matrix3d::Identity();
   CalibrationSnapshot inner = snapshot;
   inner.soft_iron_correction.setIdentity();

@@ -20,7 +20,10 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/LU>
+
 #include "compassd/calibrator_options.h"
+#include "compassd/soft_iron_status.h"
 #include "config/config_loader.h"
 #include "daemon/persistence.h"
 #include "geomag/apply_true_north.h"
@@ -54,6 +57,15 @@ std::string Format(const char* format, ...) {
 
 std::string StateName(CalibrationState state) { return std::string(ToString(state)); }
 std::string ModeName(CalibratorMode mode) { return std::string(ToString(mode)); }
+
+// The magnetometer's mount the calibration is expressed under (state file
+// format 3, persistence.h).
+SensorMount MountOf(const FramesConfig& frames) {
+  SensorMount mount;
+  mount.use_kernel_mount_matrix = frames.use_kernel_mount_matrix;
+  mount.mag_mount_matrix = frames.mag_mount_matrix;
+  return mount;
+}
 
 bool AnyKeyWithPrefix(const std::vector<std::string>& keys, const std::string& prefix) {
   for (const auto& key : keys) {
@@ -100,6 +112,7 @@ bool Daemon::Start(std::string* error) {
   const std::string dir = ResolveStateDirectory(config_.persistence.state_directory);
   CheckStateDirectory(dir);
   state_path_ = dir + "/" + kStateFileName;
+  mount_ = MountOf(config_.frames);
   {
     std::lock_guard<std::mutex> lock(policy_mutex_);
     policy_ = SavePolicy(config_.persistence.min_offset_change_uT,
@@ -219,7 +232,7 @@ void Daemon::CheckStateDirectory(const std::string& dir) {
 
 void Daemon::LoadState() {
   restored_ = false;
-  LoadResult result = LoadCalibrationState(state_path_, identity_, calibrator_.get());
+  LoadResult result = LoadCalibrationState(state_path_, identity_, calibrator_.get(), mount_);
   switch (result.outcome) {
     case LoadOutcome::kNoFile:
       LogInfo(result.message);
@@ -228,11 +241,15 @@ void Daemon::LoadState() {
       restored_ = true;
       const CalibrationSnapshot& s = result.state.snapshot;
       save_sequence_ = result.state.save_sequence;
+      const SoftIronStatus soft = SoftIronStatusOf(*calibrator_);
       LogInfo(Format("restored calibration from %s: mode %s, state %s, offset (%.3f, %.3f, "
-                     "%.3f) uT, field %.3f uT, confidence %.2f, save %llu",
+                     "%.3f) uT, field %.3f uT, confidence %.2f, soft iron %s (deviation "
+                     "%.4f), save %llu",
                      state_path_.c_str(), ModeName(s.mode).c_str(), StateName(s.state).c_str(),
                      s.offset_uT.x(), s.offset_uT.y(), s.offset_uT.z(), s.field_uT,
-                     s.confidence, static_cast<unsigned long long>(save_sequence_.load())));
+                     s.confidence, std::string(ToString(soft.source)).c_str(), soft.deviation,
+                     static_cast<unsigned long long>(save_sequence_.load())));
+      if (!result.warning.empty()) LogWarning(result.warning);
       std::lock_guard<std::mutex> lock(policy_mutex_);
       policy_.MarkSaved(calibrator_->Snapshot(), MonotonicSeconds());
       break;
@@ -246,7 +263,7 @@ void Daemon::LoadState() {
 bool Daemon::SaveNow(const CalibrationSnapshot& snapshot, const char* why) {
   std::string error;
   const uint64_t sequence = save_sequence_.load() + 1;
-  if (SaveCalibrationState(state_path_, identity_, snapshot, &error, sequence)) {
+  if (SaveCalibrationState(state_path_, identity_, snapshot, &error, sequence, mount_)) {
     save_sequence_ = sequence;
     {
       std::lock_guard<std::mutex> lock(policy_mutex_);
@@ -412,6 +429,8 @@ void Daemon::StartPublisher() {
   bool lcm_ok = false;
   sink_.reset();  // the old sink first: it hands its counts to publish_counts_ (lcm_sink.h)
   sink_ = MakeSink(&lcm_ok);
+  // (The loop is stopped here: the estimate can be read.)
+  publisher_soft_iron_ = calibrator_->estimate().soft_iron_correction;
   heading_sink_ = lcm_ok ? MakeHeadingSink() : nullptr;
   loop_->set_heading_sink(heading_sink_.get());  // the loop is not running here
   publisher_stop_ = false;
@@ -436,6 +455,9 @@ void Daemon::PublisherMain() {
   double cost_sum_ns = 0.0;
   int cost_periods = 0;
   CalibrationState last_state = calibrator_->estimate().state;
+  // W of the latest calibration record: the first-heading log's offset is
+  // raw − W⁻¹ · corrected.
+  Eigen::Matrix3d soft_iron = publisher_soft_iron_;
   uint64_t next_send_error_warning = 1;  // loop send errors: warn at 1, 10, 100, ...
   for (;;) {
     const uint32_t seen = outputs_->publisher_wake.load(std::memory_order_acquire);
@@ -490,7 +512,8 @@ void Daemon::PublisherMain() {
       if (!record.published_in_loop) sink_->PublishHeading(record);
       if (!first_heading_logged && record.sensor_ok) {
         first_heading_logged = true;
-        const Eigen::Vector3d offset = record.raw.mag_device_uT - record.mag_cal_device_uT;
+        const Eigen::Vector3d offset =
+            record.raw.mag_device_uT - soft_iron.inverse() * record.mag_cal_device_uT;
         LogInfo(Format("first heading %.1f deg (%s), calibration %s, offset (%.3f, %.3f, %.3f) "
                        "uT%s",
                        record.heading.magnetic_heading_deg,
@@ -502,6 +525,7 @@ void Daemon::PublisherMain() {
     CalibrationRecord calibration;
     while (outputs_->calibrations.TryPop(&calibration)) {
       sink_->PublishCalibration(calibration);
+      soft_iron = calibration.estimate.soft_iron_correction;
       if (calibration.estimate.state != last_state) {
         const auto& e = calibration.estimate;
         LogInfo(Format("calibration %s -> %s: offset (%.2f, %.2f, %.2f) uT, field %.2f uT, "
@@ -529,6 +553,14 @@ void Daemon::PublisherMain() {
                              ? 1e-3 * calibration.cost.total_fit_cpu_ns /
                                    static_cast<double>(calibration.cost.fits)
                              : 0.0);
+        }
+        const SoftIronStatus& soft = calibration.soft_iron;
+        if (soft.source != SoftIronSource::kOff) {
+          line += Format(", soft iron %s: %llu ellipsoid fits, mean fit %.0f us",
+                         std::string(ToString(soft.source)).c_str(),
+                         static_cast<unsigned long long>(soft.fits),
+                         soft.fits ? 1e-3 * soft.fit_cpu_ns / static_cast<double>(soft.fits)
+                                   : 0.0);
         }
         LogInfo(line);
         last_cost_log_s = now_s;
@@ -861,8 +893,11 @@ void Daemon::Reload() {
     }
   }
 
-  StopLoop();
+  // The saver first, while the loop still runs: a save in flight (its
+  // fsync, seconds on a busy disk) is waited for outside the loop's pause
+  // (daemon_soak measures the pause as the daemon's share of a heading gap).
   StopMaintenance();
+  StopLoop();
   if (restart_publisher) StopPublisher();
   if (lcm_changed) {
 #ifdef COMPASSD_HAVE_LCM
@@ -908,7 +943,17 @@ void Daemon::Reload() {
   }
   if (new_state_path != state_path_) CheckStateDirectory(dir);
   state_path_ = new_state_path;
-  if (calibration_changed || identity_changed) {
+  // The offset and the soft-iron correction are device-frame quantities: a
+  // new magnetometer mount invalidates them (the state file records the
+  // mount, so the old file is not applied under the new one either).
+  const SensorMount new_mount = MountOf(config_.frames);
+  const bool mount_changed = !new_mount.SameAs(mount_);
+  mount_ = new_mount;
+  if (mount_changed && !identity_changed) {
+    calibrator_ = MakeCalibrator(effective_.calibration);
+    LogInfo("reload: [frames] magnetometer mount changed: the calibration (offset, soft iron) "
+            "was in the old device frame; starting a fresh calibration");
+  } else if (calibration_changed || identity_changed) {
     calibrator_ = MakeCalibrator(effective_.calibration);
     if (identity_changed) {
       if (!state_pending_) LoadState();

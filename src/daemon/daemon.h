@@ -123,6 +123,12 @@ class Daemon {
   std::unique_ptr<SensorSource> source_;
   std::mutex source_mutex_;  // held by whoever re-opens / replaces the source
   SensorIdentity identity_;  // copy for the non-realtime threads
+  // [frames] of the running calibration: the state file records it (format
+  // 3) and a file of another mount is not applied (persistence.h).
+  SensorMount mount_;
+  // The soft-iron correction when the publisher thread starts (read with the
+  // loop stopped), for its first-heading log line.
+  Eigen::Matrix3d publisher_soft_iron_ = Eigen::Matrix3d::Identity();
   std::unique_ptr<Calibrator> calibrator_;
   std::unique_ptr<LoopOutputs> outputs_;
   LoopControl control_;

@@ -21,6 +21,7 @@
 
 struct SoftIronRun {
   double heading_raw_rms_deg = NAN, heading_filtered_rms_deg = NAN;
+  double peer_raw_rms_deg = NAN, peer_filtered_rms_deg = NAN;  // NXP-style buffered fit
   double truth_raw_rms_deg = NAN, truth_filtered_rms_deg = NAN;
   double first_adoption_s = NAN;
   double first_adoption_figures = NAN;
@@ -36,6 +37,52 @@ Eigen::Matrix3d RandomSoftIron(double a, uint64_t seed) {
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) e(r, c) = u(rng);
   return Eigen::Matrix3d::Identity() + 0.5 * (e + e.transpose());
+}
+
+// The peer: an NXP-style 10-element ellipsoid fit (as in MotionCal), buffered
+// over every sample it is given. The quadric xᵀAx + bᵀx + d = 0 with the
+// 10 coefficients normalised to unit length is the eigenvector of the
+// smallest eigenvalue of the 10×10 moment matrix of (x², y², z², 2xy, 2xz,
+// 2yz, x, y, z, 1) (samples centred on their mean for the rounding); then
+// c = −A⁻¹b/2 and W = A^½ scaled to det 1. Written independently of
+// compassd's own fit (which normalises trace A = 3 instead) so the two can
+// be compared.
+struct PeerFit {
+  bool ok = false;
+  Eigen::Vector3d offset_uT = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d correction = Eigen::Matrix3d::Identity();
+};
+PeerFit NxpStyleEllipsoidFit(const std::vector<Eigen::Vector3d>& m) {
+  PeerFit fit;
+  if (m.size() < 10) return fit;
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3d& x : m) mean += x;
+  mean /= static_cast<double>(m.size());
+  double scale = 0.0;
+  for (const Eigen::Vector3d& x : m) scale += (x - mean).norm();
+  scale /= static_cast<double>(m.size());
+  Eigen::Matrix<double, 10, 10> q = Eigen::Matrix<double, 10, 10>::Zero();
+  for (const Eigen::Vector3d& x : m) {
+    const Eigen::Vector3d u = (x - mean) / scale;
+    Eigen::Matrix<double, 10, 1> v;
+    v << u.x() * u.x(), u.y() * u.y(), u.z() * u.z(), 2 * u.x() * u.y(), 2 * u.x() * u.z(),
+        2 * u.y() * u.z(), u.x(), u.y(), u.z(), 1.0;
+    q += v * v.transpose();
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 10, 10>> eig(q);
+  Eigen::Matrix<double, 10, 1> th = eig.eigenvectors().col(0);
+  Eigen::Matrix3d a;
+  a << th(0), th(3), th(4), th(3), th(1), th(5), th(4), th(5), th(2);
+  if (a.trace() < 0) a = -a, th = -th;
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> ae(a);
+  if (!(ae.eigenvalues().minCoeff() > 0.0)) return fit;
+  const Eigen::Vector3d centre_u = -0.5 * a.inverse() * th.segment<3>(6);
+  const Eigen::Matrix3d root = ae.eigenvectors() * ae.eigenvalues().cwiseSqrt().asDiagonal() *
+                               ae.eigenvectors().transpose();
+  fit.correction = root / std::cbrt(root.determinant());
+  fit.offset_uT = mean + scale * centre_u;
+  fit.ok = fit.correction.allFinite() && fit.offset_uT.allFinite();
+  return fit;
 }
 
 const SoftIronCalibrator* AsSoftIron(const Calibrator& cal) {
@@ -54,6 +101,9 @@ SoftIronRun RunSoftIronSeed(const BenchOptions& options, bool stage_on, double a
   fig.device.soft_iron = s;
   SimScenarioOptions turn = Scenario(SimScenario::kTiltedTurn, 1, 900 + seed, offset);
   turn.device.soft_iron = s;
+  // The turn: 20–25° of tilt (pitch 20°, roll 10°: 22.3°).
+  turn.tilt_pitch_deg = 20.0;
+  turn.tilt_roll_deg = 10.0;
   ScenarioSimulator sim_fig(fig), sim_turn(turn);
   // The figures only: the carry into the (empty) coil is cut off.
   std::vector<SimSample> first = sim_fig.GenerateAll();
@@ -65,6 +115,12 @@ SoftIronRun RunSoftIronSeed(const BenchOptions& options, bool stage_on, double a
   const std::vector<SimSample> samples = Concatenate(first, sim_turn.GenerateAll());
   const double figures_start = first.front().time_s + 1.0;  // after the start rest
   const double turn_start = first.back().time_s + 2.0 + 1.0;  // after the tilt-up
+  std::vector<Eigen::Vector3d> figure_samples;
+  for (const SimSample& x : first)
+    if (x.time_s >= figures_start) figure_samples.push_back(x.imu.mag_device_uT);
+  const PeerFit peer = NxpStyleEllipsoidFit(figure_samples);
+  HeadingFilter peer_filter(options.heading_filter);
+  double sum_peer = 0, sum_peer_raw = 0;
   BenchOptions o = options;
   o.calibrator.soft_iron.enabled = stage_on;
   auto cal = Make(o, CalibratorMode::kRls);
@@ -84,12 +140,19 @@ SoftIronRun RunSoftIronSeed(const BenchOptions& options, bool stage_on, double a
     const HeadingSolution tru = SolveHeading(tru_mag, x.imu.accel_device_mps2, options.heading);
     const FilteredHeading est_f = est_filter.Update(x.time_s, est, est_mag, x.imu.accel_device_mps2);
     const FilteredHeading tru_f = tru_filter.Update(x.time_s, tru, tru_mag, x.imu.accel_device_mps2);
+    const Eigen::Vector3d peer_mag = peer.correction * (x.imu.mag_device_uT - peer.offset_uT);
+    const HeadingSolution pee = SolveHeading(peer_mag, x.imu.accel_device_mps2, options.heading);
+    const FilteredHeading pee_f =
+        peer_filter.Update(x.time_s, pee, peer_mag, x.imu.accel_device_mps2);
     if (x.time_s < turn_start || !est.valid() || !tru.valid()) continue;
     const double e = WrapDeg(est_f.magnetic_heading_deg - x.truth.heading_deg);
     const double et = WrapDeg(tru_f.magnetic_heading_deg - x.truth.heading_deg);
     const double er = WrapDeg(est.magnetic_heading_deg - x.truth.heading_deg);
     const double etr = WrapDeg(tru.magnetic_heading_deg - x.truth.heading_deg);
     sum += e * e, sum_truth += et * et, sum_raw += er * er, sum_truth_raw += etr * etr, ++n;
+    const double ep = WrapDeg(pee_f.magnetic_heading_deg - x.truth.heading_deg);
+    const double epr = pee.valid() ? WrapDeg(pee.magnetic_heading_deg - x.truth.heading_deg) : 180.0;
+    sum_peer += ep * ep, sum_peer_raw += epr * epr;
   }
   SoftIronRun run;
   if (n > 0) {
@@ -97,6 +160,10 @@ SoftIronRun RunSoftIronSeed(const BenchOptions& options, bool stage_on, double a
     run.truth_filtered_rms_deg = std::sqrt(sum_truth / n);
     run.heading_raw_rms_deg = std::sqrt(sum_raw / n);
     run.truth_raw_rms_deg = std::sqrt(sum_truth_raw / n);
+    if (peer.ok) {
+      run.peer_filtered_rms_deg = std::sqrt(sum_peer / n);
+      run.peer_raw_rms_deg = std::sqrt(sum_peer_raw / n);
+    }
   }
   const Eigen::Matrix3d w = cal->estimate().soft_iron_correction;
   run.deviation = SoftIronDeviation(w);
@@ -105,6 +172,20 @@ SoftIronRun RunSoftIronSeed(const BenchOptions& options, bool stage_on, double a
   if (const SoftIronCalibrator* si = AsSoftIron(*cal)) {
     run.first_adoption_s = si->first_adoption_s() - figures_start;
     run.first_adoption_figures = run.first_adoption_s / fig.motion_period_s;
+    if (std::getenv("COMPASS_BENCH_SOFT_IRON_DEBUG") != nullptr) {
+      const EllipsoidFitResult& f = si->last_fit();
+      std::printf("    a %.2f seed %2d: on %.3f peer %.3f true %.3f deg; adopt %.1f s; fits %lu "
+                  "adopt %lu fallback %lu relearn %lu; last fit n %d cov %.2f sigma %.4f F %.1f "
+                  "cond %.3f '%s'; |W-Wt| %.4f offset err %.3f uT\n",
+                  a, static_cast<int>(seed), run.heading_raw_rms_deg, run.peer_raw_rms_deg,
+                  run.truth_raw_rms_deg, run.first_adoption_s,
+                  static_cast<unsigned long>(si->soft_iron_fits()),
+                  static_cast<unsigned long>(si->soft_iron_adoptions()),
+                  static_cast<unsigned long>(si->soft_iron_fallbacks()),
+                  static_cast<unsigned long>(si->relearn_count()), f.samples, f.coverage,
+                  f.shape_sigma, f.f_ratio, f.condition, f.why_not, run.error_to_truth_W,
+                  run.offset_error_uT);
+    }
   }
   return run;
 }
@@ -128,6 +209,7 @@ void RunSoftIronSim(const BenchOptions& options) {
   std::printf("\n== Soft iron (simulated): S = I + (E + E^T)/2, E uniform in [-a, a]; "
               "3 figures of eight, then a slow tilted 360 deg turn; %d seeds ==\n", seeds);
   for (double a : {0.0, 0.05, 0.15}) {
+    std::vector<double> peer_raw, peer_filt;
     std::vector<double> on_raw, on_filt, off_raw, off_filt, tr_raw, tr_filt, adopt_s, adopt_fig,
         dev, werr, off_err, on_off_err;
     int adopted = 0;
@@ -136,6 +218,7 @@ void RunSoftIronSim(const BenchOptions& options) {
       const SoftIronRun off = RunSoftIronSeed(options, false, a, static_cast<uint64_t>(seed));
       on_raw.push_back(on.heading_raw_rms_deg), on_filt.push_back(on.heading_filtered_rms_deg);
       off_raw.push_back(off.heading_raw_rms_deg), off_filt.push_back(off.heading_filtered_rms_deg);
+      peer_raw.push_back(on.peer_raw_rms_deg), peer_filt.push_back(on.peer_filtered_rms_deg);
       tr_raw.push_back(on.truth_raw_rms_deg), tr_filt.push_back(on.truth_filtered_rms_deg);
       adopt_s.push_back(on.first_adoption_s), adopt_fig.push_back(on.first_adoption_figures);
       if (!std::isnan(on.first_adoption_s)) ++adopted;
@@ -148,6 +231,9 @@ void RunSoftIronSim(const BenchOptions& options) {
                 a, MedianOf(on_raw), MaxOf(on_raw), MedianOf(off_raw), MaxOf(off_raw),
                 MedianOf(tr_raw), MaxOf(tr_raw), MedianOf(on_filt), MaxOf(on_filt),
                 MedianOf(off_filt), MaxOf(off_filt), MedianOf(tr_filt), MaxOf(tr_filt));
+    std::printf("           peer (NXP-style ellipsoid fit buffered over the figures' samples): "
+                "per-sample median %.3f worst %.3f deg, filtered median %.3f worst %.3f deg\n",
+                MedianOf(peer_raw), MaxOf(peer_raw), MedianOf(peer_filt), MaxOf(peer_filt));
     std::printf("           adopted in %d/%d; first adoption after median %.1f s (%.2f figures) "
                 "worst %.1f s (%.2f figures) of motion; |W/cbrt(det W) - I|_F median %.4f max "
                 "%.4f; |W - W_true|_F median %.4f max %.4f; offset error median %.3f max %.3f uT "
@@ -190,6 +276,194 @@ void RunSoftIronSim(const BenchOptions& options) {
     Series s_sphere{"sphere R = 48 uT", kTruthColor, sphere, false};
     plot.series = {s_raw, s_cal, s_sphere};
     SavePlot(plot, options, "soft_iron_magnitude.png");
+  }
+}
+
+// `--scenario broad-softiron`: real motion with a known soft iron. Each
+// undisturbed BROAD trial's magnetometer columns are distorted about the
+// recording's own centre c (the truth column): m' = c + S (m − c), with S
+// symmetric of condition number 1.15 or 1.30 (eigenvalues 1/√κ … √κ scaled
+// to det 1, two fixed axis rotations). The true correction W = S⁻¹ maps m'
+// back onto the recording, so the known-correction floor is the truth
+// sphere's heading of the unmodified trial. Reported per trial and S: when
+// the offset comes within 0.5 µT of c for good (seconds after the first
+// motion), the share of samples the calibrator calls disturbed, the
+// per-sample heading RMS on the BROAD table's scored rows for the stage, the
+// sphere alone and the floor, ‖W − W_true‖_F at the end. Then the unmodified
+// trials with the stage on: per-sample heading against the whole-trial
+// ellipsoid fit (the BROAD table's reference) and the truth sphere, and
+// ‖W/∛det W − I‖_F.
+Eigen::Matrix3d InjectedSoftIron(double condition, int which) {
+  const double r = std::sqrt(condition);
+  const Eigen::Vector3d axes = Eigen::Vector3d(1.0 / r, 1.0, r) / std::cbrt(1.0);
+  const Eigen::Matrix3d rot =
+      which == 0 ? Eigen::AngleAxisd(0.6, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix()
+                 : Eigen::AngleAxisd(2.1, Eigen::Vector3d(-2, 1, 1).normalized()).toRotationMatrix();
+  return rot * axes.asDiagonal() * rot.transpose();
+}
+
+struct BroadSoftIronRun {
+  double settle_s = NAN;          // offset within 0.5 µT for good, from the first motion
+  double disturbed_share = NAN;   // samples in state "disturbed" / all samples
+  double head_raw_deg = NAN, floor_raw_deg = NAN;
+  double w_error = NAN, deviation = NAN;
+  double final_offset_error_uT = NAN;
+  int scored = 0;
+};
+
+BroadSoftIronRun RunBroadSoftIronTrial(const BenchOptions& options, const ReplayRecording& rec,
+                                       const Eigen::Matrix3d& s, bool stage_on) {
+  BroadSoftIronRun run;
+  BenchOptions o = options;
+  o.calibrator.soft_iron.enabled = stage_on;
+  auto cal = Make(o, CalibratorMode::kRls);
+  VerticalFieldMonitor monitor(options.vertical_check);
+  double first_motion = NAN, last_bad = NAN;
+  long disturbed = 0;
+  std::vector<double> est_diff, floor_diff;
+  const Eigen::Matrix3d w_true = s.inverse();
+  for (const ReplayRow& row : rec.rows) {
+    const Eigen::Vector3d& c = row.truth.offset_uT;
+    const Eigen::Vector3d m = c + s * (row.sample.mag_device_uT - c);
+    AddMonitored(cal.get(), &monitor, row.time_s, m, row.sample.accel_device_mps2);
+    if (std::isnan(first_motion) && row.truth.still == 0.0) first_motion = row.time_s;
+    if (cal->estimate().state == CalibrationState::kDisturbed) ++disturbed;
+    const double e = (cal->estimate().offset_uT - c).norm();
+    if (e > 0.5) last_bad = row.time_s;
+    run.final_offset_error_uT = e;
+    if (row.truth.still == 1.0 && row.truth.has_heading() && std::abs(row.truth.y_up) < 0.8 &&
+        row.time_s >= first_motion + 15.0) {
+      const HeadingSolution est = SolveHeading(cal->estimate().Correct(m),
+                                               row.sample.accel_device_mps2, options.heading);
+      const HeadingSolution flo = SolveHeading(w_true * (m - c), row.sample.accel_device_mps2,
+                                               options.heading);
+      if (est.valid() && flo.valid()) {
+        est_diff.push_back(WrapDeg(est.magnetic_heading_deg - row.truth.heading_deg));
+        floor_diff.push_back(WrapDeg(flo.magnetic_heading_deg - row.truth.heading_deg));
+      }
+    }
+  }
+  auto rms_about = [](const std::vector<double>& d, const std::vector<double>& ref) -> double {
+    if (d.empty()) return NAN;
+    const double mean = CircularMeanDeg(ref);
+    double sum = 0;
+    for (double v : d) sum += WrapDeg(v - mean) * WrapDeg(v - mean);
+    return std::sqrt(sum / d.size());
+  };
+  run.settle_s = std::isnan(last_bad) ? 0.0 : last_bad - first_motion;
+  run.disturbed_share = static_cast<double>(disturbed) / static_cast<double>(rec.rows.size());
+  run.head_raw_deg = rms_about(est_diff, floor_diff);
+  run.floor_raw_deg = rms_about(floor_diff, floor_diff);
+  run.scored = static_cast<int>(est_diff.size());
+  const Eigen::Matrix3d w = cal->estimate().soft_iron_correction;
+  run.w_error = (w - w_true / std::cbrt(w_true.determinant())).norm();
+  run.deviation = SoftIronDeviation(w);
+  return run;
+}
+
+void RunBroadSoftIron(const BenchOptions& options) {
+  std::printf("\n== BROAD with an injected soft iron (%s): m' = c + S (m - c) about the "
+              "recording's own centre; stage on vs sphere only ==\n", options.broad_dir.c_str());
+  const char* files[] = {"03_undisturbed_slow_rotation_C.csv",
+                         "05_undisturbed_slow_rotation_with_breaks_B.csv",
+                         "21_undisturbed_fast_combined.csv",
+                         "29_disturbed_stationary_magnet_B.csv",
+                         "34_disturbed_attached_magnet_3cm.csv"};
+  std::printf("%-6s %-6s %-6s %10s %11s %10s %10s %10s %9s %8s\n", "trial", "cond", "stage",
+              "settle_s", "disturbed%", "head_raw", "floor_raw", "diff", "|W-Wt|", "final_uT");
+  for (int f = 0; f < 3; ++f) {
+    ReplayRecording rec;
+    std::string error;
+    if (!ReadReplayFile(options.broad_dir + "/" + files[f], &rec, &error)) {
+      std::fprintf(stderr, "compass-bench: %s\n", error.c_str());
+      continue;
+    }
+    const std::string trial(files[f], 2);
+    for (int k = 0; k < 2; ++k) {
+      const double condition = k == 0 ? 1.15 : 1.30;
+      const Eigen::Matrix3d s = InjectedSoftIron(condition, k);
+      for (bool on : {true, false}) {
+        const BroadSoftIronRun r = RunBroadSoftIronTrial(options, rec, s, on);
+        std::printf("%-6s %-6.2f %-6s %10.1f %11.2f %10.3f %10.3f %+10.3f %9.4f %8.3f\n",
+                    trial.c_str(), condition, on ? "on" : "sphere", r.settle_s,
+                    100.0 * r.disturbed_share, r.head_raw_deg, r.floor_raw_deg,
+                    r.head_raw_deg - r.floor_raw_deg, r.w_error, r.final_offset_error_uT);
+      }
+    }
+  }
+  std::printf("  settle_s: seconds from the first motion until the offset stays within 0.5 uT "
+              "of the truth; disturbed%%: samples in state 'disturbed'; head_raw: per-sample "
+              "heading RMS on the BROAD table's scored rows; floor_raw: the known correction "
+              "W = S^-1 about the truth offset\n");
+  std::printf("  unmodified trials, stage on (per-sample heading RMS, scored rows):\n");
+  for (const char* file : files) {
+    ReplayRecording rec;
+    std::string error;
+    if (!ReadReplayFile(options.broad_dir + "/" + file, &rec, &error)) continue;
+    const std::string trial(file, 2);
+    std::vector<bool> disturbed_row;
+    FindOffsetDisturbances(rec.rows, &disturbed_row);
+    const EllipsoidFit ellipsoid = FitEllipsoid(
+        rec.rows, FitSphere(rec.rows, [&](size_t i) { return !disturbed_row[i]; }),
+        [&](size_t i) { return !disturbed_row[i]; });
+    BenchOptions o = options;
+    o.calibrator.soft_iron.enabled = true;
+    auto cal = Make(o, CalibratorMode::kRls);
+    VerticalFieldMonitor monitor(options.vertical_check);
+    double first_motion = NAN;
+    std::vector<double> est, ell, tru;
+    const bool debug = std::getenv("COMPASS_BENCH_SOFT_IRON_DEBUG") != nullptr;
+    uint64_t seen_fits = 0;
+    for (const ReplayRow& row : rec.rows) {
+      AddMonitored(cal.get(), &monitor, row.time_s, row.sample.mag_device_uT,
+                   row.sample.accel_device_mps2);
+      if (std::isnan(first_motion) && row.truth.still == 0.0) first_motion = row.time_s;
+      if (const SoftIronCalibrator* d = debug ? AsSoftIron(*cal) : nullptr;
+          d != nullptr && d->soft_iron_fits() != seen_fits) {
+        seen_fits = d->soft_iron_fits();
+        const EllipsoidFitResult& f = d->last_fit();
+        std::printf("      %s t %.1f: n %d cov %.2f sigma %.4f F %.0f rms %.2f/%.2f noise %.2f "
+                    "'%s' |c_fit - c_true| %.2f |c - c_true| %.2f adoptions %lu\n",
+                    trial.c_str(), row.time_s, f.samples, f.coverage, f.shape_sigma, f.f_ratio,
+                    f.rms_ellipsoid_uT, f.rms_sphere_uT, f.noise_uT, f.why_not,
+                    (f.offset_uT - row.truth.offset_uT).norm(),
+                    (cal->estimate().offset_uT - row.truth.offset_uT).norm(),
+                    static_cast<unsigned long>(d->soft_iron_adoptions()));
+      }
+      if (!(row.truth.still == 1.0 && row.truth.has_heading() && std::abs(row.truth.y_up) < 0.8 &&
+            row.time_s >= first_motion + 15.0))
+        continue;
+      const Eigen::Vector3d& a = row.sample.accel_device_mps2;
+      const HeadingSolution e = SolveHeading(cal->estimate().Correct(row.sample.mag_device_uT), a,
+                                             options.heading);
+      const HeadingSolution t =
+          SolveHeading(row.sample.mag_device_uT - row.truth.offset_uT, a, options.heading);
+      const HeadingSolution l =
+          ellipsoid.ok() ? SolveHeading(ellipsoid.correction *
+                                            (row.sample.mag_device_uT - ellipsoid.center_uT),
+                                        a, options.heading)
+                         : HeadingSolution{};
+      if (!e.valid() || !t.valid()) continue;
+      est.push_back(WrapDeg(e.magnetic_heading_deg - row.truth.heading_deg));
+      tru.push_back(WrapDeg(t.magnetic_heading_deg - row.truth.heading_deg));
+      if (l.valid()) ell.push_back(WrapDeg(l.magnetic_heading_deg - row.truth.heading_deg));
+    }
+    auto rms_self = [](const std::vector<double>& d) -> double {
+      if (d.empty()) return NAN;
+      const double mean = CircularMeanDeg(d);
+      double sum = 0;
+      for (double v : d) sum += WrapDeg(v - mean) * WrapDeg(v - mean);
+      return std::sqrt(sum / d.size());
+    };
+    const SoftIronCalibrator* si = AsSoftIron(*cal);
+    std::printf("    trial %s: stage %.3f deg, whole-trial ellipsoid %.3f (diff %+.3f), truth "
+                "sphere %.3f (diff %+.3f); |W/cbrt(det W) - I|_F %.4f; adoptions %lu, "
+                "fallbacks %lu\n",
+                trial.c_str(), rms_self(est), rms_self(ell), rms_self(est) - rms_self(ell),
+                rms_self(tru), rms_self(est) - rms_self(tru),
+                SoftIronDeviation(cal->estimate().soft_iron_correction),
+                si ? static_cast<unsigned long>(si->soft_iron_adoptions()) : 0ul,
+                si ? static_cast<unsigned long>(si->soft_iron_fallbacks()) : 0ul);
   }
 }
 
