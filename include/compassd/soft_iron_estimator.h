@@ -111,8 +111,8 @@
 // old 8 raw samples per bin kept 200 of them). A device that rests or turns
 // flat only refreshes the bins it visits and keeps the rest (the fit keeps
 // its coverage). Memory is fixed (96 × 808 B ≈ 76 KiB). Insert() is one
-// rank-1 update of a 10×10 lower triangle (and a scaling once a bin is
-// full): O(1), no allocation. Fit() sums the 96 bins and solves 9×9
+// rank-1 update of a 10×10 sum (a full bin fades lazily, through a scale
+// factor of its own): O(1), no allocation. Fit() sums the 96 bins and solves 9×9
 // systems (about 25 µs; calibrator_benchmark reports it), allocation-free.
 // There is no trimmed refit: the gates in front of the bins (the calibrator
 // header), the residual test 5 and the per-bin fading take its place.
@@ -184,11 +184,14 @@ class SoftIronEstimator {
   static constexpr int kPerBin = 64;
   static constexpr int kCapacity = kBinCount * kPerBin;  // largest total weight
   static constexpr int kMinFitSamples = 50;
-  // Largest RMS residual of an adoptable fit, as a fraction of R: 0.04 R
-  // (1.9 µT at 48 µT). Fits of undisturbed data leave sensor noise: 0.4 µT
+  // Largest RMS residual of an adoptable fit, as a fraction of R: 0.08 R
+  // (3.8 µT at 48 µT). Fits of undisturbed data leave sensor noise: 0.4 µT
   // on the simulator, 0.5–0.7 µT on BROAD; a magnet in the bins leaves
   // 20 µT (BROAD trial 29). Above it the bins are cleared.
   static constexpr double kMaxResidualFraction = 0.08;
+  // A bin's lazy fading factor is folded into its sum below this (far from
+  // underflow: 1/unit must stay finite while ζζᵀ/unit is added).
+  static constexpr double kRenormaliseUnit = 1e-100;
 
   // Direction bin of a (non-zero) vector: cube-map face and cell.
   static int BinOf(const Eigen::Vector3d& direction) noexcept;
@@ -220,8 +223,12 @@ class SoftIronEstimator {
 
  private:
   struct Bin {
-    Matrix10d moments = Matrix10d::Zero();  // Σ w ψψᵀ, lower triangle
+    // The bin's moment sum is unit × moments (Σ w ζζᵀ, symmetric): fading
+    // scales unit alone, and a new sample adds ζζᵀ/unit, so a full bin costs
+    // no more per sample than a filling one.
+    Matrix10d moments = Matrix10d::Zero();
     double weight = 0.0;
+    double unit = 1.0;
   };
   Bin bins_[kBinCount];
   double total_weight_ = 0.0;

@@ -310,13 +310,20 @@ void SoftIronEstimator::Insert(const Eigen::Vector3d& m, const Eigen::Vector3d& 
   Bin& bin = bins_[BinOf(direction)];
   if (bin.weight + 1.0 > kPerBin) {  // capped: the bin's older samples fade
     const double keep = (kPerBin - 1.0) / bin.weight;
-    bin.moments.triangularView<Eigen::Lower>() *= keep;
+    bin.unit *= keep;  // lazily: the stored sum is not touched
     total_weight_ -= bin.weight * (1.0 - keep);
     bin.weight *= keep;
+    if (bin.unit < kRenormaliseUnit) {  // every ~15000 samples of one bin
+      bin.moments *= bin.unit;
+      bin.unit = 1.0;
+    }
   }
   if (bin.weight == 0.0) ++filled_bins_;
   const Vector10d zeta = Monomials((m - frame_centre_uT_) / frame_scale_uT_);
-  bin.moments.selfadjointView<Eigen::Lower>().rankUpdate(zeta);
+  const Vector10d zeta_in_units = zeta * (1.0 / bin.unit);
+  // The whole 10×10 outer product: contiguous columns vectorise, where a
+  // triangle's columns of falling length did not (about 3× faster here).
+  bin.moments.noalias() += zeta_in_units * zeta.transpose();
   bin.weight += 1.0;
   total_weight_ += 1.0;
 }
@@ -325,6 +332,7 @@ void SoftIronEstimator::Clear() noexcept {
   for (Bin& bin : bins_) {
     bin.moments.setZero();
     bin.weight = 0.0;
+    bin.unit = 1.0;
   }
   total_weight_ = 0.0;
   filled_bins_ = 0;
@@ -336,7 +344,7 @@ EllipsoidFitResult SoftIronEstimator::Fit(const Eigen::Vector3d&, double,
                                           double field_max_uT) const noexcept {
   Matrix10d q = Matrix10d::Zero();
   for (const Bin& bin : bins_)
-    if (bin.weight > 0.0) q.triangularView<Eigen::Lower>() += bin.moments;
+    if (bin.weight > 0.0) q.noalias() += bin.unit * bin.moments;
   return SolveMoments(q, total_weight_, frame_centre_uT_, frame_scale_uT_, coverage(), options,
                       field_min_uT, field_max_uT);
 }
