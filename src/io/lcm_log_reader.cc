@@ -12,6 +12,7 @@
 #include <lcm/eventlog.h>
 
 #include "compassd/raw_t.hpp"
+#include "compassd/status_t.hpp"
 
 namespace compassd {
 namespace {
@@ -62,6 +63,38 @@ std::string FingerprintText(int64_t fingerprint) {
 int64_t LcmLogFingerprint(const LcmLogEvent& event) {
   if (event.data.size() < 8) return 0;
   return static_cast<int64_t>(BigEndian64(event.data.data()));
+}
+
+// Where status_t's encoder puts the length field of `version` (its one
+// string), found from the encoder itself: the encodings of version "" and
+// "X" first differ in the length field's last byte (1 vs 2). Follows fields
+// added to status_t.lcm before or after the string.
+static size_t StatusVersionLengthOffset() {
+  static const size_t offset = [] {
+    status_t empty{}, one{};
+    one.version = "X";
+    std::vector<uint8_t> a(static_cast<size_t>(empty.getEncodedSize()));
+    std::vector<uint8_t> b(static_cast<size_t>(one.getEncodedSize()));
+    empty.encode(a.data(), 0, static_cast<int>(a.size()));
+    one.encode(b.data(), 0, static_cast<int>(b.size()));
+    size_t i = 0;
+    while (i < a.size() && a[i] == b[i]) ++i;
+    return i - 3;
+  }();
+  return offset;
+}
+
+bool LcmStringLengthsValid(const status_t*, const std::vector<uint8_t>& data, std::string* why) {
+  const size_t at = StatusVersionLengthOffset();
+  if (data.size() < at + 4) return true;  // too short: the decoder says so
+  const auto length = static_cast<int32_t>(BigEndian32(data.data() + at));
+  const int64_t left = static_cast<int64_t>(data.size() - at - 4);
+  if (length < 1 || length > left) {
+    *why = "the length of string version is " + std::to_string(length) + ", not within [1, " +
+           std::to_string(left) + "]";
+    return false;
+  }
+  return true;
 }
 
 LcmLogReader::LcmLogReader(std::string path) : path_(std::move(path)) {}

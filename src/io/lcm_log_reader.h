@@ -32,6 +32,7 @@
 #define COMPASSD_IO_LCM_LOG_READER_H_
 
 #include <cstdint>
+#include <exception>
 #include <map>
 #include <string>
 #include <vector>
@@ -39,6 +40,10 @@
 #include "io/replay_format.h"
 
 struct _lcm_eventlog_t;  // lcm/eventlog.h
+
+namespace compassd {
+class status_t;  // compassd/status_t.hpp (lcm-gen)
+}  // namespace compassd
 
 namespace compassd {
 
@@ -82,8 +87,9 @@ class LcmLogReader {
 };
 
 // Decodes event.data as LCM type T (lcm-gen C++ class). False with "FILE:
-// event N (channel C): ..." when the fingerprint is not T's or the message
-// is shorter or longer than T's encoding.
+// event N (channel C): ..." when the fingerprint is not T's, the message
+// is shorter or longer than T's encoding, or it is not what LCM's encoder
+// writes for the values it decodes to (a corrupt string field).
 template <typename T>
 bool DecodeLcmLogEvent(const std::string& path, const LcmLogEvent& event, const char* type_name,
                        T* message, std::string* error);
@@ -114,6 +120,16 @@ std::string LcmLogEventPrefix(const std::string& path, const LcmLogEvent& event)
 std::string FingerprintText(int64_t fingerprint);
 int64_t LcmLogFingerprint(const LcmLogEvent& event);  // 0 if shorter than 8 bytes
 
+// The string fields' length fields of an encoded T are within [1, bytes
+// left]: false with *why otherwise. Types without strings: always true;
+// status_t (the one logged compassd type with a string): checked, at the
+// place its own encoder puts the field.
+template <typename T>
+bool LcmStringLengthsValid(const T*, const std::vector<uint8_t>&, std::string*) {
+  return true;
+}
+bool LcmStringLengthsValid(const status_t*, const std::vector<uint8_t>& data, std::string* why);
+
 template <typename T>
 bool DecodeLcmLogEvent(const std::string& path, const LcmLogEvent& event, const char* type_name,
                        T* message, std::string* error) {
@@ -132,11 +148,49 @@ bool DecodeLcmLogEvent(const std::string& path, const LcmLogEvent& event, const 
     return false;
   }
   const int size = static_cast<int>(event.data.size());
-  const int used = message->decode(event.data.data(), 0, size);
+  int used = -1;
+  // lcm-gen's C++ decoder (LCM 1.3.1) reads a string's length field L and
+  // calls std::string::assign(p, L - 1) without checking L >= 1: L <= 0
+  // throws std::length_error, and L = INT32_MIN wraps L - 1 to INT32_MAX
+  // and reads 2 GiB past the buffer (seen reading the generated decoder
+  // after lcm_log_fuzzer's finding below; compass-report decodes status_t,
+  // which has a string, and would have terminated or crashed).
+  // The string length fields are checked first (LcmStringLengthsValid), the
+  // exception is caught for any type not covered there.
+  std::string why;
+  if (!LcmStringLengthsValid(static_cast<const T*>(nullptr), event.data, &why)) {
+    *error = LcmLogEventPrefix(path, event) + "message of " + std::to_string(size) +
+             " bytes does not decode as " + type_name + " (" + why + ": corrupt)";
+    return false;
+  }
+  try {
+    used = message->decode(event.data.data(), 0, size);
+  } catch (const std::exception&) {
+    *error = LcmLogEventPrefix(path, event) + "message of " + std::to_string(size) +
+             " bytes does not decode as " + type_name +
+             " (a string length field below 1: corrupt)";
+    return false;
+  }
   if (used != size) {
     *error = LcmLogEventPrefix(path, event) + "message of " + std::to_string(size) +
              " bytes does not decode as " + type_name +
              (used < 0 ? " (too short: truncated or corrupt)" : " (bytes left over)");
+    return false;
+  }
+  // The decoder accepts a string whose last byte is not the terminating NUL
+  // (it drops it unread) or that holds a NUL inside (kept, but cut there on
+  // every re-encoding): the bytes are then not what any LCM encoder writes.
+  // A message is taken only when it re-encodes to exactly its bytes (found
+  // by libFuzzer's lcm_log_fuzzer with its re-encoding invariant: a
+  // status_t whose version string held a NUL).
+  std::vector<uint8_t> again(static_cast<size_t>(message->getEncodedSize()));
+  if (again.size() != event.data.size() ||
+      message->encode(again.data(), 0, static_cast<int>(again.size())) != size ||
+      again != event.data) {
+    *error = LcmLogEventPrefix(path, event) + "message of " + std::to_string(size) +
+             " bytes is not a " + type_name +
+             " as LCM encodes it (a string without its terminating NUL or with a NUL inside: "
+             "corrupt)";
     return false;
   }
   return true;

@@ -36,3 +36,12 @@ endif()
 if(TARGET compassd_geomag)
   compassd_add_fuzzer(wmm_cof_fuzzer SOURCES wmm_cof_fuzzer.cc LIBS compassd_geomag)
 endif()
+if(TARGET compassd_io_lcmlog)
+  compassd_add_fuzzer(lcm_log_fuzzer SOURCES lcm_log_fuzzer.cc LIBS compassd_io_lcmlog)
+  # Its seed corpus is written in the build (.ci/fuzz runs it): LCM logs
+  # follow the message types, so they are not committed as binary files.
+  add_executable(lcm_log_seeds lcm_log_seeds.cc)
+  target_link_libraries(lcm_log_seeds PRIVATE compassd_io_lcmlog)
+  target_include_directories(lcm_log_seeds PRIVATE ${PROJECT_SOURCE_DIR}/test)
+  add_dependencies(compassd_fuzzers lcm_log_seeds)
+endif()

@@ -3,11 +3,13 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <string>
 #include <vector>
 
 #include "compassd/heading_t.hpp"
 #include "compassd/raw_t.hpp"
+#include "compassd/status_t.hpp"
 #include "lcm_log_test_util.h"
 
 namespace compassd {
@@ -204,6 +206,84 @@ TEST(LcmLogReader, OtherChannelName) {
   ASSERT_TRUE(ReadLcmLogRecording(path, "ROBOT_RAW", &recording, nullptr, &error)) << error;
   EXPECT_EQ(recording.rows.size(), 1u);
   ::unlink(path.c_str());
+}
+
+// Regressions of the string field of status_t (the one compassd type with
+// a string, decoded by compass-report). Found by libFuzzer's lcm_log_fuzzer
+// (test/fuzz): a version string holding a NUL decoded "successfully" to a
+// message that does not re-encode to the log's bytes (so does one whose
+// terminating NUL is another byte). Seen in lcm-gen's decoder while writing
+// that test: a length field of 0 or below threw std::length_error out of
+// DecodeLcmLogEvent (compass-report would have terminated), INT32_MIN made
+// it read 2 GiB past the message. All are rejected, naming event and channel.
+class LcmLogStringFields : public ::testing::Test {
+ protected:
+  // A status_t event with version "ABCDE" and the offset of its string's
+  // length field.
+  void SetUp() override {
+    status_t s{};
+    s.version = "ABCDE";
+    event_ = Encoded("COMPASS_STATUS", s);
+    const std::string marker("ABCDE\0", 6);
+    const auto at = std::search(event_.data.begin(), event_.data.end(), marker.begin(),
+                                marker.end());
+    ASSERT_NE(at, event_.data.end());
+    text_ = static_cast<size_t>(at - event_.data.begin());
+    ASSERT_GE(text_, 4u);
+  }
+  std::string DecodeError(const std::vector<uint8_t>& data) {
+    LcmLogEvent event;
+    event.index = 7;
+    event.channel = "COMPASS_STATUS";
+    event.data = data;
+    status_t decoded;
+    std::string error;
+    EXPECT_FALSE(DecodeLcmLogEvent("f.lcmlog", event, "compassd.status_t", &decoded, &error));
+    EXPECT_EQ(error.rfind("f.lcmlog: event 7 (channel COMPASS_STATUS): ", 0), 0u) << error;
+    return error;
+  }
+  std::vector<uint8_t> WithLength(int32_t length) const {
+    std::vector<uint8_t> data = event_.data;
+    for (int i = 0; i < 4; ++i) {
+      data[text_ - 4 + static_cast<size_t>(i)] =
+          static_cast<uint8_t>(static_cast<uint32_t>(length) >> (24 - 8 * i));
+    }
+    return data;
+  }
+  LogEvent event_;
+  size_t text_ = 0;  // offset of "ABCDE"
+};
+
+TEST_F(LcmLogStringFields, TheEncoderOutputDecodes) {
+  LcmLogEvent event;
+  event.channel = "COMPASS_STATUS";
+  event.data = event_.data;
+  status_t decoded;
+  std::string error;
+  ASSERT_TRUE(DecodeLcmLogEvent("f.lcmlog", event, "compassd.status_t", &decoded, &error)) << error;
+  EXPECT_EQ(decoded.version, "ABCDE");
+}
+
+TEST_F(LcmLogStringFields, LengthOutOfRangeIsRejectedNotThrownOrOverread) {
+  const int32_t left = static_cast<int32_t>(event_.data.size() - text_);
+  for (const int32_t length : {0, -1, -5, INT32_MIN, left + 1, INT32_MAX}) {
+    EXPECT_NE(DecodeError(WithLength(length)).find("the length of string version is " +
+                                                   std::to_string(length) + ", not within [1, " +
+                                                   std::to_string(left) + "]"),
+              std::string::npos)
+        << length;
+  }
+}
+
+TEST_F(LcmLogStringFields, MissingTerminatorOrNulInsideIsRejected) {
+  std::vector<uint8_t> no_terminator = event_.data;
+  no_terminator[text_ + 5] = 'X';
+  EXPECT_NE(DecodeError(no_terminator).find("not a compassd.status_t as LCM encodes it"),
+            std::string::npos);
+  std::vector<uint8_t> nul_inside = event_.data;
+  nul_inside[text_ + 2] = 0;
+  EXPECT_NE(DecodeError(nul_inside).find("without its terminating NUL or with a NUL inside"),
+            std::string::npos);
 }
 
 }  // namespace
