@@ -18,8 +18,8 @@ if(TARGET compassd_sim)
     LIBS compassd_config compassd_sim)
 endif()
 
-# Bounded, seeded mutation fuzzing of the loader (test/fuzz_mutator.h).
-compassd_add_test(config_loader_fuzz_test
-  SOURCES config_loader_fuzz_test.cc
+# The loader on hostile documents, with the invariants of config_fuzzer
+# (config_invariants.h; the fuzzing itself: test/fuzz).
+compassd_add_test(config_loader_robustness_test
+  SOURCES config_loader_robustness_test.cc
   LIBS compassd_config tomlplusplus::tomlplusplus)
-target_include_directories(config_loader_fuzz_test PRIVATE ${PROJECT_SOURCE_DIR}/test)

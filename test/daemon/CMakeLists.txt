@@ -18,7 +18,6 @@ add_test(NAME daemon_systemd_unit
                  ${PROJECT_BINARY_DIR}/src/daemon/compassd.service $<TARGET_FILE:compassd>
                  ${PROJECT_SOURCE_DIR}/systemd)
 set_tests_properties(daemon_systemd_unit PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 60)
-# Bounded, seeded mutation fuzzing of the state file loader (test/fuzz_mutator.h).
-compassd_add_test(daemon_persistence_fuzz_test SOURCES persistence_fuzz_test.cc
+# The state file loader against hostile files (the fuzzing itself: test/fuzz).
+compassd_add_test(daemon_persistence_robustness_test SOURCES persistence_robustness_test.cc
                   LIBS compassd_daemon compassd_sim)
-target_include_directories(daemon_persistence_fuzz_test PRIVATE ${PROJECT_SOURCE_DIR}/test)

@@ -31,7 +31,6 @@ foreach(_iio_test iio_sysfs_test iio_mount_matrix_test iio_scan_test iio_source_
 endforeach()
 compassd_add_test(iio_allocation_test SOURCES iio_allocation_test.cc
                   LIBS compassd_hardware_iio compassd_counting_allocator)
-# Bounded, seeded mutation fuzzing of the IIO sysfs text parsers (test/fuzz_mutator.h).
-compassd_add_test(iio_parsers_fuzz_test SOURCES iio_parsers_fuzz_test.cc
+# Regression cases of the IIO text parsers (the fuzzing itself: test/fuzz).
+compassd_add_test(iio_parsers_regression_test SOURCES iio_parsers_regression_test.cc
                   LIBS compassd_hardware_iio)
-target_include_directories(iio_parsers_fuzz_test PRIVATE ${PROJECT_SOURCE_DIR}/test)

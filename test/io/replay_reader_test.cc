@@ -304,5 +304,22 @@ TEST(ReplayReaderTest, TheFiveBroadRecordingsParse) {
   }
 }
 
+// Regression (from the retired mutation test replay_reader_fuzz_test, now
+// libFuzzer's replay_csv_fuzzer): "+-1" was read as -1 (the two-sign hole
+// the IIO number parser had; this reader had it too). Every cell, required
+// or truth, with two signs is rejected at its column.
+TEST(ReplayReaderTest, TwoSignsAreNotANumber) {
+  const std::string header = std::string(kHeader) + ",truth_heading_deg";
+  for (const char* bad : {"+-1", "+-0.5", "-+1", "+-inf"}) {
+    for (int column = 0; column < 8; ++column) {
+      std::string row;
+      for (int c = 0; c < 8; ++c) row += std::string(c ? "," : "") + (c == column ? bad : "1");
+      const std::string text = header + "\n" + row + "\n";
+      EXPECT_EQ(ErrorOf(text).rfind("t.csv:2:" + std::to_string(1 + 2 * column) + ": ", 0), 0u)
+          << text << ErrorOf(text);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace compassd
