@@ -11,6 +11,7 @@ add_library(compassd_core
   heading_solver.cc
   heading_filter.cc         # HeadingFilter: Kalman smoothing of the heading
   vertical_field_monitor.cc # VerticalFieldMonitor: a field change while the tilt holds
+  inclination_monitor.cc    # InclinationMonitor: the calibrated field's dip against the model's
 )
 target_include_directories(compassd_core PUBLIC
   $<BUILD_INTERFACE:${COMPASSD_INCLUDE_DIR}>)

@@ -22,3 +22,7 @@ compassd_add_test(vertical_field_monitor_test SOURCES vertical_field_monitor_tes
 
 # --- soft-iron stage (owner: softiron) ---
 compassd_add_test(soft_iron_estimator_test SOURCES soft_iron_estimator_test.cc LIBS compassd_core)
+
+# --- inclination check against the World Magnetic Model ---
+compassd_add_test(inclination_monitor_test SOURCES inclination_monitor_test.cc
+                  LIBS compassd_core compassd_counting_allocator)
