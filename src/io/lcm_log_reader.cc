@@ -4,6 +4,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <array>
 #include <cerrno>
 #include <cinttypes>
 #include <cstdio>
@@ -65,34 +66,56 @@ int64_t LcmLogFingerprint(const LcmLogEvent& event) {
   return static_cast<int64_t>(BigEndian64(event.data.data()));
 }
 
-// Where status_t's encoder puts the length field of `version` (its one
-// string), found from the encoder itself: the encodings of version "" and
-// "X" first differ in the length field's last byte (1 vs 2). Follows fields
-// added to status_t.lcm before or after the string.
-static size_t StatusVersionLengthOffset() {
-  static const size_t offset = [] {
-    status_t empty{}, one{};
-    one.version = "X";
+namespace {
+
+// status_t's string members, in the order of status_t.lcm (= encoding
+// order). A string added there must be added here (until then a corrupt
+// length of it is still caught as std::length_error, except INT32_MIN).
+constexpr std::string status_t::*kStatusStrings[] = {&status_t::version,
+                                                     &status_t::last_command_rejection};
+constexpr size_t kStatusStringCount = sizeof kStatusStrings / sizeof kStatusStrings[0];
+
+// Where status_t's encoder puts each string's length field when every
+// string is empty (length field 1), found from the encoder itself: the
+// encodings with member k = "" and = "X" first differ in the length
+// field's last byte (1 vs 2). Follows fields added before, between or after.
+const std::array<size_t, kStatusStringCount>& StatusStringOffsets() {
+  static const std::array<size_t, kStatusStringCount> offsets = [] {
+    std::array<size_t, kStatusStringCount> result{};
+    const status_t empty{};
     std::vector<uint8_t> a(static_cast<size_t>(empty.getEncodedSize()));
-    std::vector<uint8_t> b(static_cast<size_t>(one.getEncodedSize()));
     empty.encode(a.data(), 0, static_cast<int>(a.size()));
-    one.encode(b.data(), 0, static_cast<int>(b.size()));
-    size_t i = 0;
-    while (i < a.size() && a[i] == b[i]) ++i;
-    return i - 3;
+    for (size_t k = 0; k < kStatusStringCount; ++k) {
+      status_t one{};
+      one.*kStatusStrings[k] = "X";
+      std::vector<uint8_t> b(static_cast<size_t>(one.getEncodedSize()));
+      one.encode(b.data(), 0, static_cast<int>(b.size()));
+      size_t i = 0;
+      while (i < a.size() && a[i] == b[i]) ++i;
+      result[k] = i - 3;
+    }
+    return result;
   }();
-  return offset;
+  return offsets;
 }
 
+}  // namespace
+
 bool LcmStringLengthsValid(const status_t*, const std::vector<uint8_t>& data, std::string* why) {
-  const size_t at = StatusVersionLengthOffset();
-  if (data.size() < at + 4) return true;  // too short: the decoder says so
-  const auto length = static_cast<int32_t>(BigEndian32(data.data() + at));
-  const int64_t left = static_cast<int64_t>(data.size() - at - 4);
-  if (length < 1 || length > left) {
-    *why = "the length of string version is " + std::to_string(length) + ", not within [1, " +
-           std::to_string(left) + "]";
-    return false;
+  static const char* const kNames[] = {"version", "last_command_rejection"};
+  static_assert(sizeof kNames / sizeof kNames[0] == kStatusStringCount);
+  int64_t shift = 0;  // the strings before this one are longer than 0 bytes by this much
+  for (size_t k = 0; k < kStatusStringCount; ++k) {
+    const int64_t at = static_cast<int64_t>(StatusStringOffsets()[k]) + shift;
+    if (static_cast<int64_t>(data.size()) < at + 4) return true;  // too short: the decoder says so
+    const auto length = static_cast<int32_t>(BigEndian32(data.data() + at));
+    const int64_t left = static_cast<int64_t>(data.size()) - at - 4;
+    if (length < 1 || length > left) {
+      *why = std::string("the length of string ") + kNames[k] + " is " + std::to_string(length) +
+             ", not within [1, " + std::to_string(left) + "]";
+      return false;
+    }
+    shift += length - 1;
   }
   return true;
 }

@@ -122,8 +122,8 @@ int64_t LcmLogFingerprint(const LcmLogEvent& event);  // 0 if shorter than 8 byt
 
 // The string fields' length fields of an encoded T are within [1, bytes
 // left]: false with *why otherwise. Types without strings: always true;
-// status_t (the one logged compassd type with a string): checked, at the
-// place its own encoder puts the field.
+// status_t (the one logged compassd type with strings): each checked at
+// the place its own encoder puts it.
 template <typename T>
 bool LcmStringLengthsValid(const T*, const std::vector<uint8_t>&, std::string*) {
   return true;

@@ -275,6 +275,31 @@ TEST_F(LcmLogStringFields, LengthOutOfRangeIsRejectedNotThrownOrOverread) {
   }
 }
 
+TEST_F(LcmLogStringFields, TheSecondStringsLengthIsCheckedBehindTheFirst) {
+  // last_command_rejection comes after version ("ABCDE", 5 bytes longer
+  // than empty): its length field moves with version's length.
+  status_t s{};
+  s.version = "ABCDE";
+  s.last_command_rejection = "QRS";
+  LogEvent event = Encoded("COMPASS_STATUS", s);
+  const std::string marker("QRS\0", 4);
+  const auto at =
+      std::search(event.data.begin(), event.data.end(), marker.begin(), marker.end());
+  ASSERT_NE(at, event.data.end());
+  const size_t text = static_cast<size_t>(at - event.data.begin());
+  for (const int32_t length : {0, INT32_MIN, 100}) {
+    std::vector<uint8_t> data = event.data;
+    for (int i = 0; i < 4; ++i) {
+      data[text - 4 + static_cast<size_t>(i)] =
+          static_cast<uint8_t>(static_cast<uint32_t>(length) >> (24 - 8 * i));
+    }
+    EXPECT_NE(DecodeError(data).find("the length of string last_command_rejection is " +
+                                     std::to_string(length)),
+              std::string::npos)
+        << length;
+  }
+}
+
 TEST_F(LcmLogStringFields, MissingTerminatorOrNulInsideIsRejected) {
   std::vector<uint8_t> no_terminator = event_.data;
   no_terminator[text_ + 5] = 'X';
