@@ -19,12 +19,22 @@
 //   loop.png         loop rate [Hz] (status_t.loop_rate_hz)
 //   cpu.png          the daemon's CPU [%] (status_t.cpu_percent)
 //   samples.png      the 3-D samples in three projections (x–y, x–z, y–z):
-//                    raw (raw_t, when recorded) around the fitted sphere's
+//                    raw (raw_t, when recorded) around the fitted surface's
 //                    centre, corrected (heading_t.mag_cal_device_uT) around
-//                    the origin, each with the fitted sphere's outline
-//                    (radius calibration_t.field_uT)
+//                    the origin, each with its fitted surface's outline: the
+//                    corrected ones on the sphere of radius R =
+//                    calibration_t.field_uT, the raw ones on the same sphere
+//                    moved to the offset c or, when soft_iron_correction W is
+//                    not the identity, on the ellipsoid m = c + W⁻¹·R·u for
+//                    unit u (the set W·(m − c) = R·u maps onto the sphere).
+//                    Its projection onto axes (a, b) is the ellipse whose
+//                    2×2 shape matrix is S = P·A·Aᵀ·Pᵀ (A = R·W⁻¹, P picks
+//                    rows a and b): the outline is c_ab + L·(cos θ, sin θ)
+//                    with L·Lᵀ = S (Cholesky)
 //   summary.txt      one page: duration, messages, time to calibrated, time
-//                    disturbed, final offset and σ, field, residual, state,
+//                    disturbed, final offset and σ, field, the fitted
+//                    surface (sphere, or ellipsoid with its semi-axes
+//                    R / singular values of W), residual, state,
 //                    restarts, lost raw samples, headings, loop rate, CPU
 // Time is seconds since the first compassd message in the log, on the
 // logger's clock (the receive time it wrote with each event): one clock for
@@ -44,6 +54,8 @@
 #include <string>
 #include <string_view>
 #include <vector>
+
+#include <Eigen/Dense>
 
 #include "compassd/calibration_t.hpp"
 #include "compassd/heading_t.hpp"
@@ -161,6 +173,22 @@ struct Summary {
     text << "\n";
   }
 };
+
+// calibration_t's soft-iron correction W, when it is a usable non-identity
+// matrix (finite, invertible, not within 1e-9 of I): the raw samples'
+// surface is then an ellipsoid. Logs of a daemon without the soft-iron stage
+// carry the identity (or, from older daemons, zeros): a sphere.
+bool SoftIronEllipsoid(const calibration_t& c, Eigen::Matrix3d* W) {
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) (*W)(i, j) = c.soft_iron_correction[i][j];
+  }
+  if (!W->allFinite() || (*W - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() <= 1e-9) {
+    return false;
+  }
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(*W);
+  const Eigen::Vector3d sv = svd.singularValues();
+  return sv(2) > 1e-6 * sv(0) && sv(0) > 0.0;
+}
 
 std::string Fixed(double v, int decimals) {
   char text[64];
@@ -373,18 +401,33 @@ int Run(const std::string& path, const std::string& directory,
       if (!raw.points.empty()) f.series.push_back(raw);
       if (!corrected.points.empty()) f.series.push_back(corrected);
       if (last_cal != nullptr && last_cal->field_uT > 0) {
-        plot::Series sphere_raw{"fitted sphere", plot::kBlack, {}, false, true, 1};
+        const double R = last_cal->field_uT;
+        Eigen::Matrix3d W;
+        const bool ellipsoid = SoftIronEllipsoid(*last_cal, &W);
+        // The raw samples' outline: c_ab + L·(cos θ, sin θ), L·Lᵀ = P·A·Aᵀ·Pᵀ
+        // with A = R·W⁻¹ (the identity W gives L = R·I: the sphere's circle).
+        Eigen::Matrix2d L = R * Eigen::Matrix2d::Identity();
+        if (ellipsoid) {
+          const Eigen::Matrix3d A = R * W.inverse();
+          Eigen::Matrix<double, 2, 3> PA;
+          PA.row(0) = A.row(a);
+          PA.row(1) = A.row(b);
+          L = Eigen::LLT<Eigen::Matrix2d>(PA * PA.transpose()).matrixL();
+        }
+        plot::Series surface_raw{ellipsoid ? "fitted ellipsoid" : "fitted sphere", plot::kBlack,
+                                 {}, false, true, 1};
         plot::Series sphere_cal{"", plot::kBlack, {}, false, true, 1};
         for (int k = 0; k <= 120; ++k) {
           const double angle = 2 * M_PI * k / 120.0;
-          const double u = last_cal->field_uT * std::cos(angle);
-          const double v = last_cal->field_uT * std::sin(angle);
-          sphere_raw.points.push_back({last_cal->offset_uT[a] + u, last_cal->offset_uT[b] + v});
-          sphere_cal.points.push_back({u, v});
+          const Eigen::Vector2d unit(std::cos(angle), std::sin(angle));
+          const Eigen::Vector2d on_raw = L * unit;
+          surface_raw.points.push_back(
+              {last_cal->offset_uT[a] + on_raw.x(), last_cal->offset_uT[b] + on_raw.y()});
+          sphere_cal.points.push_back({R * unit.x(), R * unit.y()});
         }
-        if (!raw.points.empty()) f.series.push_back(sphere_raw);
+        if (!raw.points.empty()) f.series.push_back(surface_raw);
         if (!corrected.points.empty()) {
-          if (raw.points.empty()) sphere_cal.name = "fitted sphere";
+          if (raw.points.empty() || ellipsoid) sphere_cal.name = "fitted sphere";
           f.series.push_back(sphere_cal);
         }
       }
@@ -453,6 +496,19 @@ int Run(const std::string& path, const std::string& directory,
                                         Fixed(last_cal->offset_sigma_uT[1], 3) + " " +
                                         Fixed(last_cal->offset_sigma_uT[2], 3));
     s.Line("final_field_uT", Fixed(last_cal->field_uT, 3));
+    Eigen::Matrix3d W;
+    if (SoftIronEllipsoid(*last_cal, &W)) {
+      // Semi-axes of {c + R·W⁻¹·u}: R / the singular values of W.
+      const Eigen::Vector3d sv = Eigen::JacobiSVD<Eigen::Matrix3d>(W).singularValues();
+      s.Line("fitted_surface", "ellipsoid " + Fixed(last_cal->field_uT / sv(2), 3) + " " +
+                                   Fixed(last_cal->field_uT / sv(1), 3) + " " +
+                                   Fixed(last_cal->field_uT / sv(0), 3),
+             "semi-axes [uT], largest first: the raw samples' surface "
+             "(calibration_t.soft_iron_correction is not the identity)");
+    } else {
+      s.Line("fitted_surface", "sphere " + Fixed(last_cal->field_uT, 3),
+             "radius [uT] (no soft-iron correction)");
+    }
     s.Line("final_residual_rms_uT", Fixed(last_cal->residual_rms_uT, 3));
     s.Line("final_state", StateName(last_cal->state));
     s.Line("accepted_samples", last_cal->accepted_samples);

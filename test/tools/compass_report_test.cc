@@ -29,7 +29,15 @@ int64_t At(double t_s) { return kBase + static_cast<int64_t>(std::llround(t_s * 
 // time). 20 s: uncalibrated < 2 s, converging < 5 s, calibrated, disturbed 10–13 s,
 // calibrated; samples flagged disturbed 10–11 s; 3 raw samples lost at 7 s; a
 // daemon restart (uptime falls) at 12 s.
-std::string WriteKnownLog() {
+// `soft_iron_diagonal`: calibration_t.soft_iron_correction = diag(these)
+// and the raw samples on its ellipsoid m = c + W⁻¹·R·u (all zeros: the
+// zero-initialised matrix, as a log without soft iron has, and the sphere).
+std::string WriteKnownLog(const double (&soft_iron_diagonal)[3] = {0.0, 0.0, 0.0},
+                          const std::string& name = "report") {
+  const bool ellipsoid = soft_iron_diagonal[0] != 0.0;
+  const double inverse[3] = {ellipsoid ? 1.0 / soft_iron_diagonal[0] : 1.0,
+                             ellipsoid ? 1.0 / soft_iron_diagonal[1] : 1.0,
+                             ellipsoid ? 1.0 / soft_iron_diagonal[2] : 1.0};
   std::vector<testing::LogEvent> events;
   int64_t sequence = 0;
   for (int i = 0; i <= 1000; ++i) {  // 50 Hz
@@ -42,6 +50,7 @@ std::string WriteKnownLog() {
       c.offset_sigma_uT[0] = 0.1, c.offset_sigma_uT[1] = 0.2, c.offset_sigma_uT[2] = 0.3;
       c.field_uT = 48.0;
       c.residual_rms_uT = 0.5 + 5.0 / (1 + t);
+      for (int k = 0; k < 3; ++k) c.soft_iron_correction[k][k] = soft_iron_diagonal[k];
       c.accepted_samples = i;
       events.push_back(testing::Encoded("COMPASS_CALIBRATION", c, At(t)));
     }
@@ -59,9 +68,13 @@ std::string WriteKnownLog() {
     r.utime = At(t);
     r.sequence = sequence;
     sequence += (i == 350) ? 4 : 1;
-    r.mag_device_uT[0] = 10 + 48 * std::cos(angle);
-    r.mag_device_uT[1] = -20 + 48 * std::sin(angle);
-    r.mag_device_uT[2] = 30.5;
+    // On the surface: a circle of the sphere / ellipsoid, tilted 30° out of
+    // the x-y plane so that every projection shows its extent.
+    const double u[3] = {std::cos(angle), std::sin(angle) * std::cos(0.5236),
+                         std::sin(angle) * std::sin(0.5236)};
+    r.mag_device_uT[0] = 10 + 48 * inverse[0] * u[0];
+    r.mag_device_uT[1] = -20 + 48 * inverse[1] * u[1];
+    r.mag_device_uT[2] = 30.5 + (ellipsoid ? 48 * inverse[2] * u[2] : 0.0);
     r.accel_device_mps2[2] = 9.81;
     events.push_back(testing::Encoded("COMPASS_RAW", r, At(t)));
     heading_t h{};
@@ -78,7 +91,7 @@ std::string WriteKnownLog() {
     h.disturbed = t >= 10 && t < 11 - 1e-9;
     events.push_back(testing::Encoded("COMPASS_HEADING", h, At(t)));
   }
-  const std::string path = ::testing::TempDir() + "/report_" + std::to_string(::getpid()) +
+  const std::string path = ::testing::TempDir() + "/" + name + "_" + std::to_string(::getpid()) +
                            ".lcmlog";
   EXPECT_TRUE(testing::WriteLog(path, events));
   return path;
@@ -126,6 +139,7 @@ TEST(CompassReport, FiguresAndSummaryOfAKnownLog) {
   EXPECT_EQ(s.at("final_offset_uT"), "10.000 -20.000 30.500");
   EXPECT_EQ(s.at("final_offset_sigma_uT"), "0.100 0.200 0.300");
   EXPECT_EQ(s.at("final_field_uT"), "48.000");
+  EXPECT_EQ(s.at("fitted_surface"), "sphere 48.000");
   EXPECT_EQ(s.at("final_state"), "calibrated");
   EXPECT_EQ(s.at("restarts"), "1");
   EXPECT_EQ(s.at("raw_samples_lost"), "3");
@@ -133,6 +147,30 @@ TEST(CompassReport, FiguresAndSummaryOfAKnownLog) {
   EXPECT_EQ(s.at("valid_headings"), "751");  // t = 5.00 s to 20.00 s at 50 Hz
   EXPECT_EQ(s.at("mean_loop_rate_hz"), "50.00");
   ::unlink(log.c_str());
+}
+
+// With a soft-iron correction W = diag(0.8, 1.25, 1) the raw samples lie on
+// the ellipsoid m = c + W⁻¹·R·u: samples.png draws its outline ("fitted
+// ellipsoid", layout rules checked) and the summary gives its semi-axes
+// R / singular values of W, largest first: 60, 48, 38.4 µT.
+TEST(CompassReport, TheSoftIronEllipsoid) {
+  const std::string log = WriteKnownLog({0.8, 1.25, 1.0}, "ellipsoid");
+  const std::string dir = ::testing::TempDir() + "/ellipsoid_" + std::to_string(::getpid());
+  ASSERT_EQ(Shell("COMPASSD_PLOT_CHECK=1 " COMPASS_REPORT " " + log + " -o " + dir + " > " + dir +
+                  ".out 2>&1 || { cat " + dir + ".out; exit 3; }"),
+            0);
+  const cv::Mat image = cv::imread(dir + "/samples.png");
+  EXPECT_FALSE(image.empty());
+  const auto s = ReadSummary(dir + "/summary.txt");
+  EXPECT_EQ(s.at("fitted_surface"), "ellipsoid 60.000 48.000 38.400");
+  // Rendered differently from the sphere it would be without W.
+  const std::string sphere_log = WriteKnownLog({0.0, 0.0, 0.0}, "sphere");
+  ASSERT_EQ(Shell(COMPASS_REPORT " " + sphere_log + " -o " + dir + "/sphere > /dev/null 2>&1"), 0);
+  const cv::Mat sphere = cv::imread(dir + "/sphere/samples.png");
+  ASSERT_EQ(sphere.size(), image.size());
+  EXPECT_GT(cv::norm(sphere, image, cv::NORM_L1), 0.0);
+  ::unlink(log.c_str());
+  ::unlink(sphere_log.c_str());
 }
 
 TEST(CompassReport, BadLogAndMissingArguments) {
