@@ -755,6 +755,8 @@ const std::vector<KeySpec>& Schema() {
       String(KEY_AS(heading.wmm_file, true_north.wmm_file), EmptyOrAbsolutePath),
       Number(KEY_AS(heading.field_tolerance_percent, true_north.field_tolerance_percent),
              Closed(0, 90), " (0 = keep the calibrators' field_min_uT / field_max_uT)"),
+      Number(KEY_AS(heading.inclination_tolerance_deg, true_north.inclination_tolerance_deg),
+             Closed(0, 90), " (0 = no inclination check)"),
       // [heading.filter]: HeadingFilterOptions (DaemonConfig::heading_filter)
       Switch(KEY_AS(heading.filter.enabled, heading_filter.enabled)),
       Number(KEY_AS(heading.filter.angular_accel_dps2, heading_filter.angular_accel_dps2),

@@ -177,12 +177,21 @@ bool Daemon::ResolveTrueNorth(const DaemonConfig& config, const std::string& sta
   declination->declination_deg = resolved.declination_deg;
   declination->source = static_cast<uint8_t>(resolved.source);
   declination->blackout = resolved.blackout;
+  declination->model_inclination_deg = resolved.field.inclination_deg;
   return true;
 }
 
 LoopSettings Daemon::MakeLoopSettings() const {
   LoopSettings settings = LoopSettingsFromConfig(effective_);
   settings.declination = declination_;
+  // The inclination check: with the model and a tolerance (inclination_monitor.h).
+  settings.inclination_check.enabled =
+      declination_.source == static_cast<uint8_t>(DeclinationSource::kWmm) &&
+      effective_.true_north.inclination_tolerance_deg > 0.0;
+  settings.inclination_check.model_inclination_deg = declination_.model_inclination_deg;
+  if (settings.inclination_check.enabled) {
+    settings.inclination_check.tolerance_deg = effective_.true_north.inclination_tolerance_deg;
+  }
   return settings;
 }
 
@@ -482,6 +491,19 @@ void Daemon::PublisherMain() {
         case LoopEventKind::kQueueOverflow:
           LogWarning(Format("publisher too slow: heading records dropped (%llu so far)",
                             static_cast<unsigned long long>(event.count)));
+          break;
+        case LoopEventKind::kInclinationContradicts:
+          LogWarning(Format("inclination check: the calibrated field's dip, %.1f° averaged, "
+                            "contradicts the World Magnetic Model's %.1f° here (allowed ±%.1f°): "
+                            "a magnetised enclosure or nearby steel, a wrong [frames] mount "
+                            "matrix, or a wrong [heading] latitude/longitude; headings may be "
+                            "wrong. The calibration is kept as it is",
+                            event.value, event.value2, event.value3));
+          break;
+        case LoopEventKind::kInclinationAgrees:
+          LogInfo(Format("inclination check: the calibrated field's dip, %.1f° averaged, agrees "
+                         "with the World Magnetic Model's %.1f° here (allowed ±%.1f°)",
+                         event.value, event.value2, event.value3));
           break;
       }
     }

@@ -78,6 +78,7 @@ void RealtimeLoop::Reconfigure(const LoopSettings& settings, SensorSource* sourc
   calibrator_ = calibrator;
   heading_filter_ = HeadingFilter(settings_.heading_filter);
   vertical_check_ = VerticalFieldMonitor(settings_.vertical_check);
+  inclination_check_ = InclinationMonitor(settings_.inclination_check);
   period_ns_ = static_cast<int64_t>(1e9 / settings_.rate_hz);
   deadline_valid_ = false;
   have_previous_ = false;
@@ -192,6 +193,7 @@ void RealtimeLoop::Step() noexcept {
   control_->cycles.fetch_add(1, std::memory_order_relaxed);
   if (control_->reset_requested.exchange(false, std::memory_order_acq_rel)) {
     calibrator_->Reset();
+    inclination_check_.Reset();  // judges the new calibration afresh
   }
   if (control_->source_state.load(std::memory_order_acquire) !=
       static_cast<int>(SourceState::kOk)) {
@@ -315,6 +317,18 @@ void RealtimeLoop::Process(const ImuSample& sensor_sample, int64_t now_us,
   record.sensor_ok = true;
   record.confidence = estimate.confidence;
   record.declination = settings_.declination;
+  // The calibrated field's dip against the model's: observes only.
+  if (inclination_check_.Update(time_s, raw_heading, estimate, verdict.disturbed)) {
+    LoopEvent event;
+    event.kind = inclination_check_.state() == InclinationCheckState::kContradicts
+                     ? LoopEventKind::kInclinationContradicts
+                     : LoopEventKind::kInclinationAgrees;
+    event.monotonic_us = now_us;
+    event.value = inclination_check_.mean_inclination_deg();
+    event.value2 = settings_.inclination_check.model_inclination_deg;
+    event.value3 = inclination_check_.allowed_deg();
+    (void)out_->events.TryPush(event);
+  }
   have_heading_ = true;
   last_heading_ = record.heading;
   ++samples_;
@@ -444,6 +458,10 @@ void RealtimeLoop::Periodic(int64_t now_us) noexcept {
     status.heading = last_heading_;
     status.calibration_state = calibrator_->estimate().state;
     status.declination = settings_.declination;
+    status.inclination.state = static_cast<uint8_t>(inclination_check_.state());
+    status.inclination.measured_deg = inclination_check_.mean_inclination_deg();
+    status.inclination.model_deg = settings_.inclination_check.model_inclination_deg;
+    status.inclination.allowed_deg = inclination_check_.allowed_deg();
     if (heading_sink_ != nullptr) {
       status.headings_published_in_loop = true;
       status.heading_publish = heading_sink_->statistics();

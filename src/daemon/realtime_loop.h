@@ -56,6 +56,7 @@
 #include "compassd/calibrator.h"
 #include "compassd/heading_filter.h"
 #include "compassd/heading_solver.h"
+#include "compassd/inclination_monitor.h"
 #include "compassd/vertical_field_monitor.h"
 #include "daemon/latency_histogram.h"
 #include "daemon/spsc_queue.h"
@@ -85,6 +86,9 @@ struct LoopSettings {
   // The resolved declination (already in heading.declination_deg) and its
   // source, copied into every record; set by the daemon (geomag/true_north.h).
   DeclinationRecord declination;
+  // The calibrated field's dip against the model's (set by the daemon with
+  // the declination; compassd/inclination_monitor.h). Off by default.
+  InclinationMonitorOptions inclination_check;
 };
 
 LoopSettings LoopSettingsFromConfig(const DaemonConfig& config);
@@ -100,6 +104,10 @@ enum class LoopEventKind : uint8_t {
   kEventsResumed = 6,       // count = timeouts in the episode
   kEndOfStream = 7,         // a finite source ended: the daemon stops
   kQueueOverflow = 8,       // first heading record dropped since the last report: count = drops
+  // The inclination check changed its verdict: value = measured dip,
+  // value2 = the model's, value3 = allowed error, degrees.
+  kInclinationContradicts = 9,
+  kInclinationAgrees = 10,
 };
 
 struct LoopEvent {
@@ -108,6 +116,7 @@ struct LoopEvent {
   int errno_value = 0;
   const char* what = nullptr;  // static string
   uint64_t count = 0;
+  double value = 0.0, value2 = 0.0, value3 = 0.0;  // kind-specific numbers (see the kinds)
 };
 
 // Queues from the loop (the one producer of each) to the other threads.
@@ -202,6 +211,7 @@ class RealtimeLoop {
   HeadingSolution last_heading_;
   HeadingFilter heading_filter_;
   VerticalFieldMonitor vertical_check_;
+  InclinationMonitor inclination_check_;
 
   int64_t period_ns_ = 10'000'000;
   timespec deadline_{};

@@ -24,6 +24,15 @@ struct DeclinationRecord {
   double declination_deg = 0.0;  // true = magnetic + this, east positive
   uint8_t source = 0;            // DeclinationSource: 0 fixed, 1 World Magnetic Model
   bool blackout = false;         // the model's H < 2000 nT here: no usable compass heading
+  double model_inclination_deg = 0.0;  // the model's inclination here, degrees (0 when fixed)
+};
+
+// The inclination check (compassd/inclination_monitor.h) at a status.
+struct InclinationRecord {
+  uint8_t state = 0;                 // InclinationCheckState: 0 off, 1 pending, 2 agrees, 3 contradicts
+  double measured_deg = 0.0;         // averaged dip of the calibrated field (NaN: none judged yet)
+  double model_deg = 0.0;            // the model's inclination
+  double allowed_deg = 0.0;          // allowed |measured − model| at the last judged sample
 };
 
 // One per processed sample.
@@ -92,6 +101,7 @@ struct StatusRecord {
   bool headings_published_in_loop = false;
   HeadingPublishStatistics heading_publish;
   DeclinationRecord declination;      // the declination in use
+  InclinationRecord inclination;      // the calibrated field's dip against the model's
 };
 
 }  // namespace compassd

@@ -55,6 +55,10 @@ struct TrueNorthOptions {
   // Plausible fitted field = model F · (1 ± this / 100); 0 = keep the
   // calibrator's field_min_uT / field_max_uT. [0, 90].
   double field_tolerance_percent = 25.0;
+  // The calibrated field's dip must match the model's inclination within
+  // this (plus the calibration's own σ), degrees, averaged over 10 s
+  // (compassd/inclination_monitor.h); 0 = no inclination check. [0, 90].
+  double inclination_tolerance_deg = 3.0;
 };
 
 // Where the date of the model evaluation came from.

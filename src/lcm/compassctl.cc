@@ -216,6 +216,17 @@ std::string_view DeclinationSourceName(int8_t source) {
   }
 }
 
+// status_t.INCLINATION_*: the inclination check's verdict.
+std::string_view InclinationCheckName(int8_t state) {
+  switch (state) {
+    case status_t::INCLINATION_OFF: return "off";
+    case status_t::INCLINATION_PENDING: return "pending";
+    case status_t::INCLINATION_AGREES: return "agrees";
+    case status_t::INCLINATION_CONTRADICTS: return "contradicts";
+    default: return "unknown";
+  }
+}
+
 std::string HeadingJson(const heading_t& m) {
   return Json("heading")
       .Add("utime", m.utime)
@@ -299,6 +310,10 @@ std::string StatusJson(const status_t& m) {
       .Add("declination_deg", m.declination_deg)
       .Add("declination_source", DeclinationSourceName(m.declination_source))
       .Add("blackout_zone", static_cast<bool>(m.blackout_zone))
+      .Add("inclination_check", InclinationCheckName(m.inclination_check))
+      .Add("inclination_measured_deg", m.inclination_measured_deg)
+      .Add("inclination_model_deg", m.inclination_model_deg)
+      .Add("inclination_allowed_deg", m.inclination_allowed_deg)
       .str();
 }
 
@@ -342,6 +357,22 @@ std::string CalibrationLine(const calibration_t& m) {
   return text;
 }
 
+// "  inclination 64.8° (model 65.1° ± 3.4°, agrees)", "" when off.
+std::string InclinationText(const status_t& m) {
+  if (m.inclination_check == status_t::INCLINATION_OFF) return "";
+  char text[160];
+  if (m.inclination_check == status_t::INCLINATION_PENDING) {
+    std::snprintf(text, sizeof text, "  inclination pending (model %.1f°)", m.inclination_model_deg);
+  } else {
+    std::snprintf(text, sizeof text, "  inclination %.1f° (model %.1f° ± %.1f°, %s)",
+                  m.inclination_measured_deg, m.inclination_model_deg, m.inclination_allowed_deg,
+                  m.inclination_check == status_t::INCLINATION_CONTRADICTS
+                      ? "CONTRADICTS THE MODEL"
+                      : "agrees");
+  }
+  return text;
+}
+
 std::string StatusLine(const status_t& m) {
   char text[480];
   std::snprintf(text, sizeof text,
@@ -355,7 +386,7 @@ std::string StatusLine(const status_t& m) {
                 m.publish_latency_p99_us, m.publish_latency_max_us, m.declination_deg,
                 std::string(DeclinationSourceName(m.declination_source)).c_str(),
                 m.blackout_zone ? "  BLACKOUT ZONE" : "");
-  return text;
+  return text + InclinationText(m);
 }
 
 // The command channel's counters (issue 14), one line.

@@ -118,6 +118,10 @@ status_t ToStatusMessage(const StatusRecord& record, const PublisherStatistics& 
   msg.declination_deg = record.declination.declination_deg;
   msg.declination_source = static_cast<int8_t>(record.declination.source);
   msg.blackout_zone = record.declination.blackout;
+  msg.inclination_check = static_cast<int8_t>(record.inclination.state);
+  msg.inclination_measured_deg = record.inclination.measured_deg;
+  msg.inclination_model_deg = record.inclination.model_deg;
+  msg.inclination_allowed_deg = record.inclination.allowed_deg;
   return msg;
 }
 
