@@ -76,3 +76,20 @@ if(TARGET compassd AND TARGET compassctl AND COMPASSD_LCM_TEST_PYTHONPATH)
     LABELS integration TIMEOUT 120
     ENVIRONMENT "PYTHONPATH=${COMPASSD_LCM_TEST_PYTHONPATH};PYTHONDONTWRITEBYTECODE=1")
 endif()
+
+# ---- wmm: true north from the World Magnetic Model at the daemon level:
+# the sim sensor over udpm:// with declination_source = "wmm" at NOAA test
+# value places and dates; heading_t/status_t/compassctl/--watch show the
+# declination and its source; the inclination check agrees and contradicts;
+# a 1970 clock (libfaketime) uses the model's epoch; the blackout zone
+# (network namespace: root) ----
+if(TARGET compassd AND TARGET compassctl AND COMPASSD_LCM_TEST_PYTHONPATH)
+  find_package(Python3 COMPONENTS Interpreter)
+  add_test(NAME daemon_wmm
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/daemon_wmm_test.py
+                   $<TARGET_FILE:compassd> $<TARGET_FILE:compassctl>
+                   ${PROJECT_SOURCE_DIR}/test/geomag/data/wmm2025_test_values.csv)
+  set_tests_properties(daemon_wmm PROPERTIES
+    LABELS integration TIMEOUT 300
+    ENVIRONMENT "PYTHONPATH=${COMPASSD_LCM_TEST_PYTHONPATH};PYTHONDONTWRITEBYTECODE=1")
+endif()
