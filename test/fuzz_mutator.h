@@ -1,5 +1,10 @@
-// compassd — a tiny deterministic mutator for the bounded fuzz tests of the
-// parsers of untrusted input (test/<module>/*_fuzz_test.cc).
+// compassd — a tiny deterministic mutator for bounded fuzz tests. Its one
+// remaining user is the command channel's differential test
+// (test/lcm/command_listener_fuzz_test.cc: the listener against an
+// independent reference decoder with HMAC, instance, time window and nonce
+// cache, which libFuzzer's command_fuzzer does not check yet); every other
+// parser is fuzzed by libFuzzer (test/fuzz), with the invariants these tests
+// had.
 //
 // These are not coverage-guided fuzzers: each test starts from a few valid
 // inputs (the "corpus"), applies 1..N random mutation operators per
