@@ -144,6 +144,9 @@ std::string_view ToString(StateFileProblem problem) {
   return "unknown";
 }
 
+// 9999-12-31T23:59:59Z: the largest saved_unix_s (see the parser).
+constexpr double kMaxSavedUnixS = 253402300799.0;
+
 std::string FormatStateFile(const PersistedCalibration& state) {
   const CalibrationSnapshot& s = state.snapshot;
   std::string out;
@@ -307,7 +310,14 @@ bool ParseStateFile(std::string_view text, PersistedCalibration* state,
       case kMagChip: parsed.sensor.mag_chip = std::string(value); break;
       case kAccelDevice: parsed.sensor.accel_device = std::string(value); break;
       case kAccelChip: parsed.sensor.accel_chip = std::string(value); break;
-      case kSavedUnix: ok = ParseDoubleList(value, &parsed.saved_unix_s, 1); break;
+      case kSavedUnix:
+        // A CLOCK_REALTIME reading: not before 1970, and not past the last
+        // second FormatStateFile's saved_utc can spell (9999-12-31T23:59:59Z;
+        // a larger value overflowed its time_t conversion: found by
+        // libFuzzer's state_file_fuzzer, "1797574055.9e77").
+        ok = ParseDoubleList(value, &parsed.saved_unix_s, 1) && parsed.saved_unix_s >= 0.0 &&
+             parsed.saved_unix_s <= kMaxSavedUnixS;
+        break;
       case kSavedUtc: break;  // informative only
       case kMode: {
         int index = 0;

@@ -262,7 +262,11 @@ bool ReadLcmLogRecording(const std::string& path, const std::string& channel,
     }
     if (previous_sequence >= 0) {
       if (message.sequence > previous_sequence) {
-        stats.lost_samples += message.sequence - previous_sequence - 1;
+        // Saturating: a corrupt log's sequence can jump by 2^62 twice (the
+        // sum overflowed: found by libFuzzer's lcm_log_fuzzer).
+        const int64_t gap = message.sequence - previous_sequence - 1;
+        stats.lost_samples =
+            gap > INT64_MAX - stats.lost_samples ? INT64_MAX : stats.lost_samples + gap;
       } else {
         ++stats.restarts;
       }

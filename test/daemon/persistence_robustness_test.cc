@@ -224,6 +224,33 @@ TEST_F(PersistenceRobustness, AppendedGarbageAndOtherVersionsAreRejected) {
   }
 }
 
+// Regression (found by libFuzzer's state_file_fuzzer through its
+// recomputed-checksum mode): saved_unix_s = 1797574055.9e77 was accepted,
+// and FormatStateFile's time_t conversion of it overflowed. A save time is a
+// CLOCK_REALTIME reading: [0, 9999-12-31T23:59:59Z].
+TEST_F(PersistenceRobustness, SaveTimeOutsideTheCalendarIsRejected) {
+  const std::string& text = originals_[0];
+  const std::string prefix = "\nsaved_unix_s = ";
+  const size_t begin = text.find(prefix) + prefix.size();
+  const size_t end = text.find('\n', begin);
+  for (const char* value : {"1797574055.9e77", "-1", "253402300800", "1e300"}) {
+    const std::string edited = Rechecksum(text.substr(0, begin) + value + text.substr(end));
+    SCOPED_TRACE(value);
+    PersistedCalibration state;
+    StateFileProblem problem = StateFileProblem::kNone;
+    std::string error;
+    EXPECT_FALSE(ParseStateFile(edited, &state, &problem, &error));
+    EXPECT_EQ(problem, StateFileProblem::kCorrupt) << error;
+    CheckLoad(edited, false);
+  }
+  const std::string last = Rechecksum(text.substr(0, begin) + "253402300799" + text.substr(end));
+  PersistedCalibration state;
+  StateFileProblem problem = StateFileProblem::kNone;
+  std::string error;
+  ASSERT_TRUE(ParseStateFile(last, &state, &problem, &error)) << error;
+  EXPECT_NE(FormatStateFile(state).find("saved_utc = 9999-12-31T23:59:59Z"), std::string::npos);
+}
+
 // Regression for two holes found while writing the "parses completely"
 // invariant of the mutation test (now state_file_fuzzer's; strtod/strtoull
 // stop at a NUL and skip blanks): a value with bytes behind a NUL byte was

@@ -94,6 +94,26 @@ TEST(LcmLogReader, SequenceGapsAreLostSamplesAndAFallIsARestart) {
   ::unlink(path.c_str());
 }
 
+// Regression (libFuzzer's lcm_log_fuzzer: signed overflow in the sum of the
+// gaps): a corrupt log whose sequence jumps by ~2^63 twice (with a restart
+// between) saturates lost_samples at INT64_MAX.
+TEST(LcmLogReader, HugeSequenceGapsSaturateTheLostCount) {
+  const std::string path = TempPath("huge_gaps.lcmlog");
+  std::vector<LogEvent> events;
+  const int64_t sequences[] = {0, INT64_MAX - 1, 1, INT64_MAX};
+  for (int i = 0; i < 4; ++i) {
+    events.push_back(Encoded("COMPASS_RAW", Raw(1000 + 10 * i, sequences[i])));
+  }
+  ASSERT_TRUE(WriteLog(path, events));
+  ReplayRecording recording;
+  LcmLogRawStatistics stats;
+  std::string error;
+  ASSERT_TRUE(ReadLcmLogRecording(path, "COMPASS_RAW", &recording, &stats, &error)) << error;
+  EXPECT_EQ(stats.lost_samples, INT64_MAX);
+  EXPECT_EQ(stats.restarts, 1);
+  ::unlink(path.c_str());
+}
+
 std::string ErrorOf(const std::string& path, const std::string& channel = "COMPASS_RAW") {
   ReplayRecording recording;
   std::string error;
