@@ -77,8 +77,12 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (!compassd::ParseStateFile(text, &state, &problem, &error)) {
     FUZZ_CHECK(!error.empty(), "a rejection explains itself");
     const std::vector<std::string_view> versions = ValuesOf(text, "format_version");
-    const bool future = !versions.empty() && versions[0].size() < 8 && Digits(versions[0]) &&
-                        std::atoi(std::string(versions[0]).c_str()) > compassd::kStateFormatVersion;
+    // (Leading zeros allowed: "00000000015" is version 15.)
+    std::string_view version = versions.empty() ? std::string_view() : versions[0];
+    const bool digits = Digits(version);
+    while (version.size() > 1 && version[0] == '0') version.remove_prefix(1);
+    const bool future = digits && version.size() < 8 &&
+                        std::atoi(std::string(version).c_str()) > compassd::kStateFormatVersion;
     if (problem == compassd::StateFileProblem::kFutureVersion) {
       FUZZ_CHECK(future, "kFutureVersion only for a version above the current one");
     } else {
