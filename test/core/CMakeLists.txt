@@ -27,3 +27,7 @@ compassd_add_test(soft_iron_status_test SOURCES soft_iron_status_test.cc LIBS co
 # The buffered mode's ellipsoid fit (issue 10).
 compassd_add_test(buffered_ellipsoid_calibrator_test SOURCES buffered_ellipsoid_calibrator_test.cc
                   LIBS compassd_core)
+
+# --- inclination check against the World Magnetic Model ---
+compassd_add_test(inclination_monitor_test SOURCES inclination_monitor_test.cc
+                  LIBS compassd_core compassd_counting_allocator)
