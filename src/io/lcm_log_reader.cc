@@ -87,7 +87,9 @@ const std::array<size_t, kStatusStringCount>& StatusStringOffsets() {
     empty.encode(a.data(), 0, static_cast<int>(a.size()));
     for (size_t k = 0; k < kStatusStringCount; ++k) {
       status_t one{};
-      one.*kStatusStrings[k] = "X";
+      // push_back, not = "X": GCC 12's -Wrestrict misjudges the inlined
+      // string copy at -O3 (the packages' Release build).
+      (one.*kStatusStrings[k]).push_back('X');
       std::vector<uint8_t> b(static_cast<size_t>(one.getEncodedSize()));
       one.encode(b.data(), 0, static_cast<int>(b.size()));
       size_t i = 0;

@@ -256,8 +256,14 @@ def phase_c(lcm, types, compassd, ctl, values, workdir):
     # libfaketime 0.9.10's absolute "@1970-..." start stalled the realtime
     # loop's clock_nanosleep here); CLOCK_MONOTONIC is left alone.
     days = int(time.time() // 86400)
+    # Under the ASan build (.ci/test) the preloaded libfaketime comes before
+    # ASan's runtime, which ASan refuses by default; its interceptors still
+    # work with a library in front that only wraps the clock functions.
+    asan_options = os.environ.get("ASAN_OPTIONS", "")
+    asan_options = (asan_options + ":" if asan_options else "") + "verify_asan_link_order=0"
     daemon = Daemon(compassd, config, env={
-        "LD_PRELOAD": library, "FAKETIME": "-%dd" % days, "FAKETIME_DONT_FAKE_MONOTONIC": "1"})
+        "LD_PRELOAD": library, "FAKETIME": "-%dd" % days, "FAKETIME_DONT_FAKE_MONOTONIC": "1",
+        "ASAN_OPTIONS": asan_options})
     try:
         t.check(collector.spin(30, lambda: len(collector.statuses) >= 3 and
                                len(collector.headings) > 30),
