@@ -105,30 +105,6 @@ inline std::string Trace(uint64_t seed, int iteration, std::string_view input) {
          Escape(input) + "\"";
 }
 
-// True when text is a plain decimal number, as the parsers of untrusted
-// numbers promise to accept and nothing else: one optional sign, digits, and
-// unless `integer` an optional fraction and exponent ("1.5e-3", ".5", "5.").
-inline bool IsPlainDecimal(std::string_view text, bool integer) {
-  size_t i = 0;
-  if (i < text.size() && (text[i] == '+' || text[i] == '-')) ++i;
-  size_t digits = 0;
-  while (i < text.size() && text[i] >= '0' && text[i] <= '9') ++i, ++digits;
-  if (integer) return digits > 0 && i == text.size();
-  if (i < text.size() && text[i] == '.') {
-    ++i;
-    while (i < text.size() && text[i] >= '0' && text[i] <= '9') ++i, ++digits;
-  }
-  if (digits == 0) return false;
-  if (i < text.size() && (text[i] == 'e' || text[i] == 'E')) {
-    ++i;
-    if (i < text.size() && (text[i] == '+' || text[i] == '-')) ++i;
-    size_t exponent_digits = 0;
-    while (i < text.size() && text[i] >= '0' && text[i] <= '9') ++i, ++exponent_digits;
-    if (exponent_digits == 0) return false;
-  }
-  return i == text.size();
-}
-
 // Numbers that break naive parsers (overflow, signed zero, non-finite,
 // denormal, huge integers, many digits).
 inline const std::vector<std::string>& ExtremeNumbers() {
