@@ -13,6 +13,7 @@
 #include <Eigen/LU>
 
 #include "core/calibration_checks.h"
+#include "core/thread_cpu_clock.h"
 
 namespace compassd {
 namespace {
@@ -20,11 +21,7 @@ namespace {
 using internal::Fail;
 using internal::Num;
 
-double ThreadCpuNs() noexcept {
-  timespec ts{};
-  if (clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts) != 0) return 0.0;
-  return static_cast<double>(ts.tv_sec) * 1e9 + static_cast<double>(ts.tv_nsec);
-}
+using internal::ThreadCpuNs;
 
 }  // namespace
 

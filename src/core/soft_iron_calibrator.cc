@@ -13,15 +13,12 @@
 #include <Eigen/LU>
 
 #include "core/calibration_checks.h"
+#include "core/thread_cpu_clock.h"
 
 namespace compassd {
 namespace {
 
-double ThreadCpuNs() noexcept {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return static_cast<double>(ts.tv_sec) * 1e9 + static_cast<double>(ts.tv_nsec);
-}
+using internal::ThreadCpuNs;
 
 // W scaled to det W = 1 (W positive definite).
 Eigen::Matrix3d UnitDeterminant(const Eigen::Matrix3d& w) {
