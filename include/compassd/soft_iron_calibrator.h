@@ -40,14 +40,42 @@
 // clears them.
 // Samples are binned by the direction of the corrected field W (m − c).
 //
-// Every refit_interval_samples binned samples the ellipsoid is fitted to the
-// bins, INLINE, on the sample that completes the interval: fixed-size 9×9
-// and 10×10 algebra over the 96 bins' sums, allocation-free and noexcept
-// (about 25 µs; soft_iron_fit_cpu_ns() totals it, calibrator_benchmark's
-// BM_SoftIronAddSample reports it). Running it inline at fixed sample
-// counts makes every result independent of thread timing: the daemon,
-// compass-replay, compass-bench and the tests compute the same numbers run
-// after run.
+// WHEN THE FIT RUNS, AND WHERE
+// ----------------------------
+// A fit falls DUE on the sample that completes refit_interval_samples
+// binned samples while no fit is in flight: the stage copies what the fit
+// reads — the bins' summed moments, weight, frame and coverage
+// (SoftIronEstimator::TakeMoments, 96 sums of a 10×10 matrix, about 1 µs),
+// with the options and field range — into a SoftIronFitJob and hands it to
+// the fit executor (compassd/soft_iron_fit_executor.h). The result is
+// APPLIED (adopted, ignored, fallen back from, or the bins cleared: below)
+// just before sample due + kFitDelaySamples is whitened, judged against the
+// state then. Without an executor (compass-replay, compass-bench, the
+// tests) the fit — fixed-size 9×9 and 10×10 algebra, allocation-free and
+// noexcept, about 25 µs — is computed inline at once and held until that
+// sample; the daemon gives its stage a thread
+// (src/daemon/soft_iron_fit_thread.h), so the realtime loop pays only the
+// snapshot and two copies. The same result is applied at the same sample
+// either way: the daemon, compass-replay, compass-bench and the tests
+// compute the same numbers run after run.
+//
+// kFitDelaySamples = 50: the loop runs at most at 1000 Hz ([realtime]
+// rate_hz), so 50 samples are at least 50 ms — 2000 times the fit's 25 µs,
+// and twice the 24 ms scheduling period within which the kernel's default
+// scheduler runs every runnable normal-priority thread on a machine of 8 or
+// more CPUs (6 ms × (1 + log2 8)). At the default 100 Hz it is 0.5 s, a
+// quarter of the 2 s between fits, on a correction that belongs to the
+// device's parts and changes over minutes if ever. A result that is
+// nevertheless not ready is applied at the first sample after it is and
+// counted (soft_iron_late_fits(), SoftIronStatus::late_fits; the daemon
+// logs it): only such a run depends on thread timing. While a fit is in
+// flight no other falls due (the binned count keeps growing, and the next
+// is due on the sample after the apply). Reset(), Restore() and a re-learnt
+// offset drop the fit in flight (its samples are gone); it occupies the
+// executor until its apply count all the same. soft_iron_fits() counts the
+// fits applied, soft_iron_fit_cpu_ns() their CPU time on whichever thread
+// computed them (calibrator_benchmark's BM_SoftIronLoopCostRatio reports
+// the loop's cost without them, and theirs per call and per sample).
 //
 // ADOPTION, KEEPING, REFITTING, FALLING BACK
 // ------------------------------------------
@@ -82,8 +110,10 @@
 // REALTIME CONTRACT
 // -----------------
 // AddSample() is noexcept and allocation-free; its cost is the inner
-// calibrator's plus a 3×3 product and an O(1) bin insertion, and one fit per
-// refit interval.
+// calibrator's plus a 3×3 product, an O(1) bin insertion and publishing,
+// and one moment snapshot per refit interval (the fit itself too when it
+// runs inline, without an executor). set_fit_executor() is called outside
+// the loop.
 #ifndef COMPASSD_SOFT_IRON_CALIBRATOR_H_
 #define COMPASSD_SOFT_IRON_CALIBRATOR_H_
 
@@ -96,6 +126,7 @@
 #include "compassd/calibration.h"
 #include "compassd/calibrator.h"
 #include "compassd/soft_iron_estimator.h"
+#include "compassd/soft_iron_fit_executor.h"
 
 namespace compassd {
 
@@ -104,6 +135,9 @@ class SoftIronCalibrator final : public Calibrator {
   static constexpr double kQuarantineS = 0.5;
   static constexpr double kSwapSigmas = 3.0;
   static constexpr double kPreAdoptionGate = 0.2;
+  // Samples (AddSample calls) from a fit's due count to the count where its
+  // result is applied, whichever executor computes it (see the header).
+  static constexpr int kFitDelaySamples = 50;
 
   // Takes ownership of `inner` (a sphere calibrator). field_min/max_uT: the
   // plausible field range (the inner calibrator's). Throws
@@ -123,6 +157,13 @@ class SoftIronCalibrator final : public Calibrator {
   CalibratorCost cost() const noexcept override { return inner_->cost(); }
   uint64_t relearn_count() const noexcept override { return inner_->relearn_count(); }
 
+  // Computes the fits on `executor` (the daemon: a thread) instead of
+  // inline; the results are applied at the same sample counts. Call while
+  // no sample is being added (not from the realtime loop: it frees the old
+  // executor); a fit in flight on the old one is dropped.
+  void set_fit_executor(std::unique_ptr<SoftIronFitExecutor> executor) noexcept;
+  bool fit_in_flight() const noexcept { return fit_in_flight_; }
+
   // Introspection (tests, bench, telemetry).
   const Calibrator& inner() const noexcept { return *inner_; }
   const SoftIronEstimator& estimator() const noexcept { return estimator_; }
@@ -133,13 +174,20 @@ class SoftIronCalibrator final : public Calibrator {
   uint64_t soft_iron_adoptions() const noexcept { return adoptions_; }
   uint64_t soft_iron_fallbacks() const noexcept { return fallbacks_; }
   double soft_iron_fit_cpu_ns() const noexcept { return fit_cpu_ns_; }  // total
+  // Fits whose result was not ready at its apply count (an executor thread
+  // that did not get the CPU in time): applied at the first sample after it
+  // was, so that run's numbers depend on thread timing. Always 0 inline.
+  uint64_t soft_iron_late_fits() const noexcept { return late_fits_; }
   // Time (the samples' clock) of the first adoption, NaN before.
   double first_adoption_s() const noexcept { return first_adoption_s_; }
 
  private:
   void SetCorrection(const Eigen::Matrix3d& w) noexcept;
   void Publish() noexcept;
-  void RunFit(double time_s) noexcept;
+  void StartFit() noexcept;
+  void PollFit(double time_s) noexcept;
+  void ApplyFit(double time_s) noexcept;
+  void DropFitInFlight() noexcept;
   bool Adopt(const EllipsoidFitResult& fit) noexcept;
   bool learning() const noexcept { return options_.enabled && !options_.use_known_correction; }
   Eigen::Matrix3d InitialCorrection() const noexcept;
@@ -160,6 +208,18 @@ class SoftIronCalibrator final : public Calibrator {
   uint64_t fallbacks_ = 0;
   double fit_cpu_ns_ = 0.0;
   double first_adoption_s_ = 0.0;
+  // The fit in flight: due at one sample count, applied (or dropped) at
+  // fit_apply_at_ or, from an executor, at the first sample after it is ready.
+  uint64_t samples_ = 0;  // AddSample calls since construction
+  bool fit_in_flight_ = false;
+  bool fit_on_executor_ = false;  // else its result is in fit_result_ already
+  bool fit_dropped_ = false;      // Reset, Restore or a re-learnt offset since it was due
+  bool fit_late_ = false;
+  uint64_t fit_apply_at_ = 0;
+  double fit_result_cpu_ns_ = 0.0;
+  EllipsoidFitResult fit_result_;
+  SoftIronFitJob fit_job_;  // scratch: the snapshot handed to the fit
+  uint64_t late_fits_ = 0;
   // Quarantine ring of candidate samples (raw m, corrected direction, time).
   static constexpr int kPendingCapacity = 128;
   Eigen::Vector3d pending_mag_uT_[kPendingCapacity];
@@ -168,6 +228,7 @@ class SoftIronCalibrator final : public Calibrator {
   int pending_head_ = 0;
   int pending_count_ = 0;
   CalibrationEstimate estimate_;
+  std::unique_ptr<SoftIronFitExecutor> executor_;  // null: inline (destroyed first)
 };
 
 }  // namespace compassd

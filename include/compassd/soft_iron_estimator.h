@@ -171,6 +171,20 @@ struct EllipsoidFitResult {
   int trimmed = 0;              // always 0 (no trimmed refit any more; kept for compatibility)
 };
 
+// What the fit needs of the bins (SoftIronEstimator::TakeMoments): their
+// summed moment matrix Σ w ζζᵀ in the frame u = (m − frame_centre)/frame_scale,
+// the total weight and the coverage. A plain value (about 900 B, no heap):
+// the soft-iron stage hands it to a fit executor (inline, or a thread in the
+// daemon; compassd/soft_iron_fit_executor.h) and FitMoments() turns it into
+// a fit wherever it runs.
+struct SoftIronMoments {
+  Eigen::Matrix<double, 10, 10> moments = Eigen::Matrix<double, 10, 10>::Zero();
+  double weight = 0.0;
+  Eigen::Vector3d frame_centre_uT = Eigen::Vector3d::Zero();
+  double frame_scale_uT = 1.0;
+  double coverage = 0.0;
+};
+
 class SoftIronEstimator {
  public:
   using Vector10d = Eigen::Matrix<double, 10, 1>;
@@ -217,9 +231,15 @@ class SoftIronEstimator {
   // Fits the ellipsoid to the bins' moments and runs the adoption tests.
   // centre_uT/scale_uT are accepted for source compatibility and unused (the
   // moments carry their own frame). noexcept, no allocation, O(kBinCount).
+  // Fit() is TakeMoments() followed by FitMoments().
   EllipsoidFitResult Fit(const Eigen::Vector3d& centre_uT, double scale_uT,
                          const SoftIronOptions& options, double field_min_uT,
                          double field_max_uT) const noexcept;
+
+  // The bins' summed moments, weight, frame and coverage: everything the fit
+  // reads. O(kBinCount) (96 sums of a 10×10 matrix, about 1 µs), noexcept,
+  // no allocation.
+  void TakeMoments(SoftIronMoments* out) const noexcept;
 
  private:
   struct Bin {
@@ -245,6 +265,12 @@ EllipsoidFitResult FitEllipsoid(const Eigen::Vector3d* mag_uT, int n,
                                 const Eigen::Vector3d& centre_uT, double scale_uT,
                                 double coverage, const SoftIronOptions& options,
                                 double field_min_uT, double field_max_uT) noexcept;
+
+// The ellipsoid fit and its adoption tests on a moment snapshot
+// (SoftIronEstimator::TakeMoments). A pure function of its arguments, so it
+// gives the same result on whichever thread it runs. noexcept, no allocation.
+EllipsoidFitResult FitMoments(const SoftIronMoments& moments, const SoftIronOptions& options,
+                              double field_min_uT, double field_max_uT) noexcept;
 
 // ‖W/∛det W − I‖_F: how far a correction is from "no soft iron".
 double SoftIronDeviation(const Eigen::Matrix3d& correction) noexcept;

@@ -52,6 +52,9 @@ struct SoftIronStatus {
   uint64_t adoptions = 0;     // fits adopted as W
   uint64_t fallbacks = 0;     // learnt W dropped for the identity
   double fit_cpu_ns = 0.0;    // CPU time of all ellipsoid fits, ns
+  // Fits applied later than their fixed sample count (the daemon's fit
+  // thread was late; SoftIronCalibrator::soft_iron_late_fits()); 0 inline.
+  uint64_t late_fits = 0;
 };
 
 // The soft-iron status of whatever calibrator runs (kOff for a sphere

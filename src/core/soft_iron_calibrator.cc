@@ -38,6 +38,9 @@ SoftIronCalibrator::SoftIronCalibrator(std::unique_ptr<Calibrator> inner,
   std::string error;
   if (inner_ == nullptr) throw std::invalid_argument("SoftIronCalibrator: no inner calibrator");
   if (!options_.Validate(&error)) throw std::invalid_argument(error);
+  fit_job_.options = options_;
+  fit_job_.field_min_uT = field_min_uT_;
+  fit_job_.field_max_uT = field_max_uT_;
   Reset();
 }
 
@@ -51,8 +54,22 @@ void SoftIronCalibrator::SetCorrection(const Eigen::Matrix3d& w) noexcept {
   correction_inverse_ = w.inverse();
 }
 
+void SoftIronCalibrator::set_fit_executor(std::unique_ptr<SoftIronFitExecutor> executor) noexcept {
+  // A fit in flight on the old executor is lost with it (the daemon sets
+  // the executor before the first sample, when none is).
+  if (fit_in_flight_ && fit_on_executor_) fit_in_flight_ = false;
+  executor_ = std::move(executor);
+}
+
+void SoftIronCalibrator::DropFitInFlight() noexcept {
+  // The executor's slot stays busy until the apply count either way, so
+  // the next fit starts at the same sample count in every mode.
+  if (fit_in_flight_) fit_dropped_ = true;
+}
+
 void SoftIronCalibrator::Reset() noexcept {
   inner_->Reset();
+  DropFitInFlight();
   SetCorrection(InitialCorrection());
   adopted_ = options_.use_known_correction;
   estimator_.Clear();
@@ -80,6 +97,8 @@ void SoftIronCalibrator::Publish() noexcept {
 
 SampleVerdict SoftIronCalibrator::AddSample(double time_s,
                                             const Eigen::Vector3d& mag_device_uT) noexcept {
+  ++samples_;
+  if (fit_in_flight_) PollFit(time_s);  // a result applies before its sample is whitened
   const Eigen::Vector3d whitened = correction_ * mag_device_uT;
   const SampleVerdict verdict = inner_->AddSample(time_s, whitened);
   if (learning() && mag_device_uT.allFinite()) {
@@ -95,6 +114,7 @@ SampleVerdict SoftIronCalibrator::AddSample(double time_s,
       estimator_.Clear();
       pending_count_ = 0;
       binned_since_fit_ = 0;
+      DropFitInFlight();  // a fit of the old offset's samples
     }
     const CalibrationEstimate& inner = inner_->estimate();
     // Disturbance verdicts mean something only once W is adopted (before,
@@ -125,23 +145,51 @@ SampleVerdict SoftIronCalibrator::AddSample(double time_s,
       pending_head_ = (pending_head_ + 1) % kPendingCapacity;
       --pending_count_;
     }
-    if (binned_since_fit_ >= options_.refit_interval_samples &&
+    if (!fit_in_flight_ && binned_since_fit_ >= options_.refit_interval_samples &&
         estimator_.samples() >= SoftIronEstimator::kMinFitSamples) {
       binned_since_fit_ = 0;
-      RunFit(time_s);
+      StartFit();
     }
   }
   Publish();
   return verdict;
 }
 
-void SoftIronCalibrator::RunFit(double time_s) noexcept {
+void SoftIronCalibrator::StartFit() noexcept {
+  estimator_.TakeMoments(&fit_job_.moments);
+  fit_in_flight_ = true;
+  fit_dropped_ = false;
+  fit_late_ = false;
+  fit_apply_at_ = samples_ + kFitDelaySamples;
+  if (executor_ != nullptr && executor_->Submit(fit_job_)) {
+    fit_on_executor_ = true;
+    return;
+  }
+  // Inline: computed now, applied at fit_apply_at_ all the same.
+  fit_on_executor_ = false;
   const double t0 = ThreadCpuNs();
-  const CalibrationEstimate& inner = inner_->estimate();
-  const Eigen::Vector3d centre = correction_inverse_ * inner.offset_uT;
-  const double scale = inner.field_uT > 0.0 ? inner.field_uT : 45.0;
-  last_fit_ = estimator_.Fit(centre, scale, options_, field_min_uT_, field_max_uT_);
+  fit_result_ = fit_job_.Run();
+  fit_result_cpu_ns_ = ThreadCpuNs() - t0;
+}
+
+void SoftIronCalibrator::PollFit(double time_s) noexcept {
+  if (samples_ < fit_apply_at_) return;
+  if (fit_on_executor_ && !executor_->TryTake(&fit_result_, &fit_result_cpu_ns_)) {
+    if (!fit_late_) {
+      fit_late_ = true;
+      ++late_fits_;
+    }
+    return;
+  }
+  fit_in_flight_ = false;
+  if (fit_dropped_) return;
   ++fits_;
+  fit_cpu_ns_ += fit_result_cpu_ns_;
+  ApplyFit(time_s);
+}
+
+void SoftIronCalibrator::ApplyFit(double time_s) noexcept {
+  last_fit_ = fit_result_;
   if (last_fit_.adoptable) {
     // shape_sigma is the 1-σ of an entry of W.
     const double change = (last_fit_.correction - correction_).norm();
@@ -156,16 +204,17 @@ void SoftIronCalibrator::RunFit(double time_s) noexcept {
     // gate): start them afresh; W, if any, is kept.
     estimator_.Clear();
     pending_count_ = 0;
+    binned_since_fit_ = 0;
   } else if (last_fit_.sphere_suffices && adopted_) {
+    const CalibrationEstimate& inner = inner_->estimate();
     EllipsoidFitResult sphere = last_fit_;
     sphere.correction.setIdentity();
-    sphere.offset_uT = centre;
+    sphere.offset_uT = correction_inverse_ * inner.offset_uT;
     sphere.field_uT = inner.field_uT;
     if (Adopt(sphere)) {
       ++fallbacks_;
     }
   }
-  fit_cpu_ns_ += ThreadCpuNs() - t0;
 }
 
 bool SoftIronCalibrator::Adopt(const EllipsoidFitResult& fit) noexcept {
@@ -207,6 +256,7 @@ bool SoftIronCalibrator::Restore(const CalibrationSnapshot& snapshot, std::strin
   inner.soft_iron_correction.setIdentity();
   inner.offset_uT = use * snapshot.offset_uT;
   if (!inner_->Restore(inner, error)) return false;
+  DropFitInFlight();
   SetCorrection(use);
   adopted_ = !use.isIdentity(0.0);
   estimator_.Clear();

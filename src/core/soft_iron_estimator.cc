@@ -339,14 +339,28 @@ void SoftIronEstimator::Clear() noexcept {
   frame_set_ = false;
 }
 
+void SoftIronEstimator::TakeMoments(SoftIronMoments* out) const noexcept {
+  out->moments.setZero();
+  for (const Bin& bin : bins_)
+    if (bin.weight > 0.0) out->moments.noalias() += bin.unit * bin.moments;
+  out->weight = total_weight_;
+  out->frame_centre_uT = frame_centre_uT_;
+  out->frame_scale_uT = frame_scale_uT_;
+  out->coverage = coverage();
+}
+
 EllipsoidFitResult SoftIronEstimator::Fit(const Eigen::Vector3d&, double,
                                           const SoftIronOptions& options, double field_min_uT,
                                           double field_max_uT) const noexcept {
-  Matrix10d q = Matrix10d::Zero();
-  for (const Bin& bin : bins_)
-    if (bin.weight > 0.0) q.noalias() += bin.unit * bin.moments;
-  return SolveMoments(q, total_weight_, frame_centre_uT_, frame_scale_uT_, coverage(), options,
-                      field_min_uT, field_max_uT);
+  SoftIronMoments moments;
+  TakeMoments(&moments);
+  return FitMoments(moments, options, field_min_uT, field_max_uT);
+}
+
+EllipsoidFitResult FitMoments(const SoftIronMoments& m, const SoftIronOptions& options,
+                              double field_min_uT, double field_max_uT) noexcept {
+  return SolveMoments(m.moments, m.weight, m.frame_centre_uT, m.frame_scale_uT, m.coverage,
+                      options, field_min_uT, field_max_uT);
 }
 
 EllipsoidFitResult FitEllipsoid(const Eigen::Vector3d* mag_uT, int n,

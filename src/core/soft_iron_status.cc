@@ -34,6 +34,7 @@ SoftIronStatus SoftIronStatusOf(const Calibrator& calibrator) noexcept {
     status.adoptions = stage->soft_iron_adoptions();
     status.fallbacks = stage->soft_iron_fallbacks();
     status.fit_cpu_ns = stage->soft_iron_fit_cpu_ns();
+    status.late_fits = stage->soft_iron_late_fits();
   } else if (const auto* buffered = dynamic_cast<const BufferedEllipsoidCalibrator*>(&calibrator)) {
     status.correction = buffered->correction();
     status.source = buffered->adopted() ? SoftIronSource::kLearnt : SoftIronSource::kIdentity;

@@ -22,6 +22,9 @@ compassd_add_test(vertical_field_monitor_test SOURCES vertical_field_monitor_tes
 
 # --- soft-iron stage (owner: softiron) ---
 compassd_add_test(soft_iron_estimator_test SOURCES soft_iron_estimator_test.cc LIBS compassd_core)
+# The stage's fit schedule: due and applied at fixed sample counts, inline or on an executor.
+compassd_add_test(soft_iron_fit_schedule_test SOURCES soft_iron_fit_schedule_test.cc
+                  LIBS compassd_core)
 # SoftIronStatusOf: W's source, coverage, deviation as published (issue 10).
 compassd_add_test(soft_iron_status_test SOURCES soft_iron_status_test.cc LIBS compassd_core)
 # The buffered mode's ellipsoid fit (issue 10).
