@@ -7,6 +7,7 @@
 #   daemon.*                            threads, signals, reload, shutdown
 #   watch_printer.*                     --watch: live heading lines on stdout
 #   wakeup.h                            eventfd wake-ups for the idle threads
+#   soft_iron_fit_thread.*              the soft-iron stage's fits, off the loop
 add_library(compassd_daemon STATIC
   crc32.cc
   persistence.cc
@@ -15,6 +16,7 @@ add_library(compassd_daemon STATIC
   log.cc
   daemon.cc
   watch_printer.cc
+  soft_iron_fit_thread.cc
 )
 target_include_directories(compassd_daemon PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src>)

@@ -23,11 +23,13 @@
 #include <Eigen/LU>
 
 #include "compassd/calibrator_options.h"
+#include "compassd/soft_iron_calibrator.h"
 #include "compassd/soft_iron_status.h"
 #include "config/config_loader.h"
 #include "daemon/persistence.h"
 #include "geomag/apply_true_north.h"
 #include "daemon/log.h"
+#include "daemon/soft_iron_fit_thread.h"
 #include "daemon/watch_printer.h"
 #include "sources/sensor_factory.h"
 
@@ -65,6 +67,19 @@ SensorMount MountOf(const FramesConfig& frames) {
   mount.use_kernel_mount_matrix = frames.use_kernel_mount_matrix;
   mount.mag_mount_matrix = frames.mag_mount_matrix;
   return mount;
+}
+
+// MakeCalibrator, with the soft-iron stage's ellipsoid fits on a thread of
+// their own (daemon/soft_iron_fit_thread.h) rather than inline on the
+// realtime loop: the results are applied at the same sample counts
+// (compassd/soft_iron_calibrator.h). Called with the loop stopped.
+std::unique_ptr<Calibrator> MakeLoopCalibrator(const CalibratorOptions& options) {
+  std::unique_ptr<Calibrator> calibrator = MakeCalibrator(options);
+  if (auto* stage = dynamic_cast<SoftIronCalibrator*>(calibrator.get());
+      stage != nullptr && stage->options().enabled && !stage->options().use_known_correction) {
+    stage->set_fit_executor(std::make_unique<SoftIronFitThread>());
+  }
+  return calibrator;
 }
 
 bool AnyKeyWithPrefix(const std::vector<std::string>& keys, const std::string& prefix) {
@@ -124,7 +139,7 @@ bool Daemon::Start(std::string* error) {
   source_ = MakeSensorSource(config_.sensor, config_.frames, error,
                              [](const std::string& line) { LogInfo(line); });
   if (!source_) return false;
-  calibrator_ = MakeCalibrator(effective_.calibration);
+  calibrator_ = MakeLoopCalibrator(effective_.calibration);
   if (!calibrator_) {
     *error = "cannot build the calibrator for [calibration] mode " +
              ModeName(config_.calibration.mode);
@@ -462,6 +477,7 @@ void Daemon::PublisherMain() {
   const std::string device = DeviceName();
   double last_cost_log_s = MonotonicSeconds();
   double cost_sum_ns = 0.0;
+  uint64_t late_fits_logged = 0;  // the soft-iron stage's late fits warned about
   int cost_periods = 0;
   CalibrationState last_state = calibrator_->estimate().state;
   // W of the latest calibration record: the first-heading log's offset is
@@ -548,6 +564,21 @@ void Daemon::PublisherMain() {
     while (outputs_->calibrations.TryPop(&calibration)) {
       sink_->PublishCalibration(calibration);
       soft_iron = calibration.estimate.soft_iron_correction;
+      // (A rebuilt calibrator counts from 0 again.)
+      if (calibration.soft_iron.late_fits < late_fits_logged)
+        late_fits_logged = calibration.soft_iron.late_fits;
+      if (calibration.soft_iron.late_fits > late_fits_logged) {
+        // The fit thread did not deliver by the apply count: this run's
+        // soft-iron numbers now depend on thread timing (a replay would
+        // apply that fit earlier).
+        LogWarning(Format("soft iron: %llu ellipsoid fit(s) were not ready %d samples after "
+                          "they were due and were applied late (the fit thread did not get "
+                          "the CPU in time)",
+                          static_cast<unsigned long long>(calibration.soft_iron.late_fits -
+                                                          late_fits_logged),
+                          SoftIronCalibrator::kFitDelaySamples));
+        late_fits_logged = calibration.soft_iron.late_fits;
+      }
       if (calibration.estimate.state != last_state) {
         const auto& e = calibration.estimate;
         LogInfo(Format("calibration %s -> %s: offset (%.2f, %.2f, %.2f) uT, field %.2f uT, "
@@ -583,6 +614,8 @@ void Daemon::PublisherMain() {
                          static_cast<unsigned long long>(soft.fits),
                          soft.fits ? 1e-3 * soft.fit_cpu_ns / static_cast<double>(soft.fits)
                                    : 0.0);
+          if (soft.late_fits > 0)
+            line += Format(", %llu late", static_cast<unsigned long long>(soft.late_fits));
         }
         LogInfo(line);
         last_cost_log_s = now_s;
@@ -850,7 +883,7 @@ void Daemon::SwitchMode(CalibratorMode mode) {
   StopLoop();
   CalibratorOptions options = effective_.calibration;
   options.mode = mode;
-  calibrator_ = MakeCalibrator(options);
+  calibrator_ = MakeLoopCalibrator(options);
   config_.calibration.mode = mode;
   effective_.calibration.mode = mode;
   loop_->Reconfigure(MakeLoopSettings(), source_.get(), calibrator_.get());
@@ -972,11 +1005,11 @@ void Daemon::Reload() {
   const bool mount_changed = !new_mount.SameAs(mount_);
   mount_ = new_mount;
   if (mount_changed && !identity_changed) {
-    calibrator_ = MakeCalibrator(effective_.calibration);
+    calibrator_ = MakeLoopCalibrator(effective_.calibration);
     LogInfo("reload: [frames] magnetometer mount changed: the calibration (offset, soft iron) "
             "was in the old device frame; starting a fresh calibration");
   } else if (calibration_changed || identity_changed) {
-    calibrator_ = MakeCalibrator(effective_.calibration);
+    calibrator_ = MakeLoopCalibrator(effective_.calibration);
     if (identity_changed) {
       if (!state_pending_) LoadState();
     } else {

@@ -12,6 +12,10 @@
 //   maintenance  saves the calibration (SavePolicy: meaningful change, not
 //                more often than save_interval_s) and re-opens a failing
 //                source with exponential backoff.
+//   fit          only with the soft-iron stage learning: computes its
+//                ellipsoid fits off the loop, which hands them over and
+//                applies their results at fixed sample counts
+//                (daemon/soft_iron_fit_thread.h); one per calibrator.
 //   control      (the main thread) signalfd for SIGTERM/SIGINT/SIGHUP,
 //                READY=1 after the first sample, WATCHDOG=1 only while the
 //                loop's cycle counter advances, reload, shutdown.

@@ -8,6 +8,9 @@ if(TARGET compassd_lcm)
   # The loop with the real LCM heading sink (daemon/lcm_sink.h).
   target_compile_definitions(daemon_realtime_loop_test PRIVATE COMPASSD_HAVE_LCM=1)
 endif()
+# The soft-iron stage's fits on the daemon's thread: the inline numbers, no allocation.
+compassd_add_test(daemon_soft_iron_fit_thread_test SOURCES soft_iron_fit_thread_test.cc
+                  LIBS compassd_daemon compassd_counting_allocator)
 compassd_add_test(daemon_watch_printer_test SOURCES watch_printer_test.cc LIBS compassd_daemon)
 compassd_add_test(daemon_wakeup_test SOURCES wakeup_test.cc LIBS compassd_daemon)
 
