@@ -14,6 +14,9 @@
 // state only.
 #include <benchmark/benchmark.h>
 
+#include <time.h>
+
+#include <memory>
 #include <vector>
 
 #include "../core/calibration_test_util.h"
@@ -61,37 +64,121 @@ void BM_RlsAddSample(benchmark::State& state) {
 // Arg = min_sample_spacing_uT × 10: 15 = default, 0 = every sample updates.
 BENCHMARK(BM_RlsAddSample)->Arg(15)->Arg(0);
 
-// The soft-iron stage ([calibration.soft_iron] enabled) around the default
-// RLS, on the same samples with a soft iron (condition ≈ 1.2) applied:
-// whitening, binning (a 10×10 rank-1 moment update), the quarantine ring,
-// and the inline fit every refit_interval_samples binned samples, amortised.
-// Compare with BM_RlsAddSample/15 of the same run (the issue's bound: ≤ 2×).
-void BM_SoftIronAddSample(benchmark::State& state) {
+double ThreadCpuNs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e9 + static_cast<double>(ts.tv_nsec);
+}
+
+// The benchmark's samples with a soft iron (condition ≈ 1.2) applied about
+// the offset.
+std::vector<Eigen::Vector3d> SoftIronTumbleSamples() {
   std::vector<Eigen::Vector3d> samples = TumbleSamples(false);
   Eigen::Matrix3d s;
   s << 1.08, 0.03, -0.02, 0.03, 0.95, 0.04, -0.02, 0.04, 1.0;
   const Eigen::Vector3d c(152.0, -87.0, 231.0);
   for (Eigen::Vector3d& m : samples) m = c + s * (m - c);
+  return samples;
+}
+
+std::unique_ptr<SoftIronCalibrator> MakeSoftIronStage() {
   SoftIronOptions options;
   options.enabled = true;
-  SoftIronCalibrator cal(std::make_unique<RlsCalibrator>(RlsCalibratorOptions{}), options, 22.0,
-                         67.0);
+  return std::make_unique<SoftIronCalibrator>(std::make_unique<RlsCalibrator>(RlsCalibratorOptions{}),
+                                              options, 22.0, 67.0);
+}
+
+// The soft-iron stage ([calibration.soft_iron] enabled) around the default
+// RLS, on the same samples with a soft iron applied, fits INLINE (as in
+// compass-replay and compass-bench): whitening, binning (a rank-1 moment
+// update), the quarantine ring, publishing, the moment snapshot and the
+// fit every refit_interval_samples binned samples, amortised. The
+// daemon's loop does not pay the fit (it runs on a thread there):
+// BM_SoftIronLoopCostRatio separates the two.
+void BM_SoftIronAddSample(benchmark::State& state) {
+  const std::vector<Eigen::Vector3d> samples = SoftIronTumbleSamples();
+  auto cal = MakeSoftIronStage();
   double t = 0.0;
-  for (const auto& m : samples) cal.AddSample(t += 0.01, m);  // converge and adopt first
-  const uint64_t fits_before = cal.soft_iron_fits();
-  const double fit_ns_before = cal.soft_iron_fit_cpu_ns();
+  for (const auto& m : samples) cal->AddSample(t += 0.01, m);  // converge and adopt first
+  const uint64_t fits_before = cal->soft_iron_fits();
+  const double fit_ns_before = cal->soft_iron_fit_cpu_ns();
   size_t i = 0;
   for (auto _ : state) {
-    benchmark::DoNotOptimize(cal.AddSample(t += 0.01, samples[i]));
+    benchmark::DoNotOptimize(cal->AddSample(t += 0.01, samples[i]));
     i = (i + 1) % samples.size();
   }
-  const double fits = static_cast<double>(cal.soft_iron_fits() - fits_before);
-  state.counters["adopted"] = cal.estimate().soft_iron_adopted ? 1.0 : 0.0;
+  const double fits = static_cast<double>(cal->soft_iron_fits() - fits_before);
+  state.counters["adopted"] = cal->estimate().soft_iron_adopted ? 1.0 : 0.0;
   state.counters["fits_per_sample"] = fits / static_cast<double>(state.iterations());
   state.counters["us_per_fit"] =
-      fits > 0 ? 1e-3 * (cal.soft_iron_fit_cpu_ns() - fit_ns_before) / fits : 0.0;
+      fits > 0 ? 1e-3 * (cal->soft_iron_fit_cpu_ns() - fit_ns_before) / fits : 0.0;
+  state.counters["fit_ns_per_sample"] =
+      (cal->soft_iron_fit_cpu_ns() - fit_ns_before) / static_cast<double>(state.iterations());
 }
 BENCHMARK(BM_SoftIronAddSample);
+
+// THE ISSUE'S CPU FIGURE, in one run: batches of kBatch samples through the
+// default RLS and through the stage (inline fits) alternate, each batch
+// timed with the thread CPU clock, so load and frequency changes hit both
+// alike. Counters (ns CPU per sample unless named otherwise):
+//   rls_ns            the bare RLS (= BM_RlsAddSample/15)
+//   stage_ns          the stage, fits included (= BM_SoftIronAddSample)
+//   fit_ns            the fits alone, amortised (soft_iron_fit_cpu_ns())
+//   loop_ns           stage_ns − fit_ns: what the daemon's realtime loop
+//                     pays per sample with the fits on their thread
+//   loop_over_rls     loop_ns / rls_ns (the issue's bound: ≤ 2)
+//   stage_over_rls    stage_ns / rls_ns (inline: replays, compass-bench)
+//   us_per_fit, fits_per_sample   the fit's cost per call and its frequency
+void BM_SoftIronLoopCostRatio(benchmark::State& state) {
+  constexpr int kBatch = 1024;
+  const std::vector<Eigen::Vector3d> plain = TumbleSamples(false);
+  const std::vector<Eigen::Vector3d> soft = SoftIronTumbleSamples();
+  RlsCalibrator rls(RlsCalibratorOptions{});
+  auto stage = MakeSoftIronStage();
+  double t = 0.0;
+  for (size_t k = 0; k < plain.size(); ++k) {
+    t += 0.01;
+    rls.AddSample(t, plain[k]);
+    stage->AddSample(t, soft[k]);
+  }
+  const uint64_t fits_before = stage->soft_iron_fits();
+  const double fit_ns_before = stage->soft_iron_fit_cpu_ns();
+  double rls_ns = 0.0, stage_ns = 0.0;
+  size_t i = 0;
+  for (auto _ : state) {
+    // (Both loops index the same way: a compare, no division.)
+    const double t0 = ThreadCpuNs();
+    double tr = t;
+    size_t j = i;
+    for (int k = 0; k < kBatch; ++k) {
+      benchmark::DoNotOptimize(rls.AddSample(tr += 0.01, plain[j]));
+      if (++j == plain.size()) j = 0;
+    }
+    const double t1 = ThreadCpuNs();
+    j = i;
+    for (int k = 0; k < kBatch; ++k) {
+      benchmark::DoNotOptimize(stage->AddSample(t += 0.01, soft[j]));
+      if (++j == soft.size()) j = 0;
+    }
+    const double t2 = ThreadCpuNs();
+    rls_ns += t1 - t0;
+    stage_ns += t2 - t1;
+    i = j;
+  }
+  const double n = static_cast<double>(state.iterations()) * kBatch;
+  const double fits = static_cast<double>(stage->soft_iron_fits() - fits_before);
+  const double fit_ns = stage->soft_iron_fit_cpu_ns() - fit_ns_before;
+  state.counters["rls_ns"] = rls_ns / n;
+  state.counters["stage_ns"] = stage_ns / n;
+  state.counters["fit_ns"] = fit_ns / n;
+  state.counters["loop_ns"] = (stage_ns - fit_ns) / n;
+  state.counters["loop_over_rls"] = (stage_ns - fit_ns) / rls_ns;
+  state.counters["stage_over_rls"] = stage_ns / rls_ns;
+  state.counters["us_per_fit"] = fits > 0 ? 1e-3 * fit_ns / fits : 0.0;
+  state.counters["fits_per_sample"] = fits / n;
+  state.counters["adopted"] = stage->estimate().soft_iron_adopted ? 1.0 : 0.0;
+}
+BENCHMARK(BM_SoftIronLoopCostRatio);
 
 // Worst case: disturbed samples with the challenger estimator running too
 // (two 4×4 updates per sample).
