@@ -49,8 +49,11 @@
 // with the options and field range — into a SoftIronFitJob and hands it to
 // the fit executor (compassd/soft_iron_fit_executor.h). The result is
 // APPLIED (adopted, ignored, fallen back from, or the bins cleared: below)
-// just before sample due + kFitDelaySamples is whitened, judged against the
-// state then. Without an executor (compass-replay, compass-bench, the
+// just before the first sample at least kFitDelayS later by the samples'
+// timestamps (or the kFitMaxDelaySamples-th sample after the due one, if
+// the timestamps stall or step back) is whitened, judged against the state
+// then. Both are properties of the sample stream, so a replay applies every
+// fit at the same sample, run after run. Without an executor (compass-replay, compass-bench, the
 // tests) the fit — fixed-size 9×9 and 10×10 algebra, allocation-free and
 // noexcept, about 25 µs — is computed inline at once and held until that
 // sample; the daemon gives its stage a thread
@@ -59,20 +62,22 @@
 // either way: the daemon, compass-replay, compass-bench and the tests
 // compute the same numbers run after run.
 //
-// kFitDelaySamples = 50: the loop runs at most at 1000 Hz ([realtime]
-// rate_hz), so 50 samples are at least 50 ms — 2000 times the fit's 25 µs,
-// and twice the 24 ms scheduling period within which the kernel's default
-// scheduler runs every runnable normal-priority thread on a machine of 8 or
-// more CPUs (6 ms × (1 + log2 8)). At the default 100 Hz it is 0.5 s, a
-// quarter of the 2 s between fits, on a correction that belongs to the
-// device's parts and changes over minutes if ever. A result that is
+// kFitDelayS = 50 ms: 2000 times the fit's 25 µs, and twice the 24 ms
+// scheduling period within which the kernel's default scheduler (CFS)
+// aims to run every runnable normal-priority thread on a machine of 8 or
+// more CPUs (6 ms × (1 + log2 8); less on fewer CPUs). At the default
+// 100 Hz it is 5 samples, at the largest [realtime] rate_hz (1000 Hz) 50;
+// adoption comes that much later than an immediate fit would (compass-bench
+// --scenario softiron: the first adoption's median moves from 2.8 to
+// 2.9 s). The cap, 1000 samples (1 s at 1000 Hz), only matters for a
+// stream whose timestamps stop advancing. A result that is
 // nevertheless not ready is applied at the first sample after it is and
 // counted (soft_iron_late_fits(), SoftIronStatus::late_fits; the daemon
 // logs it): only such a run depends on thread timing. While a fit is in
 // flight no other falls due (the binned count keeps growing, and the next
 // is due on the sample after the apply). Reset(), Restore() and a re-learnt
 // offset drop the fit in flight (its samples are gone); it occupies the
-// executor until its apply count all the same. soft_iron_fits() counts the
+// executor until its apply sample all the same. soft_iron_fits() counts the
 // fits applied, soft_iron_fit_cpu_ns() their CPU time on whichever thread
 // computed them (calibrator_benchmark's BM_SoftIronLoopCostRatio reports
 // the loop's cost without them, and theirs per call and per sample).
@@ -135,9 +140,12 @@ class SoftIronCalibrator final : public Calibrator {
   static constexpr double kQuarantineS = 0.5;
   static constexpr double kSwapSigmas = 3.0;
   static constexpr double kPreAdoptionGate = 0.2;
-  // Samples (AddSample calls) from a fit's due count to the count where its
-  // result is applied, whichever executor computes it (see the header).
-  static constexpr int kFitDelaySamples = 50;
+  // A fit's result is applied on the first sample at least kFitDelayS (by
+  // the samples' own clock) after the sample it fell due on, or on the
+  // kFitMaxDelaySamples-th after it if the clock stalls, whichever executor
+  // computes it (see the header).
+  static constexpr double kFitDelayS = 0.05;
+  static constexpr int kFitMaxDelaySamples = 1000;
 
   // Takes ownership of `inner` (a sphere calibrator). field_min/max_uT: the
   // plausible field range (the inner calibrator's). Throws
@@ -174,7 +182,7 @@ class SoftIronCalibrator final : public Calibrator {
   uint64_t soft_iron_adoptions() const noexcept { return adoptions_; }
   uint64_t soft_iron_fallbacks() const noexcept { return fallbacks_; }
   double soft_iron_fit_cpu_ns() const noexcept { return fit_cpu_ns_; }  // total
-  // Fits whose result was not ready at its apply count (an executor thread
+  // Fits whose result was not ready on its apply sample (an executor thread
   // that did not get the CPU in time): applied at the first sample after it
   // was, so that run's numbers depend on thread timing. Always 0 inline.
   uint64_t soft_iron_late_fits() const noexcept { return late_fits_; }
@@ -184,7 +192,7 @@ class SoftIronCalibrator final : public Calibrator {
  private:
   void SetCorrection(const Eigen::Matrix3d& w) noexcept;
   void Publish() noexcept;
-  void StartFit() noexcept;
+  void StartFit(double time_s) noexcept;
   void PollFit(double time_s) noexcept;
   void ApplyFit(double time_s) noexcept;
   void DropFitInFlight() noexcept;
@@ -208,14 +216,16 @@ class SoftIronCalibrator final : public Calibrator {
   uint64_t fallbacks_ = 0;
   double fit_cpu_ns_ = 0.0;
   double first_adoption_s_ = 0.0;
-  // The fit in flight: due at one sample count, applied (or dropped) at
-  // fit_apply_at_ or, from an executor, at the first sample after it is ready.
+  // The fit in flight: due on one sample, applied (or dropped) on the first
+  // sample kFitDelayS later (or at fit_apply_at_), or, from an executor, on
+  // the first sample after that on which its result is ready.
   uint64_t samples_ = 0;  // AddSample calls since construction
   bool fit_in_flight_ = false;
   bool fit_on_executor_ = false;  // else its result is in fit_result_ already
   bool fit_dropped_ = false;      // Reset, Restore or a re-learnt offset since it was due
   bool fit_late_ = false;
-  uint64_t fit_apply_at_ = 0;
+  uint64_t fit_apply_at_ = 0;  // the cap: due + kFitMaxDelaySamples
+  double fit_due_s_ = 0.0;
   double fit_result_cpu_ns_ = 0.0;
   EllipsoidFitResult fit_result_;
   SoftIronFitJob fit_job_;  // scratch: the snapshot handed to the fit

@@ -1,14 +1,15 @@
 // compassd — where the soft-iron stage's ellipsoid fit runs.
 //
 // The stage (compassd/soft_iron_calibrator.h) decides WHEN a fit is due and
-// WHEN its result is applied, both at fixed sample counts; an executor only
+// WHEN its result is applied, both on samples that the sample stream alone
+// fixes (its counts and its timestamps); an executor only
 // decides on which thread the fit is computed in between. Without one the
 // stage computes the fit inline, at once, and holds the result until the
-// apply count (compass-replay, compass-bench, the tests); the daemon gives
+// apply sample (compass-replay, compass-bench, the tests); the daemon gives
 // its stage a thread (src/daemon/soft_iron_fit_thread.h), so the realtime
 // loop only copies the moment snapshot in and the result out. Either way
 // the numbers are the same, unless a thread's result is not ready at the
-// apply count (then the stage applies it at the first sample after it is,
+// apply sample (then the stage applies it at the first sample after it is,
 // and counts it: SoftIronCalibrator::soft_iron_late_fits()).
 //
 // CONTRACT (the stage relies on it): one fit in flight at a time. Submit()

@@ -148,24 +148,25 @@ SampleVerdict SoftIronCalibrator::AddSample(double time_s,
     if (!fit_in_flight_ && binned_since_fit_ >= options_.refit_interval_samples &&
         estimator_.samples() >= SoftIronEstimator::kMinFitSamples) {
       binned_since_fit_ = 0;
-      StartFit();
+      StartFit(time_s);
     }
   }
   Publish();
   return verdict;
 }
 
-void SoftIronCalibrator::StartFit() noexcept {
+void SoftIronCalibrator::StartFit(double time_s) noexcept {
   estimator_.TakeMoments(&fit_job_.moments);
   fit_in_flight_ = true;
   fit_dropped_ = false;
   fit_late_ = false;
-  fit_apply_at_ = samples_ + kFitDelaySamples;
+  fit_due_s_ = time_s;
+  fit_apply_at_ = samples_ + kFitMaxDelaySamples;
   if (executor_ != nullptr && executor_->Submit(fit_job_)) {
     fit_on_executor_ = true;
     return;
   }
-  // Inline: computed now, applied at fit_apply_at_ all the same.
+  // Inline: computed now, applied kFitDelayS later all the same.
   fit_on_executor_ = false;
   const double t0 = ThreadCpuNs();
   fit_result_ = fit_job_.Run();
@@ -173,7 +174,8 @@ void SoftIronCalibrator::StartFit() noexcept {
 }
 
 void SoftIronCalibrator::PollFit(double time_s) noexcept {
-  if (samples_ < fit_apply_at_) return;
+  // (A NaN time compares false: then the cap decides.)
+  if (!(time_s - fit_due_s_ >= kFitDelayS) && samples_ < fit_apply_at_) return;
   if (fit_on_executor_ && !executor_->TryTake(&fit_result_, &fit_result_cpu_ns_)) {
     if (!fit_late_) {
       fit_late_ = true;

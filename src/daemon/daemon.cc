@@ -571,12 +571,12 @@ void Daemon::PublisherMain() {
         // The fit thread did not deliver by the apply count: this run's
         // soft-iron numbers now depend on thread timing (a replay would
         // apply that fit earlier).
-        LogWarning(Format("soft iron: %llu ellipsoid fit(s) were not ready %d samples after "
+        LogWarning(Format("soft iron: %llu ellipsoid fit(s) were not ready %.0f ms after "
                           "they were due and were applied late (the fit thread did not get "
                           "the CPU in time)",
                           static_cast<unsigned long long>(calibration.soft_iron.late_fits -
                                                           late_fits_logged),
-                          SoftIronCalibrator::kFitDelaySamples));
+                          1e3 * SoftIronCalibrator::kFitDelayS));
         late_fits_logged = calibration.soft_iron.late_fits;
       }
       if (calibration.estimate.state != last_state) {

@@ -1,6 +1,6 @@
 // The soft-iron stage's fit schedule (compassd/soft_iron_calibrator.h,
-// compassd/soft_iron_fit_executor.h): a fit is due at a fixed sample count
-// and applied kFitDelaySamples later whichever executor computes it, so the
+// compassd/soft_iron_fit_executor.h): a fit is due on a sample and applied
+// on the first sample kFitDelayS later whichever executor computes it, so the
 // numbers do not depend on where (or how fast) the fit runs; a result that
 // is not ready then is applied at the first sample after it is, and counted.
 #include <cstdint>
@@ -77,8 +77,9 @@ void ExpectSameEstimate(const CalibrationEstimate& a, const CalibrationEstimate&
   ASSERT_EQ(a.soft_iron_coverage, b.soft_iron_coverage) << "sample " << i;
 }
 
-// Inline: the fit that falls due at sample k (fit_in_flight() turns true)
-// is applied at sample k + kFitDelaySamples, not before.
+// Inline: the fit that falls due on sample k (fit_in_flight() turns true)
+// is applied on the first sample at least kFitDelayS later (5 samples at
+// 100 Hz), not before.
 TEST(SoftIronFitScheduleTest, InlineFitAppliesAFixedDelayAfterItIsDue) {
   const std::vector<Eigen::Vector3d> samples = SoftIronSamples(6000);
   auto stage = MakeStage();
@@ -90,7 +91,8 @@ TEST(SoftIronFitScheduleTest, InlineFitAppliesAFixedDelayAfterItIsDue) {
     if (!was_in_flight && stage->fit_in_flight()) due = i;
     if (stage->soft_iron_fits() != fits_before) {
       ASSERT_GE(due, 0);
-      EXPECT_EQ(i - due, SoftIronCalibrator::kFitDelaySamples) << "sample " << i;
+      EXPECT_GE(0.01 * i - 0.01 * due, SoftIronCalibrator::kFitDelayS) << "sample " << i;
+      EXPECT_LT(0.01 * (i - 1) - 0.01 * due, SoftIronCalibrator::kFitDelayS) << "sample " << i;
       ++checked;
     }
   }
@@ -136,7 +138,7 @@ TEST(SoftIronFitScheduleTest, LateResultIsAppliedWhenReadyAndCounted) {
   }
   ASSERT_GE(due, 0);
   // 3 × the delay: still in flight, late once, nothing applied.
-  for (; i <= due + 3 * SoftIronCalibrator::kFitDelaySamples; ++i)
+  for (; 0.01 * i <= 0.01 * due + 3 * SoftIronCalibrator::kFitDelayS; ++i)
     stage->AddSample(0.01 * i, samples[i]);
   EXPECT_TRUE(stage->fit_in_flight());
   EXPECT_EQ(stage->soft_iron_late_fits(), 1u);
@@ -150,6 +152,24 @@ TEST(SoftIronFitScheduleTest, LateResultIsAppliedWhenReadyAndCounted) {
   EXPECT_EQ(stage->soft_iron_late_fits(), 1u);
 }
 
+// Timestamps that stop advancing: the cap applies the fit
+// kFitMaxDelaySamples samples after it fell due.
+TEST(SoftIronFitScheduleTest, StalledClockAppliesAtTheSampleCap) {
+  const std::vector<Eigen::Vector3d> samples = SoftIronSamples(6000);
+  auto stage = MakeStage();
+  int i = 0;
+  for (; i < static_cast<int>(samples.size()) && !stage->fit_in_flight(); ++i)
+    stage->AddSample(0.01 * i, samples[i]);
+  ASSERT_TRUE(stage->fit_in_flight());
+  const double stalled_s = 0.01 * (i - 1);
+  for (int k = 1; k < SoftIronCalibrator::kFitMaxDelaySamples; ++k)
+    stage->AddSample(stalled_s, samples[static_cast<size_t>(i + k) % samples.size()]);
+  EXPECT_TRUE(stage->fit_in_flight());
+  EXPECT_EQ(stage->soft_iron_fits(), 0u);
+  stage->AddSample(stalled_s, samples[static_cast<size_t>(i) % samples.size()]);
+  EXPECT_EQ(stage->soft_iron_fits(), 1u);
+}
+
 // Reset() while a fit is in flight drops its result: it was of the samples
 // Reset forgot.
 TEST(SoftIronFitScheduleTest, ResetDropsTheFitInFlight) {
@@ -160,7 +180,7 @@ TEST(SoftIronFitScheduleTest, ResetDropsTheFitInFlight) {
     stage->AddSample(0.01 * i, samples[i]);
   ASSERT_TRUE(stage->fit_in_flight());
   stage->Reset();
-  for (int k = 0; k <= SoftIronCalibrator::kFitDelaySamples; ++k, ++i)
+  for (int k = 0; k <= 2 * SoftIronCalibrator::kFitDelayS / 0.01; ++k, ++i)
     stage->AddSample(0.01 * i, samples[i]);
   EXPECT_FALSE(stage->fit_in_flight());
   EXPECT_EQ(stage->soft_iron_fits(), 0u);

@@ -56,9 +56,9 @@ TEST(SoftIronFitThreadTest, ThreadedStageMatchesInlineAndAllocatesNothing) {
     threaded->AddSample(0.01 * i, samples[i]);
     allocations += testing::HeapAllocationCount() - before;
     if (!was_in_flight && threaded->fit_in_flight()) ++submitted;
-    // Pace the feed like a sensor would (a fit is due at most every 50
-    // samples): wait until the thread has delivered the fit in flight, so
-    // the apply count finds it ready. (The daemon's 100 Hz gives it 0.5 s.)
+    // Pace the feed like a sensor would: wait until the thread has
+    // delivered the fit in flight, so the apply sample finds it ready (the
+    // daemon gives it kFitDelayS = 50 ms).
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
     while (fit_thread->fits_computed() < submitted &&
            std::chrono::steady_clock::now() < deadline)
@@ -79,8 +79,8 @@ TEST(SoftIronFitThreadTest, ThreadedStageMatchesInlineAndAllocatesNothing) {
   EXPECT_GT(threaded->soft_iron_fit_cpu_ns(), 0.0);  // the thread's own clock
 }
 
-// Fed as fast as the CPU allows (no pacing: 50 samples take about 10 µs,
-// the fit 25 µs plus the thread's wake-up), results come late; the stage
+// Fed as fast as the CPU allows (no pacing: the 5 samples of 50 ms take
+// about 1 µs, the fit 25 µs plus the thread's wake-up), results come late; the stage
 // applies each when it is ready, loses none, and nothing hangs.
 TEST(SoftIronFitThreadTest, UnpacedFeedAppliesEveryFitLate) {
   const std::vector<Eigen::Vector3d> samples = SoftIronSamples(8000);
