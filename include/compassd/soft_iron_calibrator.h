@@ -206,6 +206,7 @@ class SoftIronCalibrator final : public Calibrator {
   double field_max_uT_;
   Eigen::Matrix3d correction_ = Eigen::Matrix3d::Identity();          // W
   Eigen::Matrix3d correction_inverse_ = Eigen::Matrix3d::Identity();  // W⁻¹
+  Eigen::Matrix3d correction_inverse_squared_ = Eigen::Matrix3d::Identity();  // (W⁻¹)ᵢⱼ²
   bool adopted_ = false;  // W is a learnt or known one
   SoftIronEstimator estimator_;
   EllipsoidFitResult last_fit_;
@@ -232,6 +233,8 @@ class SoftIronCalibrator final : public Calibrator {
   uint64_t late_fits_ = 0;
   // Quarantine ring of candidate samples (raw m, corrected direction, time).
   static constexpr int kPendingCapacity = 128;
+  static constexpr int kPendingMask = kPendingCapacity - 1;  // a power of two
+  static_assert((kPendingCapacity & kPendingMask) == 0);
   Eigen::Vector3d pending_mag_uT_[kPendingCapacity];
   Eigen::Vector3d pending_direction_[kPendingCapacity];
   double pending_time_s_[kPendingCapacity] = {};

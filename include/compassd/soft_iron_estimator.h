@@ -102,17 +102,23 @@
 // -------------------------------------------------------
 // Samples are binned by the DIRECTION of the corrected field (the caller's
 // current W (m − c)): a cube map, kFaces = 6 faces of kGrid × kGrid cells
-// (96 bins). Each bin keeps the 10×10 moment sum Σ ζζᵀ of its samples and
-// their weight, capped at kPerBin = 64: beyond it the bin's sum is scaled by
+// (96 bins). Each bin keeps the moment sum Σ ζζᵀ of its samples and their
+// weight, capped at kPerBin = 64: beyond it the bin's sum is scaled by
 // (kPerBin − 1)/weight before the new sample is added, so a bin remembers
 // about its last 64 samples and every direction weighs at most 64 — a
 // device that rests for an hour counts as one direction, not as the fit.
 // 3 figures of eight (600 samples at 100 Hz) fit inside the caps whole (the
 // old 8 raw samples per bin kept 200 of them). A device that rests or turns
 // flat only refreshes the bins it visits and keeps the rest (the fit keeps
-// its coverage). Memory is fixed (96 × 808 B ≈ 76 KiB). Insert() is one
-// rank-1 update of a 10×10 sum (a full bin fades lazily, through a scale
-// factor of its own): O(1), no allocation. Fit() sums the 96 bins and solves 9×9
+// its coverage). The 100 entries of Σ ζζᵀ are sums of only kMonomials = 35
+// distinct monomials xᵃyᵇzᶜ (a + b + c ≤ 4), so a bin stores those 35 sums:
+// Insert() computes the sample's 35 monomials (34 products) and adds them,
+// where the whole 10×10 outer product was 100 multiply-adds over 13 cache
+// lines, and the 96 bins take 96 × 304 B ≈ 29 KiB (a first-level data
+// cache holds them; the 10×10 sums took 76 KiB). A full bin fades lazily,
+// through a scale factor of its own, so it costs no more than a filling
+// one: O(1), no allocation, no division. TakeMoments() sums the 96 bins
+// and spreads the 35 sums over the 10×10 matrix; the fit solves 9×9
 // systems (about 25 µs; calibrator_benchmark reports it), allocation-free.
 // There is no trimmed refit: the gates in front of the bins (the calibrator
 // header), the residual test 5 and the per-bin fading take its place.
@@ -198,14 +204,20 @@ class SoftIronEstimator {
   static constexpr int kPerBin = 64;
   static constexpr int kCapacity = kBinCount * kPerBin;  // largest total weight
   static constexpr int kMinFitSamples = 50;
+  // Monomials xᵃyᵇzᶜ with a + b + c ≤ 4 (the distinct entries of Σ ζζᵀ),
+  // stored in kMonomialSlots (one slot of padding, always 0: an even count
+  // is whole SIMD packets, which the compiler vectorises at -O2).
+  static constexpr int kMonomials = 35;
+  static constexpr int kMonomialSlots = 36;
+  using MonomialVector = Eigen::Matrix<double, kMonomialSlots, 1>;
   // Largest RMS residual of an adoptable fit, as a fraction of R: 0.08 R
   // (3.8 µT at 48 µT). Fits of undisturbed data leave sensor noise: 0.4 µT
   // on the simulator, 0.5–0.7 µT on BROAD; a magnet in the bins leaves
   // 20 µT (BROAD trial 29). Above it the bins are cleared.
   static constexpr double kMaxResidualFraction = 0.08;
-  // A bin's lazy fading factor is folded into its sum below this (far from
-  // underflow: 1/unit must stay finite while ζζᵀ/unit is added).
-  static constexpr double kRenormaliseUnit = 1e-100;
+  // A bin's lazy fading scale is folded into its sums above this (far from
+  // overflow: the sums grow with it).
+  static constexpr double kRenormaliseScale = 1e100;
 
   // Direction bin of a (non-zero) vector: cube-map face and cell.
   static int BinOf(const Eigen::Vector3d& direction) noexcept;
@@ -243,18 +255,19 @@ class SoftIronEstimator {
 
  private:
   struct Bin {
-    // The bin's moment sum is unit × moments (Σ w ζζᵀ, symmetric): fading
-    // scales unit alone, and a new sample adds ζζᵀ/unit, so a full bin costs
-    // no more per sample than a filling one.
-    Matrix10d moments = Matrix10d::Zero();
+    // The bin's monomial sums Σ w xᵃyᵇzᶜ are sums/scale: fading multiplies
+    // scale by weight/(kPerBin − 1) alone, and a new sample adds its
+    // monomials × scale, so a full bin costs no more than a filling one.
+    MonomialVector sums = MonomialVector::Zero();
     double weight = 0.0;
-    double unit = 1.0;
+    double scale = 1.0;
   };
   Bin bins_[kBinCount];
   double total_weight_ = 0.0;
   int filled_bins_ = 0;
   Eigen::Vector3d frame_centre_uT_ = Eigen::Vector3d::Zero();
   double frame_scale_uT_ = 1.0;
+  double frame_inverse_scale_ = 1.0;  // 1/frame_scale_uT_
   bool frame_set_ = false;
 };
 

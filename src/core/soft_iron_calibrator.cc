@@ -52,6 +52,7 @@ Eigen::Matrix3d SoftIronCalibrator::InitialCorrection() const noexcept {
 void SoftIronCalibrator::SetCorrection(const Eigen::Matrix3d& w) noexcept {
   correction_ = w;
   correction_inverse_ = w.inverse();
+  correction_inverse_squared_ = correction_inverse_.cwiseAbs2();
 }
 
 void SoftIronCalibrator::set_fit_executor(std::unique_ptr<SoftIronFitExecutor> executor) noexcept {
@@ -86,10 +87,10 @@ void SoftIronCalibrator::Reset() noexcept {
 void SoftIronCalibrator::Publish() noexcept {
   estimate_ = inner_->estimate();
   const Eigen::Vector3d whitened_offset = estimate_.offset_uT;
-  estimate_.offset_uT.noalias() = correction_inverse_ * whitened_offset;
+  estimate_.offset_uT = correction_inverse_.lazyProduct(whitened_offset);
   // σ of c = W⁻¹ c' with independent components of c' (the inner σ).
   const Eigen::Vector3d var = estimate_.offset_sigma_uT.cwiseAbs2();
-  estimate_.offset_sigma_uT = (correction_inverse_.cwiseAbs2() * var).cwiseSqrt();
+  estimate_.offset_sigma_uT = correction_inverse_squared_.lazyProduct(var).cwiseSqrt();
   estimate_.soft_iron_correction = correction_;
   estimate_.soft_iron_coverage = estimator_.coverage();
   estimate_.soft_iron_adopted = adopted_;
@@ -99,7 +100,8 @@ SampleVerdict SoftIronCalibrator::AddSample(double time_s,
                                             const Eigen::Vector3d& mag_device_uT) noexcept {
   ++samples_;
   if (fit_in_flight_) PollFit(time_s);  // a result applies before its sample is whitened
-  const Eigen::Vector3d whitened = correction_ * mag_device_uT;
+  // (lazyProduct: the 3×3 product inline, without Eigen's temporary.)
+  const Eigen::Vector3d whitened = correction_.lazyProduct(mag_device_uT);
   const SampleVerdict verdict = inner_->AddSample(time_s, whitened);
   if (learning() && mag_device_uT.allFinite()) {
     const uint64_t relearns = inner_->relearn_count();
@@ -130,10 +132,10 @@ SampleVerdict SoftIronCalibrator::AddSample(double time_s,
       if (pending_count_ == kPendingCapacity) {  // full: the oldest goes in early
         estimator_.Insert(pending_mag_uT_[pending_head_], pending_direction_[pending_head_]);
         ++binned_since_fit_;
-        pending_head_ = (pending_head_ + 1) % kPendingCapacity;
+        pending_head_ = (pending_head_ + 1) & kPendingMask;
         --pending_count_;
       }
-      const int slot = (pending_head_ + pending_count_) % kPendingCapacity;
+      const int slot = (pending_head_ + pending_count_) & kPendingMask;
       pending_mag_uT_[slot] = mag_device_uT;
       pending_direction_[slot] = whitened - inner.offset_uT;
       pending_time_s_[slot] = time_s;
@@ -142,7 +144,7 @@ SampleVerdict SoftIronCalibrator::AddSample(double time_s,
     while (pending_count_ > 0 && time_s - pending_time_s_[pending_head_] >= kQuarantineS) {
       estimator_.Insert(pending_mag_uT_[pending_head_], pending_direction_[pending_head_]);
       ++binned_since_fit_;
-      pending_head_ = (pending_head_ + 1) % kPendingCapacity;
+      pending_head_ = (pending_head_ + 1) & kPendingMask;
       --pending_count_;
     }
     if (!fit_in_flight_ && binned_since_fit_ >= options_.refit_interval_samples &&

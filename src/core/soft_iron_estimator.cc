@@ -18,6 +18,7 @@ using Vector9d = Eigen::Matrix<double, 9, 1>;
 using Matrix9d = Eigen::Matrix<double, 9, 9>;
 using Vector10d = SoftIronEstimator::Vector10d;
 using Matrix10d = SoftIronEstimator::Matrix10d;
+using MonomialVector = SoftIronEstimator::MonomialVector;
 
 // ζ = (x², y², z², xy, xz, yz, x, y, z, 1): the monomials of degree ≤ 2.
 // The bins accumulate Σ w ζζᵀ; every entry is a sum of one monomial of
@@ -30,6 +31,60 @@ Vector10d Monomials(const Eigen::Vector3d& u) noexcept {
 }
 constexpr int kExp[10][3] = {{2, 0, 0}, {0, 2, 0}, {0, 0, 2}, {1, 1, 0}, {1, 0, 1},
                              {0, 1, 1}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {0, 0, 0}};
+
+// The kMonomials monomials xᵃyᵇzᶜ (a + b + c ≤ 4) the bins sum, by degree;
+// each of degree ≥ 1 is an earlier one (its parent) times x, y or z.
+constexpr int kMonomials = SoftIronEstimator::kMonomials;
+struct MonomialTable {
+  int exponent[kMonomials][3] = {};  // (a, b, c)
+  int index[5][5][5] = {};           // of xᵃyᵇzᶜ
+};
+constexpr MonomialTable MakeMonomialTable() {
+  MonomialTable t;
+  int k = 0;
+  for (int d = 0; d <= 4; ++d)
+    for (int a = d; a >= 0; --a)
+      for (int b = d - a; b >= 0; --b) {
+        const int c = d - a - b;
+        t.index[a][b][c] = k;
+        t.exponent[k][0] = a, t.exponent[k][1] = b, t.exponent[k][2] = c;
+        ++k;
+      }
+  return t;
+}
+constexpr MonomialTable kMonomialTable = MakeMonomialTable();
+static_assert(kMonomialTable.index[0][0][4] == kMonomials - 1);
+
+// p[k] = the k-th monomial of u in kMonomialTable's order (p[0] = 1): each
+// degree's block is x times the whole block before it, then y times its
+// entries without x, then z times its pure power of z (34 products, the
+// x-runs contiguous so they vectorise). Checked against the table at
+// compile time below.
+template <typename Vector>
+constexpr void MonomialPowers(double x, double y, double z, Vector& p) noexcept {
+  p[0] = 1.0, p[1] = x, p[2] = y, p[3] = z;
+  for (int k = 0; k < 3; ++k) p[4 + k] = x * p[1 + k];     // x², xy, xz
+  p[7] = y * y, p[8] = y * z, p[9] = z * z;
+  for (int k = 0; k < 6; ++k) p[10 + k] = x * p[4 + k];    // x³ … xz²
+  p[16] = y * p[7], p[17] = y * p[8], p[18] = y * p[9], p[19] = z * p[9];
+  for (int k = 0; k < 10; ++k) p[20 + k] = x * p[10 + k];  // x⁴ … xz³
+  p[30] = y * p[16], p[31] = y * p[17], p[32] = y * p[18], p[33] = y * p[19];
+  p[34] = z * p[19];
+  p[35] = 0.0;  // the padding slot
+}
+constexpr bool MonomialPowersMatchTable() {
+  double p[SoftIronEstimator::kMonomialSlots] = {};
+  MonomialPowers(2.0, 3.0, 5.0, p);
+  for (int k = 0; k < kMonomials; ++k) {
+    double expected = 1.0;
+    for (int i = 0; i < kMonomialTable.exponent[k][0]; ++i) expected *= 2.0;
+    for (int i = 0; i < kMonomialTable.exponent[k][1]; ++i) expected *= 3.0;
+    for (int i = 0; i < kMonomialTable.exponent[k][2]; ++i) expected *= 5.0;
+    if (p[k] != expected) return false;
+  }
+  return true;
+}
+static_assert(MonomialPowersMatchTable());
 
 // ψ = T ζ = (x² − z², y² − z², 2xy, 2xz, 2yz, x, y, z, 1, −|u|²).
 Matrix10d RegressorMap() noexcept {
@@ -283,9 +338,11 @@ int SoftIronEstimator::BinOf(const Eigen::Vector3d& d) noexcept {
   int axis = 0;
   if (a(1) > a(axis)) axis = 1;
   if (a(2) > a(axis)) axis = 2;
-  const double major = a(axis) > 0.0 ? a(axis) : 1.0;
+  const double inverse_major = 1.0 / (a(axis) > 0.0 ? a(axis) : 1.0);
   const int face = 2 * axis + (d(axis) < 0.0 ? 1 : 0);
-  const double s = d((axis + 1) % 3) / major, t = d((axis + 2) % 3) / major;  // in [−1, 1]
+  static constexpr int kNext[3] = {1, 2, 0}, kAfterNext[3] = {2, 0, 1};
+  const double s = d(kNext[axis]) * inverse_major,  // in [−1, 1]
+      t = d(kAfterNext[axis]) * inverse_major;
   auto cell = [](double v) {
     int c = static_cast<int>((v + 1.0) * 0.5 * kGrid);
     return std::clamp(c, 0, kGrid - 1);
@@ -297,6 +354,7 @@ void SoftIronEstimator::SetFrame(const Eigen::Vector3d& centre_uT, double scale_
   if (total_weight_ > 0.0 || !centre_uT.allFinite() || !(scale_uT > 0.0)) return;
   frame_centre_uT_ = centre_uT;
   frame_scale_uT_ = scale_uT;
+  frame_inverse_scale_ = 1.0 / scale_uT;
   frame_set_ = true;
 }
 
@@ -305,34 +363,35 @@ void SoftIronEstimator::Insert(const Eigen::Vector3d& m, const Eigen::Vector3d& 
   if (!frame_set_) {  // no frame given: centred on the first sample, scaled by |direction|
     frame_centre_uT_ = m;
     frame_scale_uT_ = direction.norm();
+    frame_inverse_scale_ = 1.0 / frame_scale_uT_;
     frame_set_ = true;
   }
   Bin& bin = bins_[BinOf(direction)];
   if (bin.weight + 1.0 > kPerBin) {  // capped: the bin's older samples fade
-    const double keep = (kPerBin - 1.0) / bin.weight;
-    bin.unit *= keep;  // lazily: the stored sum is not touched
-    total_weight_ -= bin.weight * (1.0 - keep);
-    bin.weight *= keep;
-    if (bin.unit < kRenormaliseUnit) {  // every ~15000 samples of one bin
-      bin.moments *= bin.unit;
-      bin.unit = 1.0;
+    // by keep = (kPerBin − 1)/weight, lazily: the stored sums are not
+    // touched, the scale grows by 1/keep, and the weight becomes kPerBin − 1.
+    bin.scale *= bin.weight * (1.0 / (kPerBin - 1.0));
+    total_weight_ -= bin.weight - (kPerBin - 1.0);
+    bin.weight = kPerBin - 1.0;
+    if (bin.scale > kRenormaliseScale) {  // every ~15000 samples of one bin
+      bin.sums *= 1.0 / bin.scale;
+      bin.scale = 1.0;
     }
   }
   if (bin.weight == 0.0) ++filled_bins_;
-  const Vector10d zeta = Monomials((m - frame_centre_uT_) / frame_scale_uT_);
-  const Vector10d zeta_in_units = zeta * (1.0 / bin.unit);
-  // The whole 10×10 outer product: contiguous columns vectorise, where a
-  // triangle's columns of falling length did not (about 3× faster here).
-  bin.moments.noalias() += zeta_in_units * zeta.transpose();
+  MonomialVector p;
+  const Eigen::Vector3d u = (m - frame_centre_uT_) * frame_inverse_scale_;
+  MonomialPowers(u.x(), u.y(), u.z(), p);
+  bin.sums.noalias() += bin.scale * p;
   bin.weight += 1.0;
   total_weight_ += 1.0;
 }
 
 void SoftIronEstimator::Clear() noexcept {
   for (Bin& bin : bins_) {
-    bin.moments.setZero();
+    bin.sums.setZero();
     bin.weight = 0.0;
-    bin.unit = 1.0;
+    bin.scale = 1.0;
   }
   total_weight_ = 0.0;
   filled_bins_ = 0;
@@ -340,9 +399,15 @@ void SoftIronEstimator::Clear() noexcept {
 }
 
 void SoftIronEstimator::TakeMoments(SoftIronMoments* out) const noexcept {
-  out->moments.setZero();
+  MonomialVector sums = MonomialVector::Zero();
   for (const Bin& bin : bins_)
-    if (bin.weight > 0.0) out->moments.noalias() += bin.unit * bin.moments;
+    if (bin.weight > 0.0) sums.noalias() += (1.0 / bin.scale) * bin.sums;
+  // Σ ζ_i ζ_j is the sum of the monomial of exponent kExp[i] + kExp[j].
+  for (int i = 0; i < 10; ++i)
+    for (int j = 0; j < 10; ++j)
+      out->moments(i, j) = sums[kMonomialTable.index[kExp[i][0] + kExp[j][0]]
+                                                     [kExp[i][1] + kExp[j][1]]
+                                                     [kExp[i][2] + kExp[j][2]]];
   out->weight = total_weight_;
   out->frame_centre_uT = frame_centre_uT_;
   out->frame_scale_uT = frame_scale_uT_;

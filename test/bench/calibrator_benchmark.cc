@@ -3,6 +3,14 @@
 // 290 µT offset) so only AddSample() is timed.
 //   build-*/test/bench/calibrator_benchmark --benchmark_filter=Rls
 //       --benchmark_repetitions=5 --benchmark_min_time=1
+// The soft-iron stage against the RLS in one run (issue 10's CPU bound:
+// the loop's cost with the stage on at most 2× the RLS's; the
+// loop_over_rls counter is that ratio, fits excluded as in the daemon,
+// where they run on their own thread; fit_ns, us_per_fit and
+// fits_per_sample are the fits' cost and frequency):
+//   build-*/test/bench/calibrator_benchmark
+//       --benchmark_filter='BM_RlsAddSample/15|BM_SoftIron'
+//       --benchmark_repetitions=5 --benchmark_min_time=0.5
 // Instructions per sample, immune to a shared machine's load: run under
 //   valgrind --tool=callgrind --callgrind-out-file=cg.out
 //       build-*/test/bench/calibrator_benchmark --benchmark_filter='BM_RlsAddSample/0$'
