@@ -45,7 +45,7 @@
 // A fit falls DUE on the sample that completes refit_interval_samples
 // binned samples while no fit is in flight: the stage copies what the fit
 // reads — the bins' summed moments, weight, frame and coverage
-// (SoftIronEstimator::TakeMoments, 96 sums of a 10×10 matrix, about 1 µs),
+// (SoftIronEstimator::TakeMoments: 96 bins' 35 monomial sums, about 1 µs),
 // with the options and field range — into a SoftIronFitJob and hands it to
 // the fit executor (compassd/soft_iron_fit_executor.h). The result is
 // APPLIED (adopted, ignored, fallen back from, or the bins cleared: below)
@@ -68,8 +68,8 @@
 // more CPUs (6 ms × (1 + log2 8); less on fewer CPUs). At the default
 // 100 Hz it is 5 samples, at the largest [realtime] rate_hz (1000 Hz) 50;
 // adoption comes that much later than an immediate fit would (compass-bench
-// --scenario softiron: the first adoption's median moves from 2.8 to
-// 2.9 s). The cap, 1000 samples (1 s at 1000 Hz), only matters for a
+// --scenario softiron: the first adoption's median stays 2.8 s at
+// a = 0.05 and moves from 2.8 to 2.9 s at a = 0.15). The cap, 1000 samples (1 s at 1000 Hz), only matters for a
 // stream whose timestamps stop advancing. A result that is
 // nevertheless not ready is applied at the first sample after it is and
 // counted (soft_iron_late_fits(), SoftIronStatus::late_fits; the daemon
