@@ -64,8 +64,14 @@
 // The SPHERE is the sub-model D = 0 (b, d alone), adjusted the same way.
 // Both are scored by their residual sums on the MEASURED moments,
 // RSS = [−θ; 1]ᵀ Q [−θ; 1], nested (RSS_sphere ≥ RSS_ellipsoid), which the
-// significance test needs. rms_*_uT = (R/2)·√(RSS/N) (the algebraic
-// residual is ≈ 2(ρ − 1) in units of s).
+// significance test needs. rms_*_uT = (s²/2R)·√(RSS/N): the algebraic
+// residual is ≈ 2ρ0·δ with ρ0 = R/s the fitted radius in the frame and δ
+// the radial distance in frame units (δ·s µT). (Until this was corrected it
+// read (R/2)·√(RSS/N), right only for s = R: the frame is set from the
+// inner estimate when the bins start, and on BROAD 03 with an injected
+// soft iron that was a 22.4 µT sphere against R = 44 µT, which reported
+// 2.6 µT for a 0.67 µT residual and brought the residual test 5 within
+// reach of undisturbed data.)
 //
 // ADOPTION TESTS (all must hold; why_not names the first that fails)
 // -----------------------------------------------------------------
@@ -76,13 +82,22 @@
 //    figures of eight fill 0.15–0.39 of them on the simulator). An ellipsoid
 //    is observable only from rotations in all directions: one plane of turns
 //    (flat on a table) or a few poses leave components of D unresolved.
-// 3. Conditioning, as a statistical statement: cov θ = σ² H⁻¹ with
-//    σ² = RSS_ellipsoid/(N − 9); D's six entries are linear in p1…p5
+// 3. Conditioning, as a statistical statement: cov θ = σ² H_c⁻¹ H H_c⁻¹
+//    (the adjusted estimate solves H_c θ = g_c with the noise-corrected
+//    normal matrix H_c, H the measured one: the sandwich, = σ² H⁻¹ when the
+//    correction is small) with σ² = RSS_ellipsoid/(N − 9). With σ² H⁻¹
+//    alone, a fit at 21 % coverage of BROAD 05 (injected condition 1.15)
+//    passed with shape_sigma 0.029 and was off by 0.47 (condition 1.86):
+//    the correction had left H_c nearly singular where H was not.
+//    D's six entries are linear in p1…p5
 //    (D22 = −p1 − p2) and W ≈ I + D/2, so shape_sigma = ½·max σ(D_ij) is the
 //    largest 1-σ of an entry of W. It must be at most max_shape_sigma
 //    (default 0.03, ≈ 1.7° in the worst direction: 3 figures of eight give
 //    0.003–0.017 on the simulator; a flat turn with ±10° of wobble gives
 //    0.038, test/core). Unobservable directions give a singular H: refused.
+//    offset_sigma_uT, the largest 1-σ of a component of c (linearised:
+//    du_c = −A⁻¹(dA u_c + db/2), same covariance), is reported; it is not a
+//    test, the calibrator widens the inner covariance with it on adoption.
 // 4. Shape: A positive definite, k > 0, the condition number of W at most
 //    max_condition (default 2: real devices measured at ≤ 1.35), R within
 //    the field range.
@@ -160,9 +175,10 @@ struct EllipsoidFitResult {
   int samples = 0;
   double coverage = 0.0;        // filled bins / kBinCount
   double f_ratio = 0.0;
-  double shape_sigma = 0.0;     // largest 1-σ of p1…p5
+  double shape_sigma = 0.0;     // largest 1-σ of an entry of W
+  double offset_sigma_uT = 0.0; // largest 1-σ of a component of c, µT
   double condition = 0.0;       // of W
-  double rms_sphere_uT = 0.0;   // algebraic residual RMS, converted to µT (× s/2)
+  double rms_sphere_uT = 0.0;   // algebraic residual RMS, converted to µT (× s²/2R)
   double rms_ellipsoid_uT = 0.0;
   double noise_uT = 0.0;        // σ per axis of the noise the adjusted fit removed
   // The fit failed the residual test (kMaxResidualFraction): the bins hold

@@ -203,9 +203,12 @@ EllipsoidFitResult SolveMoments(const Matrix10d& m_lower, double n, const Eigen:
   r.offset_uT = centre_uT + scale_uT * centre_u;
   r.field_uT = scale_uT / cbrt_det;
   r.condition = m_eig.maxCoeff() / m_eig.minCoeff();
-  // Algebraic residual e = t − φᵀθ ≈ −2 (ρ − 1) in units of s: × R/2 is µT.
-  r.rms_ellipsoid_uT = 0.5 * r.field_uT * std::sqrt(rss / n);
-  r.rms_sphere_uT = 0.5 * r.field_uT * std::sqrt(rss_sphere / n);
+  // Algebraic residual e = t − φᵀθ = −k (ρ'² − 1) ≈ −2ρ0·δ in frame units,
+  // with ρ0 = R/s the fitted radius in the frame (k ≈ ρ0²) and δ the radial
+  // distance in the frame: δ·s = e·s²/(2R) µT.
+  const double to_uT = 0.5 * scale_uT * scale_uT / r.field_uT;
+  r.rms_ellipsoid_uT = to_uT * std::sqrt(rss / n);
+  r.rms_sphere_uT = to_uT * std::sqrt(rss_sphere / n);
   const double dof = n - 9.0;
   const double sigma2 = rss / dof;
   r.f_ratio = rss > 0.0 ? ((rss_sphere - rss) / 5.0) / sigma2
@@ -214,13 +217,39 @@ EllipsoidFitResult SolveMoments(const Matrix10d& m_lower, double n, const Eigen:
   // them (D22 = −p1 − p2) and W ≈ I + D/2 to first order.
   Eigen::Matrix<double, 9, 5> unit = Eigen::Matrix<double, 9, 5>::Zero();
   unit.topRows<5>().setIdentity();
-  const Eigen::Matrix<double, 9, 5> h_inv_cols = ldlt.solve(unit);
-  const Eigen::Matrix<double, 5, 5> cov_p = sigma2 * h_inv_cols.topRows<5>();
+  // The adjusted estimate solves H_c θ = g_c with the noise-corrected
+  // normal matrix H_c, so its covariance is the sandwich σ² H_c⁻¹ H H_c⁻¹
+  // (H: the measured one); it is σ² H⁻¹ when the correction is small, and
+  // much wider where the correction leaves H_c nearly singular (partial
+  // coverage).
+  const Matrix9d H_c = q_c.topLeftCorner<9, 9>();
+  const Eigen::LDLT<Matrix9d> ldlt_c(H_c);
+  if (ldlt_c.info() != Eigen::Success || !(ldlt_c.vectorD().minCoeff() > 0.0)) {
+    r.why_not = "the samples do not determine an ellipsoid (singular normal matrix)";
+    return r;
+  }
+  const Eigen::Matrix<double, 9, 5> h_inv_cols = ldlt_c.solve(unit);
+  const Eigen::Matrix<double, 5, 5> cov_p = sigma2 * (h_inv_cols.transpose() * H * h_inv_cols);
   Eigen::Matrix<double, 6, 5> l = Eigen::Matrix<double, 6, 5>::Zero();
   l(0, 0) = 1, l(1, 1) = 1, l(2, 0) = -1, l(2, 1) = -1, l(3, 2) = 1, l(4, 3) = 1, l(5, 4) = 1;
   const Eigen::Matrix<double, 6, 1> var_d = (l * cov_p * l.transpose()).diagonal();
   r.shape_sigma = 0.5 * std::sqrt(std::max(var_d.maxCoeff(), 0.0));
   if (!std::isfinite(r.shape_sigma)) r.shape_sigma = INFINITY;
+  // Covariance of the centre u_c (A u_c = −b/2): du_c = −A⁻¹ (dA u_c + db/2),
+  // dA/dp1 = diag(1, 0, −1), dA/dp2 = diag(0, 1, −1), dA/dp3..5 the
+  // symmetric unit pairs (xy, xz, yz); d does not move the centre.
+  const Eigen::Matrix3d a_inv = V * lambda.cwiseInverse().asDiagonal() * V.transpose();
+  Eigen::Matrix<double, 3, 9> jac = Eigen::Matrix<double, 3, 9>::Zero();
+  jac.col(0) = -a_inv * Eigen::Vector3d(centre_u.x(), 0.0, -centre_u.z());
+  jac.col(1) = -a_inv * Eigen::Vector3d(0.0, centre_u.y(), -centre_u.z());
+  jac.col(2) = -a_inv * Eigen::Vector3d(centre_u.y(), centre_u.x(), 0.0);
+  jac.col(3) = -a_inv * Eigen::Vector3d(centre_u.z(), 0.0, centre_u.x());
+  jac.col(4) = -a_inv * Eigen::Vector3d(0.0, centre_u.z(), centre_u.y());
+  jac.block<3, 3>(0, 5) = -0.5 * a_inv;
+  const Eigen::Matrix<double, 9, 3> h_inv_jt = ldlt_c.solve(jac.transpose());
+  const Eigen::Vector3d var_c = sigma2 * (h_inv_jt.transpose() * H * h_inv_jt).diagonal();
+  r.offset_sigma_uT = scale_uT * std::sqrt(std::max(var_c.maxCoeff(), 0.0));
+  if (!std::isfinite(r.offset_sigma_uT)) r.offset_sigma_uT = INFINITY;
 
   if (coverage < options.min_coverage) {
     r.why_not = "too little coverage of directions";
