@@ -58,12 +58,20 @@ void SoftIronCalibrator::Reset() noexcept {
   estimator_.Clear();
   last_fit_ = EllipsoidFitResult{};
   seen_relearns_ = inner_->relearn_count();
+  // A learning stage starts with the shape unknown: the inner gate is
+  // widened until the first verdict (header, "the inner gate").
+  ArmInnerGate(!learning());
   binned_since_fit_ = 0;
   fits_ = adoptions_ = fallbacks_ = 0;
   fit_cpu_ns_ = 0.0;
   first_adoption_s_ = std::numeric_limits<double>::quiet_NaN();
   pending_head_ = pending_count_ = 0;
   Publish();
+}
+
+void SoftIronCalibrator::ArmInnerGate(bool armed) noexcept {
+  inner_gate_armed_ = armed;
+  inner_->SetDisturbanceGateFloor(armed ? 0.0 : kPreAdoptionGate);
 }
 
 void SoftIronCalibrator::Publish() noexcept {
@@ -98,10 +106,14 @@ SampleVerdict SoftIronCalibrator::AddSample(double time_s,
     }
     const CalibrationEstimate& inner = inner_->estimate();
     // Disturbance verdicts mean something only once W is adopted (before,
-    // the ellipsoid itself trips the sphere's gate): see the header.
+    // the ellipsoid itself trips the sphere's gate) and the inner estimate
+    // is locked in the corrected space: see the header.
+    const bool inner_judges = adopted_ && inner_gate_armed_ &&
+                              (inner.state == CalibrationState::kCalibrated ||
+                               inner.state == CalibrationState::kDisturbed);
     const bool disturbed =
-        adopted_ ? verdict.disturbed
-                 : std::abs(verdict.residual_uT) > kPreAdoptionGate * inner.field_uT;
+        inner_judges ? verdict.disturbed
+                     : std::abs(verdict.residual_uT) > kPreAdoptionGate * inner.field_uT;
     if (disturbed) {
       pending_count_ = 0;  // the rising edge of the disturbance
     } else if (inner.state != CalibrationState::kUncalibrated) {
@@ -151,19 +163,25 @@ void SoftIronCalibrator::RunFit(double time_s) noexcept {
         if (std::isnan(first_adoption_s_)) first_adoption_s_ = time_s;
       }
     }
+    if (adopted_) ArmInnerGate(true);
   } else if (last_fit_.disturbed_bins()) {
     // A disturbance reached the bins (a magnet inside the pre-adoption
     // gate): start them afresh; W, if any, is kept.
     estimator_.Clear();
     pending_count_ = 0;
-  } else if (last_fit_.sphere_suffices && adopted_) {
-    EllipsoidFitResult sphere = last_fit_;
-    sphere.correction.setIdentity();
-    sphere.offset_uT = centre;
-    sphere.field_uT = inner.field_uT;
-    if (Adopt(sphere)) {
-      ++fallbacks_;
+  } else if (last_fit_.sphere_suffices) {
+    // The shape is known now: a sphere. The inner gate judges from here on.
+    if (adopted_) {
+      EllipsoidFitResult sphere = last_fit_;
+      sphere.correction.setIdentity();
+      sphere.offset_uT = centre;
+      sphere.field_uT = inner.field_uT;
+      sphere.offset_sigma_uT = 0.0;  // the inner's own centre: nothing to widen
+      if (Adopt(sphere)) {
+        ++fallbacks_;
+      }
     }
+    ArmInnerGate(true);
   }
   fit_cpu_ns_ += ThreadCpuNs() - t0;
 }
@@ -173,6 +191,26 @@ bool SoftIronCalibrator::Adopt(const EllipsoidFitResult& fit) noexcept {
   snapshot.soft_iron_correction.setIdentity();
   snapshot.offset_uT = fit.correction * fit.offset_uT;
   snapshot.field_uT = fit.field_uT;
+  // Leaving the sphere (W = I), the inner estimate takes over the fit's
+  // centre, and with it the fit's uncertainty: its covariance is widened
+  // until its offset σ is the fit's (with the fit's residual RMS in place of
+  // the sphere's), and a centre less certain than the inner estimate was
+  // restarts unlocked (header). A swap between learnt W keeps the inner
+  // covariance: that estimate was made with the right model.
+  const CalibrationEstimate& inner = inner_->estimate();
+  const double sigma_inner = inner.offset_sigma_uT.maxCoeff();
+  if (!adopted_ && fit.offset_sigma_uT > 0.0 && fit.rms_ellipsoid_uT > 0.0 && sigma_inner > 0.0 &&
+      inner.residual_rms_uT > 0.0) {
+    // σ_i = √P_ii · σ_y with σ_y ∝ the residual RMS: scaling P by k and
+    // the RMS to the fit's gives σ_i √k · rms_fit / rms_inner.
+    const double ratio =
+        fit.offset_sigma_uT * inner.residual_rms_uT / (sigma_inner * fit.rms_ellipsoid_uT);
+    if (ratio > 1.0) {
+      snapshot.covariance *= ratio * ratio;
+      snapshot.state = CalibrationState::kConverging;
+    }
+    snapshot.residual_rms_uT = fit.rms_ellipsoid_uT;
+  }
   // Restore() only reads the snapshot and the inner options; it allocates
   // nothing when it succeeds (no error message is built), and the values
   // passed the same plausibility tests as the fit.
@@ -209,6 +247,9 @@ bool SoftIronCalibrator::Restore(const CalibrationSnapshot& snapshot, std::strin
   if (!inner_->Restore(inner, error)) return false;
   SetCorrection(use);
   adopted_ = !use.isIdentity(0.0);
+  // A restored estimate was established by earlier motion: its gate is the
+  // configured one (as before the stage), with or without a saved W.
+  ArmInnerGate(true);
   estimator_.Clear();
   last_fit_ = EllipsoidFitResult{};
   seen_relearns_ = inner_->relearn_count();
