@@ -308,6 +308,11 @@ struct BroadSoftIronRun {
   double head_raw_deg = NAN, floor_raw_deg = NAN;
   double w_error = NAN, deviation = NAN;
   double final_offset_error_uT = NAN;
+  // The same against the centre of an ellipsoid fitted over the distorted
+  // trial's moving rows: the recording's own soft iron puts it off the truth
+  // column (a sphere centre), and an ellipsoid fit converges to it.
+  double settle_ellipsoid_s = NAN;
+  double ellipsoid_to_truth_uT = NAN;
   int scored = 0;
 };
 
@@ -318,18 +323,66 @@ BroadSoftIronRun RunBroadSoftIronTrial(const BenchOptions& options, const Replay
   o.calibrator.soft_iron.enabled = stage_on;
   auto cal = Make(o, CalibratorMode::kRls);
   VerticalFieldMonitor monitor(options.vertical_check);
-  double first_motion = NAN, last_bad = NAN;
+  double first_motion = NAN, last_bad = NAN, last_bad_ellipsoid = NAN;
   long disturbed = 0;
+  std::vector<ReplayRow> distorted = rec.rows;
+  for (ReplayRow& row : distorted)
+    row.sample.mag_device_uT =
+        row.truth.offset_uT + s * (row.sample.mag_device_uT - row.truth.offset_uT);
+  const auto moving = [&](size_t i) { return distorted[i].truth.still == 0.0; };
+  const EllipsoidFit ellipsoid = FitEllipsoid(distorted, FitSphere(distorted, moving), moving);
+  run.ellipsoid_to_truth_uT = (ellipsoid.center_uT - rec.rows.back().truth.offset_uT).norm();
   std::vector<double> est_diff, floor_diff;
   const Eigen::Matrix3d w_true = s.inverse();
+  // COMPASS_BENCH_SOFT_IRON_DEBUG: every fit, every adoption, every
+  // disturbed episode and every crossing of the 0.5 uT band.
+  const bool debug = std::getenv("COMPASS_BENCH_SOFT_IRON_DEBUG") != nullptr && stage_on;
+  uint64_t seen_fits = 0, seen_relearns = 0;
+  bool was_disturbed = false, was_bad = true;
+  double episode_start = 0.0, episode_max_residual = 0.0;
   for (const ReplayRow& row : rec.rows) {
     const Eigen::Vector3d& c = row.truth.offset_uT;
     const Eigen::Vector3d m = c + s * (row.sample.mag_device_uT - c);
-    AddMonitored(cal.get(), &monitor, row.time_s, m, row.sample.accel_device_mps2);
+    const SampleVerdict verdict =
+        AddMonitored(cal.get(), &monitor, row.time_s, m, row.sample.accel_device_mps2);
     if (std::isnan(first_motion) && row.truth.still == 0.0) first_motion = row.time_s;
-    if (cal->estimate().state == CalibrationState::kDisturbed) ++disturbed;
+    const bool is_disturbed = cal->estimate().state == CalibrationState::kDisturbed;
+    if (is_disturbed) ++disturbed;
     const double e = (cal->estimate().offset_uT - c).norm();
     if (e > 0.5) last_bad = row.time_s;
+    if (!((cal->estimate().offset_uT - ellipsoid.center_uT).norm() <= 0.5))
+      last_bad_ellipsoid = row.time_s;
+    if (const SoftIronCalibrator* d = debug ? AsSoftIron(*cal) : nullptr) {
+      if (d->soft_iron_fits() != seen_fits) {
+        seen_fits = d->soft_iron_fits();
+        const EllipsoidFitResult& f = d->last_fit();
+        std::printf("      t %6.1f fit: n %4d cov %.2f sigma %.4f sc %.2f F %6.0f cond %.3f rms %.2f/%.2f "
+                    "'%s' |c_fit-c| %.2f |c-c| %.2f |W-Wt| %.4f adopt %lu state %s\n",
+                    row.time_s, f.samples, f.coverage, f.shape_sigma, f.offset_sigma_uT, f.f_ratio, f.condition,
+                    f.rms_ellipsoid_uT, f.rms_sphere_uT, f.why_not, (f.offset_uT - c).norm(), e,
+                    (d->correction() - w_true / std::cbrt(w_true.determinant())).norm(),
+                    static_cast<unsigned long>(d->soft_iron_adoptions()),
+                    std::string(ToString(cal->estimate().state)).c_str());
+      }
+      if (d->relearn_count() != seen_relearns) {
+        seen_relearns = d->relearn_count();
+        std::printf("      t %6.1f relearn (inner count %lu) |c-c| %.2f\n", row.time_s,
+                    static_cast<unsigned long>(seen_relearns), e);
+      }
+    }
+    if (debug) {
+      if (is_disturbed && !was_disturbed) episode_start = row.time_s, episode_max_residual = 0.0;
+      if (is_disturbed)
+        episode_max_residual = std::max(episode_max_residual, std::abs(verdict.residual_uT));
+      if (!is_disturbed && was_disturbed)
+        std::printf("      t %6.1f disturbed for %.2f s (max |residual| %.2f uT)\n", episode_start,
+                    row.time_s - episode_start, episode_max_residual);
+      if ((e > 0.5) != was_bad)
+        std::printf("      t %6.1f offset error %s 0.5 uT (%.2f)\n", row.time_s,
+                    e > 0.5 ? "leaves" : "enters", e);
+      was_disturbed = is_disturbed;
+      was_bad = e > 0.5;
+    }
     run.final_offset_error_uT = e;
     if (row.truth.still == 1.0 && row.truth.has_heading() && std::abs(row.truth.y_up) < 0.8 &&
         row.time_s >= first_motion + 15.0) {
@@ -351,6 +404,8 @@ BroadSoftIronRun RunBroadSoftIronTrial(const BenchOptions& options, const Replay
     return std::sqrt(sum / d.size());
   };
   run.settle_s = std::isnan(last_bad) ? 0.0 : last_bad - first_motion;
+  run.settle_ellipsoid_s =
+      std::isnan(last_bad_ellipsoid) ? 0.0 : last_bad_ellipsoid - first_motion;
   run.disturbed_share = static_cast<double>(disturbed) / static_cast<double>(rec.rows.size());
   run.head_raw_deg = rms_about(est_diff, floor_diff);
   run.floor_raw_deg = rms_about(floor_diff, floor_diff);
@@ -369,8 +424,9 @@ void RunBroadSoftIron(const BenchOptions& options) {
                          "21_undisturbed_fast_combined.csv",
                          "29_disturbed_stationary_magnet_B.csv",
                          "34_disturbed_attached_magnet_3cm.csv"};
-  std::printf("%-6s %-6s %-6s %10s %11s %10s %10s %10s %9s %8s\n", "trial", "cond", "stage",
-              "settle_s", "disturbed%", "head_raw", "floor_raw", "diff", "|W-Wt|", "final_uT");
+  std::printf("%-6s %-6s %-6s %10s %11s %10s %10s %10s %9s %8s %10s %9s\n", "trial", "cond",
+              "stage", "settle_s", "disturbed%", "head_raw", "floor_raw", "diff", "|W-Wt|",
+              "final_uT", "settle_ell", "ell_uT");
   for (int f = 0; f < 3; ++f) {
     ReplayRecording rec;
     std::string error;
@@ -383,18 +439,24 @@ void RunBroadSoftIron(const BenchOptions& options) {
       const double condition = k == 0 ? 1.15 : 1.30;
       const Eigen::Matrix3d s = InjectedSoftIron(condition, k);
       for (bool on : {true, false}) {
+        if (on && std::getenv("COMPASS_BENCH_SOFT_IRON_DEBUG") != nullptr)
+          std::printf("    trial %s cond %.2f, stage on:\n", trial.c_str(), condition);
         const BroadSoftIronRun r = RunBroadSoftIronTrial(options, rec, s, on);
-        std::printf("%-6s %-6.2f %-6s %10.1f %11.2f %10.3f %10.3f %+10.3f %9.4f %8.3f\n",
+        std::printf("%-6s %-6.2f %-6s %10.1f %11.2f %10.3f %10.3f %+10.3f %9.4f %8.3f %10.1f "
+                    "%9.3f\n",
                     trial.c_str(), condition, on ? "on" : "sphere", r.settle_s,
                     100.0 * r.disturbed_share, r.head_raw_deg, r.floor_raw_deg,
-                    r.head_raw_deg - r.floor_raw_deg, r.w_error, r.final_offset_error_uT);
+                    r.head_raw_deg - r.floor_raw_deg, r.w_error, r.final_offset_error_uT,
+                    r.settle_ellipsoid_s, r.ellipsoid_to_truth_uT);
       }
     }
   }
   std::printf("  settle_s: seconds from the first motion until the offset stays within 0.5 uT "
               "of the truth; disturbed%%: samples in state 'disturbed'; head_raw: per-sample "
               "heading RMS on the BROAD table's scored rows; floor_raw: the known correction "
-              "W = S^-1 about the truth offset\n");
+              "W = S^-1 about the truth offset; settle_ell: the same as settle_s against the centre of an "
+              "ellipsoid fitted over the distorted trial's moving rows, ell_uT: that centre's distance "
+              "from the truth\n");
   std::printf("  unmodified trials, stage on (per-sample heading RMS, scored rows):\n");
   for (const char* file : files) {
     ReplayRecording rec;
