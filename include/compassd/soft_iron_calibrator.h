@@ -40,9 +40,8 @@
 // clears them.
 // Samples are binned by the direction of the corrected field W (m − c).
 // After adoption the inner verdict decides only while the inner estimate is
-// locked (calibrated or disturbed) with the configured gate: an adoption
-// that restarted it unlocked (below) has no gate, and the pre-adoption gate
-// keeps the bins clean then.
+// locked (calibrated or disturbed) with the configured gate; otherwise the
+// pre-adoption gate keeps the bins clean.
 //
 // THE INNER GATE (SetDisturbanceGateFloor)
 // -----------------------------------------
@@ -62,7 +61,8 @@
 // keeps it, and Reset() widens it again. Data: on BROAD with an injected
 // soft iron (compass-bench --scenario broad-softiron) the disturbed share
 // fell from 0.24–4.56 % to 0.00–3.38 %. Disarming the gate altogether
-// until the verdict would have removed the rest (0.00–0.54 %: the rest is
+// until the verdict removed most of the rest in a trial variant (0.00–0.54 %,
+// together with the covariance widening mentioned below; the rest is
 // an early lock on an arc of the ellipsoid, trial 03 at condition 1.30
 // locked 7.8 s into the motion on a 34 µT sphere 17 µT off, whose
 // residuals of 9–29 µT the widened gate still rejects), but it also took
@@ -92,21 +92,11 @@
 //   * Adopting W₁ re-expresses the inner estimate in the new space: its
 //     offset becomes W₁ c (c, R from the fit, which is the better estimate
 //     of both over the bins) and its covariance and state are kept
-//     (Restore of a modified snapshot) — unless W leaves the identity and
-//     the fit's centre is less certain than the inner offset was: the inner
-//     then takes the fit's uncertainty with its centre (the sphere's own σ
-//     describes a fit with the wrong model and understates its error). Its
-//     covariance is scaled until its offset σ equals the fit's offset_sigma_uT (with the fit's residual RMS
-//     in place of the sphere's, which σ is proportional to), and it restarts
-//     unlocked (converging), to lock again by its own σ rule. Without this,
-//     an early fit's centre (BROAD 03 at condition 1.30: 4.5 µT off, its σ
-//     2.4 µT) was taken with the tight covariance of the sphere it replaced,
-//     and the gate rejected the device for 2 s until the next refit. A swap
-//     between learnt W keeps the inner covariance (its estimate was made
-//     with the right model): widening it at every swap let the simulated
-//     tilted turn re-learn the offset from the turn alone (compass-bench
-//     --scenario softiron, a = 0.05 / 0.15 median 1.256° / 1.306° against
-//     1.234° / 1.254° widening only when leaving the sphere).
+//     (Restore of a modified snapshot). (Tried and not kept: leaving the
+//     sphere, widening the inner covariance to the fit's offset_sigma_uT
+//     and restarting it unlocked. With the widened gate above it left every
+//     broad-softiron disturbed share as it was and moved the simulated
+//     a = 0.05 median from 1.223° to 1.234°.)
 //   * A fit that fails coverage or conditioning changes nothing: a device
 //     that rests or turns flat keeps its W (the bins keep the directions it
 //     visited earlier).

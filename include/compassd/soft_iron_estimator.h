@@ -82,22 +82,23 @@
 //    figures of eight fill 0.15–0.39 of them on the simulator). An ellipsoid
 //    is observable only from rotations in all directions: one plane of turns
 //    (flat on a table) or a few poses leave components of D unresolved.
-// 3. Conditioning, as a statistical statement: cov θ = σ² H_c⁻¹ H H_c⁻¹
-//    (the adjusted estimate solves H_c θ = g_c with the noise-corrected
-//    normal matrix H_c, H the measured one: the sandwich, = σ² H⁻¹ when the
-//    correction is small) with σ² = RSS_ellipsoid/(N − 9). With σ² H⁻¹
-//    alone, a fit at 21 % coverage of BROAD 05 (injected condition 1.15)
-//    passed with shape_sigma 0.029 and was off by 0.47 (condition 1.86):
-//    the correction had left H_c nearly singular where H was not.
-//    D's six entries are linear in p1…p5
+// 3. Conditioning, as a statistical statement: cov θ = σ² H⁻¹ with
+//    σ² = RSS_ellipsoid/(N − 9). (It understates the adjusted estimate's
+//    spread where partial coverage leaves the noise-corrected H_c nearly
+//    singular: a fit at 21 % coverage of BROAD 05 with an injected
+//    condition-1.15 soft iron passed with shape_sigma 0.029 and was 0.47
+//    off, condition 1.86. The sandwich σ² H_c⁻¹ H H_c⁻¹ refuses it, but on
+//    compass-bench --scenario softiron it moved the a = 0.05 median from
+//    1.212° to 1.223° and on broad-softiron it traded 05's +0.051° above
+//    the floor for +0.100°: not adopted.) D's six entries are linear in p1…p5
 //    (D22 = −p1 − p2) and W ≈ I + D/2, so shape_sigma = ½·max σ(D_ij) is the
 //    largest 1-σ of an entry of W. It must be at most max_shape_sigma
 //    (default 0.03, ≈ 1.7° in the worst direction: 3 figures of eight give
 //    0.003–0.017 on the simulator; a flat turn with ±10° of wobble gives
 //    0.038, test/core). Unobservable directions give a singular H: refused.
 //    offset_sigma_uT, the largest 1-σ of a component of c (linearised:
-//    du_c = −A⁻¹(dA u_c + db/2), same covariance), is reported; it is not a
-//    test, the calibrator widens the inner covariance with it on adoption.
+//    du_c = −A⁻¹(dA u_c + db/2), same covariance), is reported (not a
+//    test; compass-bench's debug lines print it).
 // 4. Shape: A positive definite, k > 0, the condition number of W at most
 //    max_condition (default 2: real devices measured at ≤ 1.35), R within
 //    the field range.

@@ -191,26 +191,6 @@ bool SoftIronCalibrator::Adopt(const EllipsoidFitResult& fit) noexcept {
   snapshot.soft_iron_correction.setIdentity();
   snapshot.offset_uT = fit.correction * fit.offset_uT;
   snapshot.field_uT = fit.field_uT;
-  // Leaving the sphere (W = I), the inner estimate takes over the fit's
-  // centre, and with it the fit's uncertainty: its covariance is widened
-  // until its offset σ is the fit's (with the fit's residual RMS in place of
-  // the sphere's), and a centre less certain than the inner estimate was
-  // restarts unlocked (header). A swap between learnt W keeps the inner
-  // covariance: that estimate was made with the right model.
-  const CalibrationEstimate& inner = inner_->estimate();
-  const double sigma_inner = inner.offset_sigma_uT.maxCoeff();
-  if (!adopted_ && fit.offset_sigma_uT > 0.0 && fit.rms_ellipsoid_uT > 0.0 && sigma_inner > 0.0 &&
-      inner.residual_rms_uT > 0.0) {
-    // σ_i = √P_ii · σ_y with σ_y ∝ the residual RMS: scaling P by k and
-    // the RMS to the fit's gives σ_i √k · rms_fit / rms_inner.
-    const double ratio =
-        fit.offset_sigma_uT * inner.residual_rms_uT / (sigma_inner * fit.rms_ellipsoid_uT);
-    if (ratio > 1.0) {
-      snapshot.covariance *= ratio * ratio;
-      snapshot.state = CalibrationState::kConverging;
-    }
-    snapshot.residual_rms_uT = fit.rms_ellipsoid_uT;
-  }
   // Restore() only reads the snapshot and the inner options; it allocates
   // nothing when it succeeds (no error message is built), and the values
   // passed the same plausibility tests as the fit.

@@ -217,19 +217,8 @@ EllipsoidFitResult SolveMoments(const Matrix10d& m_lower, double n, const Eigen:
   // them (D22 = −p1 − p2) and W ≈ I + D/2 to first order.
   Eigen::Matrix<double, 9, 5> unit = Eigen::Matrix<double, 9, 5>::Zero();
   unit.topRows<5>().setIdentity();
-  // The adjusted estimate solves H_c θ = g_c with the noise-corrected
-  // normal matrix H_c, so its covariance is the sandwich σ² H_c⁻¹ H H_c⁻¹
-  // (H: the measured one); it is σ² H⁻¹ when the correction is small, and
-  // much wider where the correction leaves H_c nearly singular (partial
-  // coverage).
-  const Matrix9d H_c = q_c.topLeftCorner<9, 9>();
-  const Eigen::LDLT<Matrix9d> ldlt_c(H_c);
-  if (ldlt_c.info() != Eigen::Success || !(ldlt_c.vectorD().minCoeff() > 0.0)) {
-    r.why_not = "the samples do not determine an ellipsoid (singular normal matrix)";
-    return r;
-  }
-  const Eigen::Matrix<double, 9, 5> h_inv_cols = ldlt_c.solve(unit);
-  const Eigen::Matrix<double, 5, 5> cov_p = sigma2 * (h_inv_cols.transpose() * H * h_inv_cols);
+  const Eigen::Matrix<double, 9, 5> h_inv_cols = ldlt.solve(unit);
+  const Eigen::Matrix<double, 5, 5> cov_p = sigma2 * h_inv_cols.topRows<5>();
   Eigen::Matrix<double, 6, 5> l = Eigen::Matrix<double, 6, 5>::Zero();
   l(0, 0) = 1, l(1, 1) = 1, l(2, 0) = -1, l(2, 1) = -1, l(3, 2) = 1, l(4, 3) = 1, l(5, 4) = 1;
   const Eigen::Matrix<double, 6, 1> var_d = (l * cov_p * l.transpose()).diagonal();
@@ -246,8 +235,8 @@ EllipsoidFitResult SolveMoments(const Matrix10d& m_lower, double n, const Eigen:
   jac.col(3) = -a_inv * Eigen::Vector3d(centre_u.z(), 0.0, centre_u.x());
   jac.col(4) = -a_inv * Eigen::Vector3d(0.0, centre_u.z(), centre_u.y());
   jac.block<3, 3>(0, 5) = -0.5 * a_inv;
-  const Eigen::Matrix<double, 9, 3> h_inv_jt = ldlt_c.solve(jac.transpose());
-  const Eigen::Vector3d var_c = sigma2 * (h_inv_jt.transpose() * H * h_inv_jt).diagonal();
+  const Eigen::Matrix<double, 9, 3> h_inv_jt = ldlt.solve(jac.transpose());
+  const Eigen::Vector3d var_c = sigma2 * (jac * h_inv_jt).diagonal();
   r.offset_sigma_uT = scale_uT * std::sqrt(std::max(var_c.maxCoeff(), 0.0));
   if (!std::isfinite(r.offset_sigma_uT)) r.offset_sigma_uT = INFINITY;
 
