@@ -48,13 +48,6 @@ class Calibrator {
   // How many times the estimate re-learnt the offset (a real change of the
   // hard iron replaced it). The soft-iron stage forgets its samples then.
   virtual uint64_t relearn_count() const noexcept { return 0; }
-
-  // Widens the disturbance gate of a locked estimate to at least
-  // fraction·R (R: its field estimate); 0, the default, is the configured
-  // gate alone. Only the soft-iron stage widens it, while the device's shape
-  // is unknown (compassd/soft_iron_calibrator.h). Not part of the state:
-  // Reset() and Restore() leave it as it is.
-  virtual void SetDisturbanceGateFloor(double /*fraction_of_field*/) noexcept {}
 };
 
 }  // namespace compassd

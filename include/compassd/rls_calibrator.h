@@ -117,11 +117,6 @@
 //    verdict's `accepted` means "passed the gates"; the estimate changes
 //    quarantine_s later, unless a disturbance follows. Before the lock
 //    (converging) samples are used at once.
-//    The soft-iron stage can widen the gate (SetDisturbanceGateFloor) to a
-//    fraction of R: while the device's shape is unknown, residuals within
-//    the ellipsoid's possible departure from the sphere are not evidence of
-//    a disturbance (soft_iron_calibrator.h). The Huber weights follow the
-//    widened gate; the challenger's own tests keep the configured one.
 //    Before the lock there is no sphere to judge a sample against, and a
 //    magnet passing a resting device sweeps out an arc that looks like
 //    motion. The daemon's pipeline therefore puts the accelerometer-based
@@ -288,9 +283,6 @@ class RlsCalibrator final : public Calibrator {
   double noise_sigma_uT() const noexcept;
   bool relearning() const noexcept { return challenger_active_; }
   uint64_t relearn_count() const noexcept override { return relearn_count_; }
-  void SetDisturbanceGateFloor(double fraction_of_field) noexcept override {
-    gate_floor_fraction_ = fraction_of_field > 0.0 ? fraction_of_field : 0.0;
-  }
 
  private:
   // Exponentially weighted mean square of residuals, each clipped at a cap
@@ -383,7 +375,6 @@ class RlsCalibrator final : public Calibrator {
   // learns from (the same cap as the challenger's own).
   ResidualStatistics challenger_primary_residuals_;
   bool locked_ = false;       // has reached kCalibrated: disturbance gate active
-  double gate_floor_fraction_ = 0.0;  // SetDisturbanceGateFloor(): gate ≥ this × R
   bool calibrated_ = false;   // σ below the threshold (with hysteresis)
   bool published_ = false;    // a plausible estimate has been published
   bool have_time_ = false;

@@ -39,38 +39,19 @@
 // offset. A fit that fails the residual test (a disturbance in the bins)
 // clears them.
 // Samples are binned by the direction of the corrected field W (m − c).
-// After adoption the inner verdict decides only while the inner estimate is
-// locked (calibrated or disturbed) with the configured gate; otherwise the
-// pre-adoption gate keeps the bins clean.
 //
-// THE INNER GATE (SetDisturbanceGateFloor)
-// -----------------------------------------
-// The inner sphere's disturbance gate (4 µT by default) assumes that the
-// sphere explains an undisturbed device to a third or a quarter of it
-// (rls_calibrator.h, item 2). Before the stage has a verdict on the shape,
-// nothing says so: on a soft-iron device the sphere's residuals are the
-// ellipsoid's (±7 % of R at condition 1.3, ±3 µT), and the gate calls the
-// device itself disturbed. Until the first verdict the inner gate is
-// therefore WIDENED to the pre-adoption gate, kPreAdoptionGate·R (the
-// largest departure from the sphere the stage accepts as shape, the same
-// bound that keeps its bins clean), and it returns to the configured gate
-// at the first verdict: a W adopted (the gate then judges in the corrected
-// space), or a fit with enough coverage and conditioning that the sphere
-// explains as well (sphere_suffices). A known W uses the configured gate
-// from the start, a restored estimate (established by earlier motion)
-// keeps it, and Reset() widens it again. Data: on BROAD with an injected
-// soft iron (compass-bench --scenario broad-softiron) the disturbed share
-// fell from 0.24–4.56 % to 0.00–3.38 %. Disarming the gate altogether
-// until the verdict removed most of the rest in a trial variant (0.00–0.54 %,
-// together with the covariance widening mentioned below; the rest is
-// an early lock on an arc of the ellipsoid, trial 03 at condition 1.30
-// locked 7.8 s into the motion on a 34 µT sphere 17 µT off, whose
-// residuals of 9–29 µT the widened gate still rejects), but it also took
-// away the inner estimate's defence against a magnet before the verdict:
-// on the handheld simulator (test/sim/soft_iron_sim_test.cc, seed 11) a
-// magnet then pulled the inner estimate 30 µT off, the pre-adoption gate
-// starved the bins and no verdict ever came. Motion that never gives a
-// verdict (flat-only turns, a few poses) keeps the widened gate.
+// Tried and not kept (compass-bench --scenario broad-softiron, and
+// --scenario broad with the stage on): widening the inner sphere's 4 µT
+// gate to this stage's pre-adoption gate (0.2 R) until the first shape
+// verdict. On BROAD with an injected soft iron it cut the disturbed share
+// from 0.28 / 3.33 / 0.24 / 0.26 / 1.03 / 4.29 % to 0.00 / 3.02 / 0.24 /
+// 0.00 / 0.27 / 3.38 %, but it let BROAD 29's standing magnet into the
+// inner estimate before the verdict (max error after 15 s 1.39 → 4.15 µT,
+// per-sample heading 3.38° → 3.57°). Disarming the gate altogether until
+// the verdict also removed the early lock on an arc of the ellipsoid (03
+// at condition 1.30: 7.8 s into the motion on a 34 µT sphere 17 µT off),
+// but a magnet before any verdict then pulled the inner estimate 30 µT off
+// for good (test/sim/soft_iron_sim_test.cc, handheld seed 11).
 //
 // Every refit_interval_samples binned samples the ellipsoid is fitted to the
 // bins, INLINE, on the sample that completes the interval: fixed-size 9×9
@@ -92,11 +73,7 @@
 //   * Adopting W₁ re-expresses the inner estimate in the new space: its
 //     offset becomes W₁ c (c, R from the fit, which is the better estimate
 //     of both over the bins) and its covariance and state are kept
-//     (Restore of a modified snapshot). (Tried and not kept: leaving the
-//     sphere, widening the inner covariance to the fit's offset_sigma_uT
-//     and restarting it unlocked. With the widened gate above it left every
-//     broad-softiron disturbed share as it was and moved the simulated
-//     a = 0.05 median from 1.223° to 1.234°.)
+//     (Restore of a modified snapshot).
 //   * A fit that fails coverage or conditioning changes nothing: a device
 //     that rests or turns flat keeps its W (the bins keep the directions it
 //     visited earlier).
@@ -174,7 +151,6 @@ class SoftIronCalibrator final : public Calibrator {
 
  private:
   void SetCorrection(const Eigen::Matrix3d& w) noexcept;
-  void ArmInnerGate(bool armed) noexcept;
   void Publish() noexcept;
   void RunFit(double time_s) noexcept;
   bool Adopt(const EllipsoidFitResult& fit) noexcept;
@@ -188,7 +164,6 @@ class SoftIronCalibrator final : public Calibrator {
   Eigen::Matrix3d correction_ = Eigen::Matrix3d::Identity();          // W
   Eigen::Matrix3d correction_inverse_ = Eigen::Matrix3d::Identity();  // W⁻¹
   bool adopted_ = false;  // W is a learnt or known one
-  bool inner_gate_armed_ = true;  // the inner gate is the configured one (header)
   SoftIronEstimator estimator_;
   EllipsoidFitResult last_fit_;
   uint64_t seen_relearns_ = 0;

@@ -383,8 +383,7 @@ SampleVerdict RlsCalibrator::AddSample(double time_s,
 
   const double residual = Residual(primary_, mag_device_uT);
   verdict.residual_uT = residual;
-  const double gate =
-      std::max(options_.disturbance_gate_uT, gate_floor_fraction_ * primary_.field_uT);
+  const double gate = options_.disturbance_gate_uT;
   const bool disturbed = locked_ && std::abs(residual) > gate;
   disturbed_level_ = (1.0 - kDisturbedLambda) * disturbed_level_ +
                      (disturbed ? kDisturbedLambda : 0.0);
@@ -475,8 +474,7 @@ SampleVerdict RlsCalibrator::AddSample(double time_s,
 }
 
 void RlsCalibrator::ApplyToPrimary(const Eigen::Vector3d& m) noexcept {
-  const double gate =
-      std::max(options_.disturbance_gate_uT, gate_floor_fraction_ * primary_.field_uT);
+  const double gate = options_.disturbance_gate_uT;
   const double residual = Residual(primary_, m);
   double weight = 1.0;
   if (locked_ && std::abs(residual) > 0.5 * gate) weight = 0.5 * gate / std::abs(residual);

@@ -58,20 +58,12 @@ void SoftIronCalibrator::Reset() noexcept {
   estimator_.Clear();
   last_fit_ = EllipsoidFitResult{};
   seen_relearns_ = inner_->relearn_count();
-  // A learning stage starts with the shape unknown: the inner gate is
-  // widened until the first verdict (header, "the inner gate").
-  ArmInnerGate(!learning());
   binned_since_fit_ = 0;
   fits_ = adoptions_ = fallbacks_ = 0;
   fit_cpu_ns_ = 0.0;
   first_adoption_s_ = std::numeric_limits<double>::quiet_NaN();
   pending_head_ = pending_count_ = 0;
   Publish();
-}
-
-void SoftIronCalibrator::ArmInnerGate(bool armed) noexcept {
-  inner_gate_armed_ = armed;
-  inner_->SetDisturbanceGateFloor(armed ? 0.0 : kPreAdoptionGate);
 }
 
 void SoftIronCalibrator::Publish() noexcept {
@@ -106,14 +98,10 @@ SampleVerdict SoftIronCalibrator::AddSample(double time_s,
     }
     const CalibrationEstimate& inner = inner_->estimate();
     // Disturbance verdicts mean something only once W is adopted (before,
-    // the ellipsoid itself trips the sphere's gate) and the inner estimate
-    // is locked in the corrected space: see the header.
-    const bool inner_judges = adopted_ && inner_gate_armed_ &&
-                              (inner.state == CalibrationState::kCalibrated ||
-                               inner.state == CalibrationState::kDisturbed);
+    // the ellipsoid itself trips the sphere's gate): see the header.
     const bool disturbed =
-        inner_judges ? verdict.disturbed
-                     : std::abs(verdict.residual_uT) > kPreAdoptionGate * inner.field_uT;
+        adopted_ ? verdict.disturbed
+                 : std::abs(verdict.residual_uT) > kPreAdoptionGate * inner.field_uT;
     if (disturbed) {
       pending_count_ = 0;  // the rising edge of the disturbance
     } else if (inner.state != CalibrationState::kUncalibrated) {
@@ -163,25 +151,19 @@ void SoftIronCalibrator::RunFit(double time_s) noexcept {
         if (std::isnan(first_adoption_s_)) first_adoption_s_ = time_s;
       }
     }
-    if (adopted_) ArmInnerGate(true);
   } else if (last_fit_.disturbed_bins()) {
     // A disturbance reached the bins (a magnet inside the pre-adoption
     // gate): start them afresh; W, if any, is kept.
     estimator_.Clear();
     pending_count_ = 0;
-  } else if (last_fit_.sphere_suffices) {
-    // The shape is known now: a sphere. The inner gate judges from here on.
-    if (adopted_) {
-      EllipsoidFitResult sphere = last_fit_;
-      sphere.correction.setIdentity();
-      sphere.offset_uT = centre;
-      sphere.field_uT = inner.field_uT;
-      sphere.offset_sigma_uT = 0.0;  // the inner's own centre: nothing to widen
-      if (Adopt(sphere)) {
-        ++fallbacks_;
-      }
+  } else if (last_fit_.sphere_suffices && adopted_) {
+    EllipsoidFitResult sphere = last_fit_;
+    sphere.correction.setIdentity();
+    sphere.offset_uT = centre;
+    sphere.field_uT = inner.field_uT;
+    if (Adopt(sphere)) {
+      ++fallbacks_;
     }
-    ArmInnerGate(true);
   }
   fit_cpu_ns_ += ThreadCpuNs() - t0;
 }
@@ -227,9 +209,6 @@ bool SoftIronCalibrator::Restore(const CalibrationSnapshot& snapshot, std::strin
   if (!inner_->Restore(inner, error)) return false;
   SetCorrection(use);
   adopted_ = !use.isIdentity(0.0);
-  // A restored estimate was established by earlier motion: its gate is the
-  // configured one (as before the stage), with or without a saved W.
-  ArmInnerGate(true);
   estimator_.Clear();
   last_fit_ = EllipsoidFitResult{};
   seen_relearns_ = inner_->relearn_count();
