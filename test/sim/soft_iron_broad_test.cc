@@ -107,9 +107,10 @@ TEST_P(SoftIronBroadTest, LearnsAnInjectedSoftIronOnRealMotion) {
               GetParam(), on.final_offset_error_uT, 100 * on.disturbed_share,
               on.heading_above_floor_deg, on.w_error, sphere.final_offset_error_uT,
               100 * sphere.disturbed_share, sphere.heading_above_floor_deg);
-  // Measured (compass-bench --scenario broad-softiron): offset 0.24–0.41 µT,
-  // disturbed 0.3–4.3 %, heading +0.08…+0.12° above the floor, ‖W − W_true‖
-  // 0.020–0.028 (the recordings' own soft iron, which W_true ignores).
+  // Measured (compass-bench --scenario broad-softiron, condition 1.30):
+  // offset 0.24–0.41 µT, disturbed 0.26–4.29 %, heading +0.086…+0.108°
+  // above the floor, ‖W − W_true‖ 0.022–0.027 (the recordings' own soft
+  // iron, which W_true ignores).
   EXPECT_LT(on.final_offset_error_uT, 0.5);
   EXPECT_LT(on.disturbed_share, 0.06);
   EXPECT_LT(on.heading_above_floor_deg, 0.2);
