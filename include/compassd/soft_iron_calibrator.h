@@ -40,6 +40,19 @@
 // clears them.
 // Samples are binned by the direction of the corrected field W (m − c).
 //
+// Tried and not kept (compass-bench --scenario broad-softiron, and
+// --scenario broad with the stage on): widening the inner sphere's 4 µT
+// gate to this stage's pre-adoption gate (0.2 R) until the first shape
+// verdict. On BROAD with an injected soft iron it cut the disturbed share
+// from 0.28 / 3.33 / 0.24 / 0.26 / 1.03 / 4.29 % to 0.00 / 3.02 / 0.24 /
+// 0.00 / 0.27 / 3.38 %, but it let BROAD 29's standing magnet into the
+// inner estimate before the verdict (max error after 15 s 1.39 → 4.15 µT,
+// per-sample heading 3.38° → 3.57°). Disarming the gate altogether until
+// the verdict also removed the early lock on an arc of the ellipsoid (03
+// at condition 1.30: 7.8 s into the motion on a 34 µT sphere 17 µT off),
+// but a magnet before any verdict then pulled the inner estimate 30 µT off
+// for good (test/sim/soft_iron_sim_test.cc, handheld seed 11).
+//
 // WHEN THE FIT RUNS, AND WHERE
 // ----------------------------
 // A fit falls DUE on the sample that completes refit_interval_samples

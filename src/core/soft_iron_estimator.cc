@@ -258,9 +258,12 @@ EllipsoidFitResult SolveMoments(const Matrix10d& m_lower, double n, const Eigen:
   r.offset_uT = centre_uT + scale_uT * centre_u;
   r.field_uT = scale_uT / cbrt_det;
   r.condition = m_eig.maxCoeff() / m_eig.minCoeff();
-  // Algebraic residual e = t − φᵀθ ≈ −2 (ρ − 1) in units of s: × R/2 is µT.
-  r.rms_ellipsoid_uT = 0.5 * r.field_uT * std::sqrt(rss / n);
-  r.rms_sphere_uT = 0.5 * r.field_uT * std::sqrt(rss_sphere / n);
+  // Algebraic residual e = t − φᵀθ = −k (ρ'² − 1) ≈ −2ρ0·δ in frame units,
+  // with ρ0 = R/s the fitted radius in the frame (k ≈ ρ0²) and δ the radial
+  // distance in the frame: δ·s = e·s²/(2R) µT.
+  const double to_uT = 0.5 * scale_uT * scale_uT / r.field_uT;
+  r.rms_ellipsoid_uT = to_uT * std::sqrt(rss / n);
+  r.rms_sphere_uT = to_uT * std::sqrt(rss_sphere / n);
   const double dof = n - 9.0;
   const double sigma2 = rss / dof;
   r.f_ratio = rss > 0.0 ? ((rss_sphere - rss) / 5.0) / sigma2
@@ -276,6 +279,21 @@ EllipsoidFitResult SolveMoments(const Matrix10d& m_lower, double n, const Eigen:
   const Eigen::Matrix<double, 6, 1> var_d = (l * cov_p * l.transpose()).diagonal();
   r.shape_sigma = 0.5 * std::sqrt(std::max(var_d.maxCoeff(), 0.0));
   if (!std::isfinite(r.shape_sigma)) r.shape_sigma = INFINITY;
+  // Covariance of the centre u_c (A u_c = −b/2): du_c = −A⁻¹ (dA u_c + db/2),
+  // dA/dp1 = diag(1, 0, −1), dA/dp2 = diag(0, 1, −1), dA/dp3..5 the
+  // symmetric unit pairs (xy, xz, yz); d does not move the centre.
+  const Eigen::Matrix3d a_inv = V * lambda.cwiseInverse().asDiagonal() * V.transpose();
+  Eigen::Matrix<double, 3, 9> jac = Eigen::Matrix<double, 3, 9>::Zero();
+  jac.col(0) = -a_inv * Eigen::Vector3d(centre_u.x(), 0.0, -centre_u.z());
+  jac.col(1) = -a_inv * Eigen::Vector3d(0.0, centre_u.y(), -centre_u.z());
+  jac.col(2) = -a_inv * Eigen::Vector3d(centre_u.y(), centre_u.x(), 0.0);
+  jac.col(3) = -a_inv * Eigen::Vector3d(centre_u.z(), 0.0, centre_u.x());
+  jac.col(4) = -a_inv * Eigen::Vector3d(0.0, centre_u.z(), centre_u.y());
+  jac.block<3, 3>(0, 5) = -0.5 * a_inv;
+  const Eigen::Matrix<double, 9, 3> h_inv_jt = ldlt.solve(jac.transpose());
+  const Eigen::Vector3d var_c = sigma2 * (jac * h_inv_jt).diagonal();
+  r.offset_sigma_uT = scale_uT * std::sqrt(std::max(var_c.maxCoeff(), 0.0));
+  if (!std::isfinite(r.offset_sigma_uT)) r.offset_sigma_uT = INFINITY;
 
   if (coverage < options.min_coverage) {
     r.why_not = "too little coverage of directions";
