@@ -23,3 +23,4 @@ endif()
 compassd_add_test(config_loader_robustness_test
   SOURCES config_loader_robustness_test.cc
   LIBS compassd_config tomlplusplus::tomlplusplus)
+target_include_directories(config_loader_robustness_test PRIVATE ${PROJECT_SOURCE_DIR}/test)

@@ -21,6 +21,7 @@
 
 #include "config/config_loader.h"
 #include "config_invariants.h"
+#include "test_bounds.h"
 
 namespace compassd {
 namespace {
@@ -143,8 +144,14 @@ TEST(ConfigLoaderRobustness, SyntaxErrorQuotingANewlineStaysOneLine) {
 // Every extreme number at every key of the schema, in the key's own shape
 // (scalar, first element of a 3-vector or of a 3×3 matrix, as the default
 // effective config spells it): each value is either accepted (and then
-// valid, see CheckDocument) or named at its line, 2.
+// valid, see CheckDocument) or named at its line, 2. Bounded runs
+// (test/test_bounds.h: the emulated ARM runs in CI) try a quarter of the
+// pairs, key i with the numbers j where (i + j) % 4 == 0: every key still
+// meets 9 or 10 of the 39 numbers and every number a quarter of the keys, so a
+// number the loader mishandles, or a key whose checks are off, is still met;
+// the full run (native, `.ci/cross-test --full`) tries all of them.
 TEST(ConfigLoaderRobustness, ExtremeNumbersAtEveryKey) {
+  const size_t stride = test::FullOrBounded<size_t>(1, 4);
   // "[table]" → "key = value" of the defaults, to learn each key's shape.
   std::istringstream defaults(FormatConfig(DaemonConfig{}));
   std::vector<std::pair<std::string, std::string>> keys;  // {table line, "name = " + shape}
@@ -165,8 +172,11 @@ TEST(ConfigLoaderRobustness, ExtremeNumbersAtEveryKey) {
   ASSERT_EQ(keys.size(), ConfigKeys().size());
   int iteration = 0;
   int accepted = 0;
-  for (const auto& [table_line, key_line] : keys) {
-    for (const std::string& number : ExtremeNumbers()) {
+  for (size_t i = 0; i < keys.size(); ++i) {
+    const auto& [table_line, key_line] = keys[i];
+    for (size_t j = 0; j < ExtremeNumbers().size(); ++j) {
+      if ((i + j) % stride != 0) continue;
+      const std::string& number = ExtremeNumbers()[j];
       {
         std::string value = key_line;
         value.replace(value.find('N', value.find(" = ")), 1, number);
