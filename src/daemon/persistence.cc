@@ -4,8 +4,10 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <cerrno>
+#include <chrono>
 #include <cinttypes>
 #include <cmath>
 #include <cstdio>
@@ -163,10 +165,23 @@ std::string FormatStateFile(const PersistedCalibration& state) {
   char buffer[64];
   std::snprintf(buffer, sizeof buffer, "%.3f", state.saved_unix_s);
   out += std::string("saved_unix_s = ") + buffer + "\n";
-  const std::time_t seconds = static_cast<std::time_t>(state.saved_unix_s);
-  std::tm tm_utc{};
-  gmtime_r(&seconds, &tm_utc);
-  std::strftime(buffer, sizeof buffer, "%Y-%m-%dT%H:%M:%SZ", &tm_utc);
+  // The civil date in 64-bit seconds (std::chrono), not through std::time_t:
+  // Debian 12's armhf time_t has 32 bits, so any save time after
+  // 2038-01-19T03:14:07Z overflowed the conversion there (found by the
+  // armhf unit suite under emulation, SaveTimeOutsideTheCalendarIsRejected).
+  // Clamped to the parser's range [0, kMaxSavedUnixS] (NaN to 0): the line
+  // is informative only, and the conversion stays defined for any value.
+  const double clamped_s = state.saved_unix_s >= 0.0 ? std::min(state.saved_unix_s, kMaxSavedUnixS)
+                                                     : 0.0;
+  const std::chrono::sys_seconds saved{std::chrono::seconds{static_cast<int64_t>(clamped_s)}};
+  const std::chrono::sys_days saved_day = std::chrono::floor<std::chrono::days>(saved);
+  const std::chrono::year_month_day date{saved_day};
+  const std::chrono::hh_mm_ss time_of_day{saved - saved_day};
+  std::snprintf(buffer, sizeof buffer, "%04d-%02u-%02uT%02d:%02d:%02dZ", static_cast<int>(date.year()),
+                static_cast<unsigned>(date.month()), static_cast<unsigned>(date.day()),
+                static_cast<int>(time_of_day.hours().count()),
+                static_cast<int>(time_of_day.minutes().count()),
+                static_cast<int>(time_of_day.seconds().count()));
   out += std::string("saved_utc = ") + buffer + "\n";
   if (state.format_version >= 2) {
     out += "save_sequence = " + std::to_string(state.save_sequence) + "\n";
