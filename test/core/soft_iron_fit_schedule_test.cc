@@ -9,36 +9,22 @@
 
 #include <gtest/gtest.h>
 
-#include "calibration_test_util.h"
-#include "compassd/rls_calibrator.h"
 #include "compassd/soft_iron_calibrator.h"
+#include "soft_iron_test_stage.h"
 
 namespace compassd {
 namespace {
 
-using testing::Stream;
-using testing::TumbleOrientation;
+using testing::MakeLearningSoftIronStage;
+using testing::SoftIronTumbleSamples;
 
-// A tumbling device with a few percent of soft iron about its offset.
-std::vector<Eigen::Vector3d> SoftIronSamples(int n) {
-  Stream s;
-  s.offset_uT = Eigen::Vector3d(40.0, -25.0, 60.0);
-  s.noise_uT = 0.4;
-  Eigen::Matrix3d soft;
-  soft << 1.08, 0.03, -0.02, 0.03, 0.95, 0.04, -0.02, 0.04, 1.0;
-  std::vector<Eigen::Vector3d> samples;
-  for (int i = 0; i < n; ++i) {
-    const Eigen::Vector3d m = s.Sample(TumbleOrientation(0.01 * i, 4.0));
-    samples.push_back(s.offset_uT + soft * (m - s.offset_uT));
-  }
-  return samples;
-}
-
-std::unique_ptr<SoftIronCalibrator> MakeStage() {
-  SoftIronOptions options;
-  options.enabled = true;
-  return std::make_unique<SoftIronCalibrator>(
-      std::make_unique<RlsCalibrator>(RlsCalibratorOptions{}), options, 22.0, 67.0);
+// Feeds samples (at 100 Hz) from the first on until a fit falls due;
+// returns the index of the next sample to feed.
+int FeedUntilFitInFlight(SoftIronCalibrator& stage, const std::vector<Eigen::Vector3d>& samples) {
+  int i = 0;
+  for (; i < static_cast<int>(samples.size()) && !stage.fit_in_flight(); ++i)
+    stage.AddSample(0.01 * i, samples[i]);
+  return i;
 }
 
 // Computes the fit in Submit() but hands it out only once `release` is set
@@ -81,8 +67,8 @@ void ExpectSameEstimate(const CalibrationEstimate& a, const CalibrationEstimate&
 // is applied on the first sample at least kFitDelayS later (5 samples at
 // 100 Hz), not before.
 TEST(SoftIronFitScheduleTest, InlineFitAppliesAFixedDelayAfterItIsDue) {
-  const std::vector<Eigen::Vector3d> samples = SoftIronSamples(6000);
-  auto stage = MakeStage();
+  const std::vector<Eigen::Vector3d> samples = SoftIronTumbleSamples(6000);
+  auto stage = MakeLearningSoftIronStage();
   int due = -1, checked = 0;
   for (int i = 0; i < static_cast<int>(samples.size()); ++i) {
     const uint64_t fits_before = stage->soft_iron_fits();
@@ -104,9 +90,9 @@ TEST(SoftIronFitScheduleTest, InlineFitAppliesAFixedDelayAfterItIsDue) {
 // An executor that delivers in time gives bit-identical estimates to the
 // inline fit on every sample.
 TEST(SoftIronFitScheduleTest, ExecutorInTimeGivesTheInlineNumbers) {
-  const std::vector<Eigen::Vector3d> samples = SoftIronSamples(6000);
-  auto inline_stage = MakeStage();
-  auto executed = MakeStage();
+  const std::vector<Eigen::Vector3d> samples = SoftIronTumbleSamples(6000);
+  auto inline_stage = MakeLearningSoftIronStage();
+  auto executed = MakeLearningSoftIronStage();
   auto executor = std::make_unique<HeldExecutor>();
   HeldExecutor* held = executor.get();
   executed->set_fit_executor(std::move(executor));
@@ -125,8 +111,8 @@ TEST(SoftIronFitScheduleTest, ExecutorInTimeGivesTheInlineNumbers) {
 // A result not ready at its apply count is applied at the first sample
 // after it is, and counted once as late.
 TEST(SoftIronFitScheduleTest, LateResultIsAppliedWhenReadyAndCounted) {
-  const std::vector<Eigen::Vector3d> samples = SoftIronSamples(6000);
-  auto stage = MakeStage();
+  const std::vector<Eigen::Vector3d> samples = SoftIronTumbleSamples(6000);
+  auto stage = MakeLearningSoftIronStage();
   auto executor = std::make_unique<HeldExecutor>();
   HeldExecutor* held = executor.get();
   held->hold = true;
@@ -155,11 +141,9 @@ TEST(SoftIronFitScheduleTest, LateResultIsAppliedWhenReadyAndCounted) {
 // Timestamps that stop advancing: the cap applies the fit
 // kFitMaxDelaySamples samples after it fell due.
 TEST(SoftIronFitScheduleTest, StalledClockAppliesAtTheSampleCap) {
-  const std::vector<Eigen::Vector3d> samples = SoftIronSamples(6000);
-  auto stage = MakeStage();
-  int i = 0;
-  for (; i < static_cast<int>(samples.size()) && !stage->fit_in_flight(); ++i)
-    stage->AddSample(0.01 * i, samples[i]);
+  const std::vector<Eigen::Vector3d> samples = SoftIronTumbleSamples(6000);
+  auto stage = MakeLearningSoftIronStage();
+  int i = FeedUntilFitInFlight(*stage, samples);
   ASSERT_TRUE(stage->fit_in_flight());
   const double stalled_s = 0.01 * (i - 1);
   for (int k = 1; k < SoftIronCalibrator::kFitMaxDelaySamples; ++k)
@@ -173,11 +157,9 @@ TEST(SoftIronFitScheduleTest, StalledClockAppliesAtTheSampleCap) {
 // Reset() while a fit is in flight drops its result: it was of the samples
 // Reset forgot.
 TEST(SoftIronFitScheduleTest, ResetDropsTheFitInFlight) {
-  const std::vector<Eigen::Vector3d> samples = SoftIronSamples(6000);
-  auto stage = MakeStage();
-  int i = 0;
-  for (; i < static_cast<int>(samples.size()) && !stage->fit_in_flight(); ++i)
-    stage->AddSample(0.01 * i, samples[i]);
+  const std::vector<Eigen::Vector3d> samples = SoftIronTumbleSamples(6000);
+  auto stage = MakeLearningSoftIronStage();
+  int i = FeedUntilFitInFlight(*stage, samples);
   ASSERT_TRUE(stage->fit_in_flight());
   stage->Reset();
   for (int k = 0; k <= 2 * SoftIronCalibrator::kFitDelayS / 0.01; ++k, ++i)

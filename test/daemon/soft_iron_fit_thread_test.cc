@@ -10,8 +10,7 @@
 
 #include <gtest/gtest.h>
 
-#include "../core/calibration_test_util.h"
-#include "compassd/rls_calibrator.h"
+#include "../core/soft_iron_test_stage.h"
 #include "compassd/soft_iron_calibrator.h"
 #include "counting_allocator.h"
 #include "daemon/soft_iron_fit_thread.h"
@@ -19,31 +18,10 @@
 namespace compassd {
 namespace {
 
-std::vector<Eigen::Vector3d> SoftIronSamples(int n) {
-  testing::Stream s;
-  s.offset_uT = Eigen::Vector3d(40.0, -25.0, 60.0);
-  s.noise_uT = 0.4;
-  Eigen::Matrix3d soft;
-  soft << 1.08, 0.03, -0.02, 0.03, 0.95, 0.04, -0.02, 0.04, 1.0;
-  std::vector<Eigen::Vector3d> samples;
-  for (int i = 0; i < n; ++i) {
-    const Eigen::Vector3d m = s.Sample(testing::TumbleOrientation(0.01 * i, 4.0));
-    samples.push_back(s.offset_uT + soft * (m - s.offset_uT));
-  }
-  return samples;
-}
-
-std::unique_ptr<SoftIronCalibrator> MakeStage() {
-  SoftIronOptions options;
-  options.enabled = true;
-  return std::make_unique<SoftIronCalibrator>(
-      std::make_unique<RlsCalibrator>(RlsCalibratorOptions{}), options, 22.0, 67.0);
-}
-
 TEST(SoftIronFitThreadTest, ThreadedStageMatchesInlineAndAllocatesNothing) {
-  const std::vector<Eigen::Vector3d> samples = SoftIronSamples(8000);
-  auto inline_stage = MakeStage();
-  auto threaded = MakeStage();
+  const std::vector<Eigen::Vector3d> samples = testing::SoftIronTumbleSamples(8000);
+  auto inline_stage = testing::MakeLearningSoftIronStage();
+  auto threaded = testing::MakeLearningSoftIronStage();
   auto thread = std::make_unique<SoftIronFitThread>();
   const SoftIronFitThread* fit_thread = thread.get();
   threaded->set_fit_executor(std::move(thread));
@@ -83,8 +61,8 @@ TEST(SoftIronFitThreadTest, ThreadedStageMatchesInlineAndAllocatesNothing) {
 // about 1 µs, the fit 25 µs plus the thread's wake-up), results come late; the stage
 // applies each when it is ready, loses none, and nothing hangs.
 TEST(SoftIronFitThreadTest, UnpacedFeedAppliesEveryFitLate) {
-  const std::vector<Eigen::Vector3d> samples = SoftIronSamples(8000);
-  auto threaded = MakeStage();
+  const std::vector<Eigen::Vector3d> samples = testing::SoftIronTumbleSamples(8000);
+  auto threaded = testing::MakeLearningSoftIronStage();
   auto thread = std::make_unique<SoftIronFitThread>();
   const SoftIronFitThread* fit_thread = thread.get();
   threaded->set_fit_executor(std::move(thread));
