@@ -9,6 +9,7 @@
 #include <cinttypes>
 #include <cstdio>
 #include <cstring>
+#include <iterator>
 
 #include <lcm/eventlog.h>
 
@@ -69,11 +70,14 @@ int64_t LcmLogFingerprint(const LcmLogEvent& event) {
 namespace {
 
 // status_t's string members, in the order of status_t.lcm (= encoding
-// order). A string added there must be added here (until then a corrupt
-// length of it is still caught as std::length_error, except INT32_MIN).
+// order), and their names. A string added there must be added here: the
+// test LcmLogReader.CheckedStringsAreEveryStringOfTheLoggedTypes fails
+// until it is.
 constexpr std::string status_t::*kStatusStrings[] = {&status_t::version,
                                                      &status_t::last_command_rejection};
+constexpr const char* kStatusStringNames[] = {"version", "last_command_rejection"};
 constexpr size_t kStatusStringCount = sizeof kStatusStrings / sizeof kStatusStrings[0];
+static_assert(sizeof kStatusStringNames / sizeof kStatusStringNames[0] == kStatusStringCount);
 
 // Where status_t's encoder puts each string's length field when every
 // string is empty (length field 1), found from the encoder itself: the
@@ -103,9 +107,11 @@ const std::array<size_t, kStatusStringCount>& StatusStringOffsets() {
 
 }  // namespace
 
+std::vector<std::string> LcmCheckedStatusStrings() {
+  return {std::begin(kStatusStringNames), std::end(kStatusStringNames)};
+}
+
 bool LcmStringLengthsValid(const status_t*, const std::vector<uint8_t>& data, std::string* why) {
-  static const char* const kNames[] = {"version", "last_command_rejection"};
-  static_assert(sizeof kNames / sizeof kNames[0] == kStatusStringCount);
   int64_t shift = 0;  // the strings before this one are longer than 0 bytes by this much
   for (size_t k = 0; k < kStatusStringCount; ++k) {
     const int64_t at = static_cast<int64_t>(StatusStringOffsets()[k]) + shift;
@@ -113,7 +119,7 @@ bool LcmStringLengthsValid(const status_t*, const std::vector<uint8_t>& data, st
     const auto length = static_cast<int32_t>(BigEndian32(data.data() + at));
     const int64_t left = static_cast<int64_t>(data.size()) - at - 4;
     if (length < 1 || length > left) {
-      *why = std::string("the length of string ") + kNames[k] + " is " + std::to_string(length) +
+      *why = std::string("the length of string ") + kStatusStringNames[k] + " is " + std::to_string(length) +
              ", not within [1, " + std::to_string(left) + "]";
       return false;
     }

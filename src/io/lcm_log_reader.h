@@ -130,6 +130,12 @@ bool LcmStringLengthsValid(const T*, const std::vector<uint8_t>&, std::string*) 
 }
 bool LcmStringLengthsValid(const status_t*, const std::vector<uint8_t>& data, std::string* why);
 
+// The string members of status_t that LcmStringLengthsValid checks, in
+// encoding order. test/io/lcm_log_reader_test.cc compares them with the
+// string fields declared in src/lcm/types/*.lcm, so a string added to a
+// logged type fails the build's tests until it is added here as well.
+std::vector<std::string> LcmCheckedStatusStrings();
+
 template <typename T>
 bool DecodeLcmLogEvent(const std::string& path, const LcmLogEvent& event, const char* type_name,
                        T* message, std::string* error) {

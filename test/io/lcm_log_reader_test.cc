@@ -4,6 +4,9 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <fstream>
+#include <regex>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -49,6 +52,41 @@ std::vector<LogEvent> DaemonLikeEvents(int samples) {
     events.push_back(Encoded("COMPASS_HEADING", h, utime));
   }
   return events;
+}
+
+// The string fields declared in src/lcm/types/<type>.lcm, in order
+// (comments removed first).
+std::vector<std::string> DeclaredStringFields(const std::string& type) {
+  const std::string path = std::string(COMPASSD_SOURCE_DIR) + "/src/lcm/types/" + type + ".lcm";
+  std::ifstream in(path);
+  EXPECT_TRUE(in.good()) << path;
+  std::stringstream text;
+  text << in.rdbuf();
+  std::string source = text.str();
+  source = std::regex_replace(source, std::regex(R"(/\*[\s\S]*?\*/)"), " ");
+  source = std::regex_replace(source, std::regex(R"(//[^\n]*)"), " ");
+  std::vector<std::string> names;
+  const std::regex field(R"(\bstring\s+(\w+))");
+  for (auto it = std::sregex_iterator(source.begin(), source.end(), field);
+       it != std::sregex_iterator(); ++it) {
+    names.push_back((*it)[1].str());
+  }
+  return names;
+}
+
+// The reader checks every string length field of the types a log is
+// decoded into (compass-report, compass-replay) before LCM's decoder sees
+// it: a string added to one of them must be added to the reader's list
+// (lcm_log_reader.cc), or a corrupt length of it would reach the decoder.
+TEST(LcmLogReader, CheckedStringsAreEveryStringOfTheLoggedTypes) {
+  EXPECT_EQ(LcmCheckedStatusStrings(), DeclaredStringFields("status_t"));
+  EXPECT_FALSE(LcmCheckedStatusStrings().empty());
+  // The parser finds strings where they are (command_t is not logged).
+  EXPECT_EQ(DeclaredStringFields("command_t"), (std::vector<std::string>{"command", "argument"}));
+  for (const char* type : {"raw_t", "heading_t", "calibration_t"}) {
+    EXPECT_EQ(DeclaredStringFields(type), std::vector<std::string>{})
+        << type << " declares a string: teach LcmStringLengthsValid to check it";
+  }
 }
 
 TEST(LcmLogReader, RoundTripThroughLcmsWriter) {
