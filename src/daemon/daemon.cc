@@ -962,7 +962,6 @@ void Daemon::Reload() {
   }
   // Drain what the stopped loop left for the saver.
   const CalibrationSnapshot before = calibrator_->Snapshot();
-  const DaemonConfig old = config_;
   config_ = fresh;
   effective_ = fresh_effective;
   declination_ = fresh_declination;
@@ -1027,7 +1026,6 @@ void Daemon::Reload() {
   if (lcm_changed) StartCommands();
   StartMaintenance();
   StartLoop();
-  (void)old;
   LogInfo("reload: " + config_path_ + " applied");
   notifier_.Notify("READY=1");
 }
