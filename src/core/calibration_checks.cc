@@ -47,6 +47,19 @@ bool CheckRange(std::string_view table, std::string_view key, double value, doub
                          Num(value));
 }
 
+bool CheckSphereCalibratorSnapshot(const CalibrationSnapshot& snapshot, CalibratorMode mode,
+                                   double max_offset_uT, double field_min_uT,
+                                   double field_max_uT, std::string* error) {
+  if (snapshot.mode != mode)
+    return Fail(error, "calibration snapshot is for mode '" +
+                           std::string(ToString(snapshot.mode)) + "', not '" +
+                           std::string(ToString(mode)) + "'");
+  if (!ValidateCalibrationSnapshot(snapshot, max_offset_uT, field_min_uT, field_max_uT, error))
+    return false;
+  return snapshot.soft_iron_correction.isIdentity(1e-12) ||
+         CheckSoftIronCorrection(snapshot.soft_iron_correction, 10.0, error);
+}
+
 }  // namespace internal
 
 using internal::Fail;

@@ -2,9 +2,9 @@
 // the heading solver and filter, and the CalibrationSnapshot checks of the
 // calibrators.
 //
-// Internal to compassd_core. Both calibrators' Restore() accept a snapshot
-// only if it passes ValidateCalibrationSnapshot() and their own mode-specific
-// checks (mode, soft-iron correction), which stay beside the call. The daemon
+// Internal to compassd_core. Both sphere calibrators' Restore() accept a
+// snapshot only if it passes CheckSphereCalibratorSnapshot() (the mode,
+// ValidateCalibrationSnapshot() and the soft-iron correction). The daemon
 // does not call this directly: it restores through Calibrator::Restore().
 #ifndef COMPASSD_CORE_CALIBRATION_CHECKS_H_
 #define COMPASSD_CORE_CALIBRATION_CHECKS_H_
@@ -34,6 +34,17 @@ bool CheckRange(std::string_view table, std::string_view key, double value, doub
 // det W = 1 (to 1e-6). Returns false with a "calibration snapshot
 // soft_iron_correction ..." message otherwise.
 bool CheckSoftIronCorrection(const Eigen::Matrix3d& w, double max_condition, std::string* error);
+
+// What a sphere calibrator (RLS or buffered) accepts in Restore():
+// snapshot.mode == `mode`, ValidateCalibrationSnapshot() with the given
+// bounds, and a soft-iron correction that is the identity or passes
+// CheckSoftIronCorrection(·, 10): a correction saved while
+// [calibration.soft_iron] was on restores as hard iron, since the offset c
+// is the raw-space centre either way (mag_cal = W (m − c)); the caller
+// drops W, and the daemon warns (persistence.cc).
+bool CheckSphereCalibratorSnapshot(const CalibrationSnapshot& snapshot, CalibratorMode mode,
+                                   double max_offset_uT, double field_min_uT,
+                                   double field_max_uT, std::string* error);
 
 }  // namespace internal
 

@@ -509,17 +509,10 @@ CalibrationSnapshot RlsCalibrator::Snapshot() const noexcept {
 }
 
 bool RlsCalibrator::Restore(const CalibrationSnapshot& snapshot, std::string* error) {
-  if (snapshot.mode != CalibratorMode::kRls)
-    return Fail(error, "calibration snapshot is for mode '" +
-                           std::string(ToString(snapshot.mode)) + "', not 'rls'");
-  if (!ValidateCalibrationSnapshot(snapshot, kMaxPlausibleMagnitudeUt, options_.field_min_uT,
-                                   options_.field_max_uT, error))
-    return false;
-  // A soft-iron correction saved while [calibration.soft_iron] was on
-  // restores as hard iron: the offset c is the raw-space centre either way
-  // (mag_cal = W (m − c)), W is dropped (the caller warns; persistence.cc).
-  if (!snapshot.soft_iron_correction.isIdentity(1e-12) &&
-      !internal::CheckSoftIronCorrection(snapshot.soft_iron_correction, 10.0, error))
+  // A saved soft-iron correction restores as hard iron (W dropped).
+  if (!internal::CheckSphereCalibratorSnapshot(snapshot, CalibratorMode::kRls, kMaxPlausibleMagnitudeUt,
+                                               options_.field_min_uT, options_.field_max_uT,
+                                               error))
     return false;
 
   Reset();
