@@ -26,8 +26,7 @@
 set -euo pipefail
 src=$1; build=$2; arch=$3; shift 3
 jobs=${COMPASSD_TEST_JOBS:-$(nproc)}
-fail() { echo "FAIL: $*"; exit 1; }
-ok() { echo "ok: $*"; }
+. "$(dirname "$0")/package_lib.sh"
 case "$arch" in
   arm64) machine=AArch64 ;;
   armhf) machine=ARM ;;
@@ -35,24 +34,11 @@ case "$arch" in
 esac
 
 start=$SECONDS
-mkdir -p "$build"
 # Debian's own optimisation level (dpkg-buildflags: -O2) without -g (cpack
-# strips the binaries anyway), and Debian's hardening link flags (full RELRO,
-# immediate binding), as package_test.sh links the native packages.
-cmake -S "$src" -B "$build" -G Ninja -DCMAKE_TOOLCHAIN_FILE="$src/.ci/toolchains/$arch.cmake" \
-      -DCMAKE_BUILD_TYPE=Release "-DCMAKE_CXX_FLAGS_RELEASE=-O2 -DNDEBUG" \
-      "-DCMAKE_C_FLAGS_RELEASE=-O2 -DNDEBUG" -DCMAKE_INSTALL_PREFIX=/usr \
-      -DCOMPASSD_BUILD_TESTS=OFF "-DCMAKE_EXE_LINKER_FLAGS=-Wl,-z,relro -Wl,-z,now" "$@" \
-      >"$build/package-test.configure.log" 2>&1 ||
-  { cat "$build/package-test.configure.log"; fail "configure"; }
-rm -f "$build"/*.deb
-cmake --build "$build" -j "$jobs" --target package >"$build/package-test.build.log" 2>&1 ||
-  { tail -60 "$build/package-test.build.log"; fail "cmake --build $build --target package"; }
-ok "$arch cross build + cpack in $((SECONDS - start)) s"
-if grep -qE '^[^ ]+:[0-9]+:[0-9]+: warning:' "$build/package-test.build.log"; then
-  grep -E '^[^ ]+:[0-9]+:[0-9]+: warning:' "$build/package-test.build.log" | head -20
-  fail "the $arch build has compiler warnings"
-fi
+# strips the binaries anyway).
+build_packages "$src" "$build" "$arch cross" \
+               -DCMAKE_TOOLCHAIN_FILE="$src/.ci/toolchains/$arch.cmake" \
+               "-DCMAKE_CXX_FLAGS_RELEASE=-O2 -DNDEBUG" "-DCMAKE_C_FLAGS_RELEASE=-O2 -DNDEBUG" "$@"
 sysroot=$(sed -n 's/^COMPASSD_SYSROOT:PATH=//p' "$build/CMakeCache.txt")
 [ -d "$sysroot" ] || fail "no COMPASSD_SYSROOT in $build/CMakeCache.txt"
 
@@ -65,8 +51,6 @@ for p in compassd compassd-tools; do
 done
 ok "packages: ${deb[*]}"
 
-files() { dpkg-deb -c "$1" | awk '{print $6}' | sed 's|^\./|/|'; }
-field() { dpkg-deb -f "${deb[$1]}" "$2"; }
 for p in compassd compassd-tools; do
   echo "== dpkg-deb --info ${deb[$p]}"
   dpkg-deb --info "${deb[$p]}" | sed 's/^/    /'
@@ -114,11 +98,5 @@ QEMU_LD_PREFIX=$sysroot "$root/d/usr/sbin/compassd" --check-config "$root/d/etc/
   >/dev/null || fail "the packaged $arch compassd --check-config rejects the packaged config"
 ok "the packaged $arch compassd accepts /etc/compassd/compassd.toml (--check-config, under QEMU)"
 
-command -v lintian >/dev/null 2>&1 || fail "lintian is not installed"
-lintian --tag-display-limit 0 --display-info "${deb[@]}" >lintian.log 2>&1 || true
-sed 's/^/    /' lintian.log
-errors=$(grep -c '^E: ' lintian.log || true)
-warnings=$(grep -c '^W: ' lintian.log || true)
-echo "lintian: $errors errors, $warnings warnings"
-[ "$errors" -eq 0 ] || fail "lintian reports $errors errors"
-ok "$arch packages: lintian 0 errors (total $((SECONDS - start)) s)"
+lint_packages "$arch" "${deb[@]}"
+ok "$arch packages: total $((SECONDS - start)) s"

@@ -19,28 +19,10 @@
 set -euo pipefail
 src=$1; build=$2; shift 2
 jobs=${COMPASSD_TEST_JOBS:-$(nproc)}
-fail() { echo "FAIL: $*"; exit 1; }
-ok() { echo "ok: $*"; }
+. "$(dirname "$0")/package_lib.sh"
 
 start=$SECONDS
-mkdir -p "$build"
-# Linked as Debian hardens its packages (dpkg-buildflags' LDFLAGS): full
-# RELRO and immediate binding, which also keeps the dynamic linker's lazy
-# symbol resolution out of the realtime loop's first cycles.
-cmake -S "$src" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_INSTALL_PREFIX=/usr \
-      -DCOMPASSD_BUILD_TESTS=OFF "-DCMAKE_EXE_LINKER_FLAGS=-Wl,-z,relro -Wl,-z,now" "$@" \
-      >"$build/package-test.configure.log" 2>&1 ||
-  { cat "$build/package-test.configure.log"; fail "configure"; }
-rm -f "$build"/*.deb
-cmake --build "$build" -j "$jobs" --target package >"$build/package-test.build.log" 2>&1 ||
-  { tail -60 "$build/package-test.build.log"; fail "cmake --build $build --target package"; }
-ok "Release build + cpack in $((SECONDS - start)) s"
-# Compiler diagnostics (FILE:LINE:COL: warning:) only; none with -Werror.
-if grep -qE '^[^ ]+:[0-9]+:[0-9]+: warning:' "$build/package-test.build.log"; then
-  grep -E '^[^ ]+:[0-9]+:[0-9]+: warning:' "$build/package-test.build.log" | head -20
-  fail "the Release build has compiler warnings"
-fi
-ok "the Release build compiles without a warning"
+build_packages "$src" "$build" Release "$@"
 
 cd "$build"
 version=$(sed -n 's/^CPACK_PACKAGE_VERSION:.*=//p' CMakeCache.txt)
@@ -52,10 +34,8 @@ for p in compassd compassd-tools compassd-lcmtypes-dev python3-compassd libcompa
 done
 ok "five packages: ${deb[*]}"
 
-files() { dpkg-deb -c "$1" | awk '{print $6}' | sed 's|^\./|/|'; }
 has() { files "${deb[$1]}" | grep -qx -- "$2" || fail "$1 lacks $2"; }
 hasnt() { if files "${deb[$1]}" | grep -q -- "$2"; then fail "$1 has $2: $(files "${deb[$1]}" | grep -- "$2" | head -3 | tr '\n' ' ')"; fi; }
-field() { dpkg-deb -f "${deb[$1]}" "$2"; }
 
 # ---- file lists
 for f in /usr/sbin/compassd /usr/bin/compassctl /lib/systemd/system/compassd.service \
@@ -156,12 +136,5 @@ for p in "${!deb[@]}"; do
 done
 
 # ---- lintian
-if ! command -v lintian >/dev/null 2>&1; then fail "lintian is not installed"; fi
-lint_start=$SECONDS
-lintian --tag-display-limit 0 --display-info "${deb[@]}" >lintian.log 2>&1 || true
-sed 's/^/    /' lintian.log
-errors=$(grep -c '^E: ' lintian.log || true)
-warnings=$(grep -c '^W: ' lintian.log || true)
-echo "lintian: $errors errors, $warnings warnings ($((SECONDS - lint_start)) s)"
-[ "$errors" -eq 0 ] || fail "lintian reports $errors errors"
-ok "lintian: 0 errors (total $((SECONDS - start)) s)"
+lint_packages native "${deb[@]}"
+ok "total $((SECONDS - start)) s"
