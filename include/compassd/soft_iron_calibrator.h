@@ -56,11 +56,13 @@
 // WHEN THE FIT RUNS, AND WHERE
 // ----------------------------
 // A fit falls DUE on the sample that completes refit_interval_samples
-// binned samples while no fit is in flight: the stage copies what the fit
-// reads — the bins' summed moments, weight, frame and coverage
-// (SoftIronEstimator::TakeMoments: 96 bins' 35 monomial sums, about 1 µs),
-// with the options and field range — into a SoftIronFitJob and hands it to
-// the fit executor (compassd/soft_iron_fit_executor.h). The result is
+// binned samples while no fit is in flight: the stage puts what the fit
+// reads — the log of the samples binned since the last fit, with their
+// frame and the bins' weight and coverage (SoftIronEstimator::TakeLog, a
+// few words: the fit folds the log into the bins' 35 monomial sums and
+// sums the 96 bins itself), the options and field range — into a
+// SoftIronFitJob and hands it to the fit executor
+// (compassd/soft_iron_fit_executor.h). The result is
 // APPLIED (adopted, ignored, fallen back from, or the bins cleared: below)
 // just before the first sample at least kFitDelayS later by the samples'
 // timestamps (or the kFitMaxDelaySamples-th sample after the due one, if
@@ -71,7 +73,7 @@
 // noexcept, about 25 µs — is computed inline at once and held until that
 // sample; the daemon gives its stage a thread
 // (src/daemon/soft_iron_fit_thread.h), so the realtime loop pays only the
-// snapshot and two copies. The same result is applied at the same sample
+// handoff and two copies. The same result is applied at the same sample
 // either way: the daemon, compass-replay, compass-bench and the tests
 // compute the same numbers run after run.
 //

@@ -128,9 +128,9 @@
 // flat only refreshes the bins it visits and keeps the rest (the fit keeps
 // its coverage). The 100 entries of Σ ζζᵀ are sums of only kMonomials = 35
 // distinct monomials xᵃyᵇzᶜ (a + b + c ≤ 4), so a bin stores those 35 sums:
-// Insert() computes the sample's 35 monomials (34 products) and adds them,
-// where the whole 10×10 outer product was 100 multiply-adds over 13 cache
-// lines, and the 96 bins take 96 × 304 B ≈ 29 KiB (a first-level data
+// a sample's 35 monomials (34 products) are added to them (when the log
+// below is folded), where the whole 10×10 outer product was 100
+// multiply-adds over 13 cache lines, and the 96 bins take 96 × 304 B ≈ 29 KiB (a first-level data
 // cache holds them; the 10×10 sums took 76 KiB). A full bin fades lazily,
 // through a scale factor of its own, so it costs no more than a filling
 // one: O(1), no allocation, no division. TakeMoments() sums the 96 bins
@@ -138,6 +138,30 @@
 // systems (about 25 µs; calibrator_benchmark reports it), allocation-free.
 // There is no trimmed refit: the gates in front of the bins (the calibrator
 // header), the residual test 5 and the per-bin fading take its place.
+//
+// WHERE THE SUMS ARE ADDED: THE LOG. Insert() does only what the caller
+// reads on every sample at once — the bin (BinOf), the bin's weight, the
+// filled bins and the total weight — and appends the sample (m and its
+// bin, 32 B) to a log; the monomials and the sums, the fading included,
+// are added when the log is FOLDED (FoldLog()), in the order the samples
+// were inserted, with the same arithmetic, so the sums are the same to
+// the bit as if each sample had been added at once. The soft-iron stage
+// hands the log to its fit (TakeLog(): a batch of the samples since the
+// last one, the frame they were inserted in, and the weight and coverage
+// at that sample), and the fit folds it before it reads the moments, on
+// whichever thread computes it; the realtime loop pays neither the
+// monomials nor TakeMoments(). Two logs of kLogCapacity samples alternate:
+// the loop appends to one while a fit folds the other. A log that fills
+// up is folded at once, in the caller, if no batch is out (a refit
+// interval beyond kLogCapacity binned samples); while one is out (a fit
+// on a thread whose result has not been taken back, LogReturned()), a
+// sample that finds its log full is not binned at all and counted
+// (log_overflows()): kLogCapacity = 2048 holds the stage's default 200
+// samples between fits, the 128 of its quarantine ring and the
+// kFitMaxDelaySamples (1000) a fit may stay in flight, so only a fit
+// thread far behind its apply sample (a late fit, which the stage counts
+// too) loses samples. Clear() empties the current log and clears the sums
+// at the next fold. 2 × 64 KiB, allocation-free.
 //
 // What goes into the bins (undisturbed, quarantined samples of a locked
 // estimate), when the fit runs and how its result is swapped in: see
@@ -208,6 +232,29 @@ struct SoftIronMoments {
   double coverage = 0.0;
 };
 
+// A binned sample whose monomials are not yet in its bin's sums
+// (SoftIronEstimator's log).
+struct SoftIronLoggedSample {
+  Eigen::Vector3d mag_device_uT;  // raw m
+  int bin;                        // SoftIronEstimator::BinOf of its direction
+};
+
+// The samples of one log, handed to a fit by SoftIronEstimator::TakeLog()
+// and folded into the bins' sums by SoftIronEstimator::FoldLog(). Plain
+// values and a pointer into the estimator's log (no heap).
+struct SoftIronLogBatch {
+  const SoftIronLoggedSample* samples = nullptr;
+  int count = 0;
+  bool clear_first = false;  // Clear() was called before these samples
+  // The frame the samples were inserted in, and the bins' total weight and
+  // coverage after the last of them (what TakeMoments() reports).
+  Eigen::Vector3d frame_centre_uT = Eigen::Vector3d::Zero();
+  double frame_scale_uT = 1.0;
+  double frame_inverse_scale = 1.0;
+  double weight = 0.0;
+  double coverage = 0.0;
+};
+
 class SoftIronEstimator {
  public:
   using Vector10d = Eigen::Matrix<double, 10, 1>;
@@ -235,6 +282,8 @@ class SoftIronEstimator {
   // A bin's lazy fading scale is folded into its sums above this (far from
   // overflow: the sums grow with it).
   static constexpr double kRenormaliseScale = 1e100;
+  // Samples one log holds (see the header): ≥ 200 + 128 + 1000.
+  static constexpr int kLogCapacity = 2048;
 
   // Direction bin of a (non-zero) vector: cube-map face and cell.
   static int BinOf(const Eigen::Vector3d& direction) noexcept;
@@ -246,9 +295,26 @@ class SoftIronEstimator {
   void SetFrame(const Eigen::Vector3d& centre_uT, double scale_uT) noexcept;
 
   // Adds raw sample m (device frame, µT) to the bin of `direction` (the
-  // corrected field W (m − c)). O(1), noexcept, no allocation.
+  // corrected field W (m − c)): its weight at once, its moments through
+  // the log (see the header). O(1), noexcept, no allocation (a full log is
+  // folded here, O(kLogCapacity), unless a batch is out).
   void Insert(const Eigen::Vector3d& mag_device_uT, const Eigen::Vector3d& direction) noexcept;
   void Clear() noexcept;
+
+  // Hands out the current log (the samples inserted since the last batch)
+  // and starts the other one. Call only while no batch is out: the batch
+  // stays valid, and is out, until LogReturned().
+  SoftIronLogBatch TakeLog() noexcept;
+  // Adds a batch's samples to the bins' sums, in order (and clears them
+  // first if the batch says so), then, if `out` is given, writes the
+  // moments TakeMoments() would have written when the batch was taken.
+  // Touches only the sums, never what Insert() and TakeLog() write, so a
+  // fit thread may run it while the loop inserts. Each batch exactly once.
+  void FoldLog(const SoftIronLogBatch& batch, SoftIronMoments* out) noexcept;
+  // The batch handed out has been folded (its fit's result was taken).
+  void LogReturned() noexcept { log_out_ = false; }
+  // Samples not binned because their log was full while a batch was out.
+  uint64_t log_overflows() const noexcept { return log_overflows_; }
 
   // Total weight of the bins (≈ the samples they remember), rounded.
   int samples() const noexcept { return static_cast<int>(total_weight_ + 0.5); }
@@ -266,8 +332,9 @@ class SoftIronEstimator {
                          double field_max_uT) const noexcept;
 
   // The bins' summed moments, weight, frame and coverage: everything the fit
-  // reads. O(kBinCount) (96 sums of a 10×10 matrix, about 1 µs), noexcept,
-  // no allocation.
+  // reads. O(kBinCount) (96 sums of a 10×10 matrix, about 1 µs) and the
+  // current log folded into a copy of the sums, noexcept, no allocation.
+  // Not while a batch is out (its samples would be missing).
   void TakeMoments(SoftIronMoments* out) const noexcept;
 
  private:
@@ -279,13 +346,27 @@ class SoftIronEstimator {
     double weight = 0.0;
     double scale = 1.0;
   };
+  static void ClearSums(Bin* bins) noexcept;
+  static void FoldInto(Bin* bins, const SoftIronLogBatch& batch) noexcept;
+  static void SumMoments(const Bin* bins, SoftIronMoments* out) noexcept;
+  SoftIronLogBatch CurrentBatch() const noexcept;
+
+  // The sums (FoldLog's side; their own copy of the weights for fading).
   Bin bins_[kBinCount];
+  // Insert's side.
+  double bin_weight_[kBinCount] = {};
   double total_weight_ = 0.0;
   int filled_bins_ = 0;
   Eigen::Vector3d frame_centre_uT_ = Eigen::Vector3d::Zero();
   double frame_scale_uT_ = 1.0;
   double frame_inverse_scale_ = 1.0;  // 1/frame_scale_uT_
   bool frame_set_ = false;
+  SoftIronLoggedSample logs_[2][kLogCapacity];  // not initialised: written before read
+  int log_ = 0;            // the log Insert() appends to
+  int log_count_ = 0;
+  bool log_clear_first_ = false;
+  bool log_out_ = false;   // the other log is a batch not yet returned
+  uint64_t log_overflows_ = 0;
 };
 
 // The ellipsoid fit of FitEllipsoid above over n raw samples (the

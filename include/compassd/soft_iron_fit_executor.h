@@ -12,9 +12,12 @@
 // apply sample (then the stage applies it at the first sample after it is,
 // and counts it: SoftIronCalibrator::soft_iron_late_fits()).
 //
-// CONTRACT (the stage relies on it): one fit in flight at a time. Submit()
-// and TryTake() are called from the realtime loop's thread only: noexcept,
-// no allocation, no blocking (a lock-free handoff).
+// CONTRACT (the stage relies on it): one fit in flight at a time, and each
+// submitted job Run() exactly once before TryTake() hands out its result
+// (the job folds the stage's log of binned samples into the bins' sums
+// first: compassd/soft_iron_estimator.h). Submit() and TryTake() are called
+// from the realtime loop's thread only: noexcept, no allocation, no
+// blocking (a lock-free handoff).
 #ifndef COMPASSD_SOFT_IRON_FIT_EXECUTOR_H_
 #define COMPASSD_SOFT_IRON_FIT_EXECUTOR_H_
 
@@ -23,15 +26,22 @@
 namespace compassd {
 
 // One fit: the bins' moments and what the adoption tests read. Plain values
-// (copied without allocation).
+// and, from the stage, a pointer to its estimator with the batch of logged
+// samples to fold into it first (copied without allocation).
 struct SoftIronFitJob {
-  SoftIronMoments moments;
+  SoftIronMoments moments;  // fitted as given when `bins` is null
   SoftIronOptions options;
   double field_min_uT = 0.0;
   double field_max_uT = 0.0;
+  SoftIronEstimator* bins = nullptr;  // else: fold `log` into it, fit its moments
+  SoftIronLogBatch log;
 
+  // Once per job (it folds the log).
   EllipsoidFitResult Run() const noexcept {
-    return FitMoments(moments, options, field_min_uT, field_max_uT);
+    if (bins == nullptr) return FitMoments(moments, options, field_min_uT, field_max_uT);
+    SoftIronMoments folded;
+    bins->FoldLog(log, &folded);
+    return FitMoments(folded, options, field_min_uT, field_max_uT);
   }
 };
 

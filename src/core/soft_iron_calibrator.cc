@@ -58,8 +58,16 @@ void SoftIronCalibrator::SetCorrection(const Eigen::Matrix3d& w) noexcept {
 void SoftIronCalibrator::set_fit_executor(std::unique_ptr<SoftIronFitExecutor> executor) noexcept {
   // A fit in flight on the old executor is lost with it (the daemon sets
   // the executor before the first sample, when none is).
-  if (fit_in_flight_ && fit_on_executor_) fit_in_flight_ = false;
-  executor_ = std::move(executor);
+  // Whether the old one folded the fit's batch of binned samples into the
+  // sums is not known: they are cleared.
+  const bool dropped = fit_in_flight_ && fit_on_executor_;
+  executor_ = std::move(executor);  // the old one finishes first (a thread is joined)
+  if (dropped) {
+    fit_in_flight_ = false;
+    estimator_.LogReturned();
+    estimator_.Clear();
+    binned_since_fit_ = 0;
+  }
 }
 
 void SoftIronCalibrator::DropFitInFlight() noexcept {
@@ -158,7 +166,10 @@ SampleVerdict SoftIronCalibrator::AddSample(double time_s,
 }
 
 void SoftIronCalibrator::StartFit(double time_s) noexcept {
-  estimator_.TakeMoments(&fit_job_.moments);
+  // The fit folds the samples binned since the last one into the sums and
+  // reads their moments, wherever it runs (soft_iron_estimator.h).
+  fit_job_.bins = &estimator_;
+  fit_job_.log = estimator_.TakeLog();
   fit_in_flight_ = true;
   fit_dropped_ = false;
   fit_late_ = false;
@@ -173,6 +184,7 @@ void SoftIronCalibrator::StartFit(double time_s) noexcept {
   const double t0 = ThreadCpuNs();
   fit_result_ = fit_job_.Run();
   fit_result_cpu_ns_ = ThreadCpuNs() - t0;
+  estimator_.LogReturned();
 }
 
 void SoftIronCalibrator::PollFit(double time_s) noexcept {
@@ -186,6 +198,7 @@ void SoftIronCalibrator::PollFit(double time_s) noexcept {
     return;
   }
   fit_in_flight_ = false;
+  if (fit_on_executor_) estimator_.LogReturned();
   if (fit_dropped_) return;
   ++fits_;
   fit_cpu_ns_ += fit_result_cpu_ns_;

@@ -378,58 +378,134 @@ void SoftIronEstimator::SetFrame(const Eigen::Vector3d& centre_uT, double scale_
 
 void SoftIronEstimator::Insert(const Eigen::Vector3d& m, const Eigen::Vector3d& direction) noexcept {
   if (!m.allFinite() || !direction.allFinite() || direction.squaredNorm() == 0.0) return;
+  if (log_count_ == kLogCapacity) {  // full
+    if (log_out_) {  // the other log is still being folded: not binned
+      ++log_overflows_;
+      return;
+    }
+    FoldInto(bins_, CurrentBatch());
+    log_count_ = 0;
+    log_clear_first_ = false;
+  }
   if (!frame_set_) {  // no frame given: centred on the first sample, scaled by |direction|
     frame_centre_uT_ = m;
     frame_scale_uT_ = direction.norm();
     frame_inverse_scale_ = 1.0 / frame_scale_uT_;
     frame_set_ = true;
   }
-  Bin& bin = bins_[BinOf(direction)];
-  if (bin.weight + 1.0 > kPerBin) {  // capped: the bin's older samples fade
-    // by keep = (kPerBin − 1)/weight, lazily: the stored sums are not
-    // touched, the scale grows by 1/keep, and the weight becomes kPerBin − 1.
-    bin.scale *= bin.weight * (1.0 / (kPerBin - 1.0));
-    total_weight_ -= bin.weight - (kPerBin - 1.0);
-    bin.weight = kPerBin - 1.0;
-    if (bin.scale > kRenormaliseScale) {  // every ~15000 samples of one bin
-      bin.sums *= 1.0 / bin.scale;
-      bin.scale = 1.0;
-    }
+  // The weights as FoldInto() keeps them for the sums (see there).
+  const int bin = BinOf(direction);
+  double& weight = bin_weight_[bin];
+  if (weight + 1.0 > kPerBin) {
+    total_weight_ -= weight - (kPerBin - 1.0);
+    weight = kPerBin - 1.0;
   }
-  if (bin.weight == 0.0) ++filled_bins_;
-  MonomialVector p;
-  const Eigen::Vector3d u = (m - frame_centre_uT_) * frame_inverse_scale_;
-  MonomialPowers(u.x(), u.y(), u.z(), p);
-  bin.sums.noalias() += bin.scale * p;
-  bin.weight += 1.0;
+  if (weight == 0.0) ++filled_bins_;
+  weight += 1.0;
   total_weight_ += 1.0;
+  SoftIronLoggedSample& logged = logs_[log_][log_count_++];
+  logged.mag_device_uT = m;
+  logged.bin = bin;
+}
+
+void SoftIronEstimator::FoldInto(Bin* bins, const SoftIronLogBatch& batch) noexcept {
+  if (batch.clear_first) ClearSums(bins);
+  for (int i = 0; i < batch.count; ++i) {
+    const SoftIronLoggedSample& logged = batch.samples[i];
+    Bin& bin = bins[logged.bin];
+    if (bin.weight + 1.0 > kPerBin) {  // capped: the bin's older samples fade
+      // by keep = (kPerBin − 1)/weight, lazily: the stored sums are not
+      // touched, the scale grows by 1/keep, and the weight becomes kPerBin − 1.
+      bin.scale *= bin.weight * (1.0 / (kPerBin - 1.0));
+      bin.weight = kPerBin - 1.0;
+      if (bin.scale > kRenormaliseScale) {  // every ~15000 samples of one bin
+        bin.sums *= 1.0 / bin.scale;
+        bin.scale = 1.0;
+      }
+    }
+    MonomialVector p;
+    const Eigen::Vector3d u = (logged.mag_device_uT - batch.frame_centre_uT) * batch.frame_inverse_scale;
+    MonomialPowers(u.x(), u.y(), u.z(), p);
+    bin.sums.noalias() += bin.scale * p;
+    bin.weight += 1.0;
+  }
+}
+
+void SoftIronEstimator::ClearSums(Bin* bins) noexcept {
+  for (int b = 0; b < kBinCount; ++b) {
+    bins[b].sums.setZero();
+    bins[b].weight = 0.0;
+    bins[b].scale = 1.0;
+  }
 }
 
 void SoftIronEstimator::Clear() noexcept {
-  for (Bin& bin : bins_) {
-    bin.sums.setZero();
-    bin.weight = 0.0;
-    bin.scale = 1.0;
-  }
+  for (double& weight : bin_weight_) weight = 0.0;
   total_weight_ = 0.0;
   filled_bins_ = 0;
   frame_set_ = false;
+  log_count_ = 0;
+  log_clear_first_ = true;  // the sums, at the next fold
 }
 
-void SoftIronEstimator::TakeMoments(SoftIronMoments* out) const noexcept {
+SoftIronLogBatch SoftIronEstimator::CurrentBatch() const noexcept {
+  SoftIronLogBatch batch;
+  batch.samples = logs_[log_];
+  batch.count = log_count_;
+  batch.clear_first = log_clear_first_;
+  batch.frame_centre_uT = frame_centre_uT_;
+  batch.frame_scale_uT = frame_scale_uT_;
+  batch.frame_inverse_scale = frame_inverse_scale_;
+  batch.weight = total_weight_;
+  batch.coverage = coverage();
+  return batch;
+}
+
+SoftIronLogBatch SoftIronEstimator::TakeLog() noexcept {
+  const SoftIronLogBatch batch = CurrentBatch();
+  log_ ^= 1;
+  log_count_ = 0;
+  log_clear_first_ = false;
+  log_out_ = true;
+  return batch;
+}
+
+void SoftIronEstimator::FoldLog(const SoftIronLogBatch& batch, SoftIronMoments* out) noexcept {
+  FoldInto(bins_, batch);
+  if (out == nullptr) return;
+  SumMoments(bins_, out);
+  out->weight = batch.weight;
+  out->frame_centre_uT = batch.frame_centre_uT;
+  out->frame_scale_uT = batch.frame_scale_uT;
+  out->coverage = batch.coverage;
+}
+
+void SoftIronEstimator::SumMoments(const Bin* bins, SoftIronMoments* out) noexcept {
   MonomialVector sums = MonomialVector::Zero();
-  for (const Bin& bin : bins_)
-    if (bin.weight > 0.0) sums.noalias() += (1.0 / bin.scale) * bin.sums;
+  for (int b = 0; b < kBinCount; ++b)
+    if (bins[b].weight > 0.0) sums.noalias() += (1.0 / bins[b].scale) * bins[b].sums;
   // Σ ζ_i ζ_j is the sum of the monomial of exponent kExp[i] + kExp[j].
   for (int i = 0; i < 10; ++i)
     for (int j = 0; j < 10; ++j)
       out->moments(i, j) = sums[kMonomialTable.index[kExp[i][0] + kExp[j][0]]
                                                      [kExp[i][1] + kExp[j][1]]
                                                      [kExp[i][2] + kExp[j][2]]];
-  out->weight = total_weight_;
-  out->frame_centre_uT = frame_centre_uT_;
-  out->frame_scale_uT = frame_scale_uT_;
-  out->coverage = coverage();
+}
+
+void SoftIronEstimator::TakeMoments(SoftIronMoments* out) const noexcept {
+  const SoftIronLogBatch batch = CurrentBatch();
+  if (batch.count == 0 && !batch.clear_first) {
+    SumMoments(bins_, out);
+  } else {  // the current log folded into a copy of the sums
+    Bin folded[kBinCount];
+    std::copy(bins_, bins_ + kBinCount, folded);
+    FoldInto(folded, batch);
+    SumMoments(folded, out);
+  }
+  out->weight = batch.weight;
+  out->frame_centre_uT = batch.frame_centre_uT;
+  out->frame_scale_uT = batch.frame_scale_uT;
+  out->coverage = batch.coverage;
 }
 
 EllipsoidFitResult SoftIronEstimator::Fit(const Eigen::Vector3d&, double,

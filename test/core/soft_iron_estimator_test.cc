@@ -3,6 +3,7 @@
 // scale convention (W symmetric positive definite, det W = 1), degenerate
 // coverage refused, a sphere not taken for an ellipsoid.
 #include <cmath>
+#include <memory>
 #include <random>
 #include <vector>
 
@@ -169,6 +170,72 @@ TEST(SoftIronEstimatorTest, BinsAreBoundedAndBalanced) {
   estimator.Clear();
   EXPECT_EQ(estimator.samples(), 0);
   EXPECT_EQ(estimator.filled_bins(), 0);
+}
+
+// The log (see the header): the sums are the same to the bit however the
+// samples' monomials reach them — each at once (a batch per sample), in
+// batches of a refit interval, through a log that fills up and is folded
+// in Insert(), or by TakeMoments() — with a Clear() in between and bins
+// that fade (more than kPerBin samples of a direction).
+TEST(SoftIronEstimatorTest, FoldingTheLogInAnyBatchesGivesTheSameSums) {
+  const Eigen::Matrix3d s = SoftIron(0.1, 5);
+  const Eigen::Vector3d c(30.0, -12.0, 45.0);
+  const std::vector<Eigen::Vector3d> m = Samples(s, c, 48.0, 9000, 0.4, 6, Everywhere);
+  auto each = std::make_unique<SoftIronEstimator>();
+  auto batched = std::make_unique<SoftIronEstimator>();
+  auto unfolded = std::make_unique<SoftIronEstimator>();
+  SoftIronMoments from_each, from_batches, from_take;
+  for (int i = 0; i < static_cast<int>(m.size()); ++i) {
+    if (i == 4000) {
+      each->Clear(), batched->Clear(), unfolded->Clear();
+    }
+    for (SoftIronEstimator* e : {each.get(), batched.get(), unfolded.get()})
+      e->Insert(m[i], m[i] - c);
+    each->FoldLog(each->TakeLog(), &from_each);
+    each->LogReturned();
+    if (i % 200 == 199 || i + 1 == static_cast<int>(m.size())) {
+      batched->FoldLog(batched->TakeLog(), &from_batches);
+      batched->LogReturned();
+      ASSERT_EQ(from_batches.moments, from_each.moments) << "sample " << i;
+      ASSERT_EQ(from_batches.weight, from_each.weight) << "sample " << i;
+    }
+  }
+  unfolded->TakeMoments(&from_take);
+  EXPECT_EQ(from_take.moments, from_each.moments);
+  EXPECT_EQ(from_take.weight, from_each.weight);
+  EXPECT_EQ(from_take.coverage, from_each.coverage);
+  EXPECT_EQ(from_take.frame_centre_uT, from_each.frame_centre_uT);
+  EXPECT_EQ(unfolded->log_overflows(), 0u);
+  EXPECT_GT(from_each.moments(9, 9), 0.0);
+}
+
+// A log that fills up while the other is out (a fit thread behind): the
+// samples that do not fit are not binned at all (neither weight nor sums)
+// and counted; once the batch is back a full log is folded in Insert().
+TEST(SoftIronEstimatorTest, AFullLogWhileABatchIsOutDropsAndCounts) {
+  auto estimator = std::make_unique<SoftIronEstimator>();
+  std::mt19937_64 rng(8);
+  auto direction = [&] { return Everywhere(&rng, 0); };
+  estimator->Insert(48.0 * direction(), direction());
+  const SoftIronLogBatch out = estimator->TakeLog();
+  EXPECT_EQ(out.count, 1);
+  for (int i = 0; i < SoftIronEstimator::kLogCapacity + 5; ++i) {
+    const Eigen::Vector3d d = direction();
+    estimator->Insert(48.0 * d, d);
+  }
+  EXPECT_EQ(estimator->log_overflows(), 5u);
+  const int binned = estimator->samples();
+  estimator->FoldLog(out, nullptr);
+  estimator->LogReturned();
+  const Eigen::Vector3d d = direction();
+  estimator->Insert(48.0 * d, d);  // folds the full log, then logs this one
+  EXPECT_EQ(estimator->log_overflows(), 5u);
+  EXPECT_EQ(estimator->samples(), binned + 1);
+  SoftIronMoments moments;
+  estimator->TakeMoments(&moments);
+  // Σ 1 over the bins (the fading keeps it equal to the total weight).
+  EXPECT_NEAR(moments.moments(9, 9), moments.weight, 1e-9 * moments.weight);
+  EXPECT_EQ(static_cast<int>(moments.weight + 0.5), binned + 1);
 }
 
 TEST(SoftIronOptionsTest, ValidateNamesTheKey) {
