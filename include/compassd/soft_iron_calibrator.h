@@ -70,14 +70,14 @@
 // then. Both are properties of the sample stream, so a replay applies every
 // fit at the same sample, run after run. Without an executor (compass-replay, compass-bench, the
 // tests) the fit — fixed-size 9×9 and 10×10 algebra, allocation-free and
-// noexcept, about 25 µs — is computed inline at once and held until that
-// sample; the daemon gives its stage a thread
+// noexcept, about 30 µs with the fold of its log — is computed inline at
+// once and held until that sample; the daemon gives its stage a thread
 // (src/daemon/soft_iron_fit_thread.h), so the realtime loop pays only the
 // handoff and two copies. The same result is applied at the same sample
 // either way: the daemon, compass-replay, compass-bench and the tests
 // compute the same numbers run after run.
 //
-// kFitDelayS = 50 ms: 2000 times the fit's 25 µs, and twice the 24 ms
+// kFitDelayS = 50 ms: over 1500 times the fit's 30 µs, and twice the 24 ms
 // scheduling period within which the kernel's default scheduler (CFS)
 // aims to run every runnable normal-priority thread on a machine of 8 or
 // more CPUs (6 ms × (1 + log2 8); less on fewer CPUs). At the default
@@ -130,10 +130,15 @@
 // REALTIME CONTRACT
 // -----------------
 // AddSample() is noexcept and allocation-free; its cost is the inner
-// calibrator's plus a 3×3 product, an O(1) bin insertion and publishing,
-// and one moment snapshot per refit interval (the fit itself too when it
-// runs inline, without an executor). set_fit_executor() is called outside
-// the loop.
+// calibrator's plus a 3×3 product, the gates and the quarantine ring, per
+// binned sample its bin, weight and a 32-byte log entry (the monomial sums
+// are the fit's: soft_iron_estimator.h), publishing (W⁻¹ c′ and its σ),
+// and a handoff per refit interval (the fit itself, with the fold of the
+// log, too when it runs inline, without an executor). calibrator_benchmark's
+// BM_SoftIronLoopCostRatio (test/bench/README.md): 114 ns per sample
+// against the bare RLS's 64 ns in the same run, 1.77× (fits on an
+// executor); 263 ns, 4.1×, with the fits inline. set_fit_executor() is
+// called outside the loop.
 #ifndef COMPASSD_SOFT_IRON_CALIBRATOR_H_
 #define COMPASSD_SOFT_IRON_CALIBRATOR_H_
 

@@ -135,7 +135,8 @@
 // through a scale factor of its own, so it costs no more than a filling
 // one: O(1), no allocation, no division. TakeMoments() sums the 96 bins
 // and spreads the 35 sums over the 10×10 matrix; the fit solves 9×9
-// systems (about 25 µs; calibrator_benchmark reports it), allocation-free.
+// systems (about 25 µs, 30 µs with the fold of the log below;
+// calibrator_benchmark reports it), allocation-free.
 // There is no trimmed refit: the gates in front of the bins (the calibrator
 // header), the residual test 5 and the per-bin fading take its place.
 //

@@ -98,9 +98,10 @@ std::unique_ptr<SoftIronCalibrator> MakeSoftIronStage() {
 
 // The soft-iron stage ([calibration.soft_iron] enabled) around the default
 // RLS, on the same samples with a soft iron applied, fits INLINE (as in
-// compass-replay and compass-bench): whitening, binning (a rank-1 moment
-// update), the quarantine ring, publishing, the moment snapshot and the
-// fit every refit_interval_samples binned samples, amortised. The
+// compass-replay and compass-bench): whitening, binning (the bin, its
+// weight and a log entry), the quarantine ring, publishing, and every
+// refit_interval_samples binned samples the fit (which first folds the
+// log into the bins' monomial sums and sums the bins), amortised. The
 // daemon's loop does not pay the fit (it runs on a thread there):
 // BM_SoftIronLoopCostRatio separates the two.
 void BM_SoftIronAddSample(benchmark::State& state) {
@@ -131,7 +132,8 @@ BENCHMARK(BM_SoftIronAddSample);
 // alike. Counters (ns CPU per sample unless named otherwise):
 //   rls_ns            the bare RLS (= BM_RlsAddSample/15)
 //   stage_ns          the stage, fits included (= BM_SoftIronAddSample)
-//   fit_ns            the fits alone, amortised (soft_iron_fit_cpu_ns())
+//   fit_ns            the fits alone (with the fold of the log of binned
+//                     samples), amortised (soft_iron_fit_cpu_ns())
 //   loop_ns           stage_ns − fit_ns: what the daemon's realtime loop
 //                     pays per sample with the fits on their thread
 //   loop_over_rls     loop_ns / rls_ns (the bound: ≤ 2)
