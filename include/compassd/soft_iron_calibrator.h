@@ -56,11 +56,13 @@
 // WHEN THE FIT RUNS, AND WHERE
 // ----------------------------
 // A fit falls DUE on the sample that completes refit_interval_samples
-// binned samples while no fit is in flight: the stage copies what the fit
-// reads — the bins' summed moments, weight, frame and coverage
-// (SoftIronEstimator::TakeMoments: 96 bins' 35 monomial sums, about 1 µs),
-// with the options and field range — into a SoftIronFitJob and hands it to
-// the fit executor (compassd/soft_iron_fit_executor.h). The result is
+// binned samples while no fit is in flight: the stage puts what the fit
+// reads — the log of the samples binned since the last fit, with their
+// frame and the bins' weight and coverage (SoftIronEstimator::TakeLog, a
+// few words: the fit folds the log into the bins' 35 monomial sums and
+// sums the 96 bins itself), the options and field range — into a
+// SoftIronFitJob and hands it to the fit executor
+// (compassd/soft_iron_fit_executor.h). The result is
 // APPLIED (adopted, ignored, fallen back from, or the bins cleared: below)
 // just before the first sample at least kFitDelayS later by the samples'
 // timestamps (or the kFitMaxDelaySamples-th sample after the due one, if
@@ -68,14 +70,14 @@
 // then. Both are properties of the sample stream, so a replay applies every
 // fit at the same sample, run after run. Without an executor (compass-replay, compass-bench, the
 // tests) the fit — fixed-size 9×9 and 10×10 algebra, allocation-free and
-// noexcept, about 25 µs — is computed inline at once and held until that
-// sample; the daemon gives its stage a thread
+// noexcept, about 30 µs with the fold of its log — is computed inline at
+// once and held until that sample; the daemon gives its stage a thread
 // (src/daemon/soft_iron_fit_thread.h), so the realtime loop pays only the
-// snapshot and two copies. The same result is applied at the same sample
+// handoff and two copies. The same result is applied at the same sample
 // either way: the daemon, compass-replay, compass-bench and the tests
 // compute the same numbers run after run.
 //
-// kFitDelayS = 50 ms: 2000 times the fit's 25 µs, and twice the 24 ms
+// kFitDelayS = 50 ms: over 1500 times the fit's 30 µs, and twice the 24 ms
 // scheduling period within which the kernel's default scheduler (CFS)
 // aims to run every runnable normal-priority thread on a machine of 8 or
 // more CPUs (6 ms × (1 + log2 8); less on fewer CPUs). At the default
@@ -128,10 +130,15 @@
 // REALTIME CONTRACT
 // -----------------
 // AddSample() is noexcept and allocation-free; its cost is the inner
-// calibrator's plus a 3×3 product, an O(1) bin insertion and publishing,
-// and one moment snapshot per refit interval (the fit itself too when it
-// runs inline, without an executor). set_fit_executor() is called outside
-// the loop.
+// calibrator's plus a 3×3 product, the gates and the quarantine ring, per
+// binned sample its bin, weight and a 32-byte log entry (the monomial sums
+// are the fit's: soft_iron_estimator.h), publishing (W⁻¹ c′ and its σ),
+// and a handoff per refit interval (the fit itself, with the fold of the
+// log, too when it runs inline, without an executor). calibrator_benchmark's
+// BM_SoftIronLoopCostRatio (test/bench/README.md): 114–117 ns per sample
+// against the bare RLS's 64 ns in the same run, 1.77–1.84× over three runs
+// (fits on an executor); 263 ns, 4.1×, with the fits inline. set_fit_executor() is
+// called outside the loop.
 #ifndef COMPASSD_SOFT_IRON_CALIBRATOR_H_
 #define COMPASSD_SOFT_IRON_CALIBRATOR_H_
 
