@@ -128,8 +128,14 @@ SoftIronRun RunSoftIronSeed(const BenchOptions& options, bool stage_on, double a
   VerticalFieldMonitor monitor(options.vertical_check);  // the daemon's pipeline
   double sum = 0, sum_truth = 0, sum_raw = 0, sum_truth_raw = 0;
   int n = 0;
+  // COMPASS_BENCH_SOFT_IRON_DEBUG: every fit the stage applied, and when.
+  const bool debug = std::getenv("COMPASS_BENCH_SOFT_IRON_DEBUG") != nullptr;
+  std::vector<std::pair<double, EllipsoidFitResult>> fits;
   for (const SimSample& x : samples) {
     AddMonitored(cal.get(), &monitor, x.time_s, x.imu.mag_device_uT, x.imu.accel_device_mps2);
+    if (const SoftIronCalibrator* si = debug ? AsSoftIron(*cal) : nullptr;
+        si != nullptr && si->soft_iron_fits() != fits.size())
+      fits.emplace_back(x.time_s, si->last_fit());
     const Eigen::Vector3d est_mag = cal->estimate().Correct(x.imu.mag_device_uT);
     const Eigen::Vector3d tru_mag = w_true * (x.imu.mag_device_uT - x.truth.offset_uT);
     if (raw_norm != nullptr && cal_norm != nullptr) {
@@ -185,6 +191,27 @@ SoftIronRun RunSoftIronSeed(const BenchOptions& options, bool stage_on, double a
                   static_cast<unsigned long>(si->relearn_count()), f.samples, f.coverage,
                   f.shape_sigma, f.f_ratio, f.condition, f.why_not, run.error_to_truth_W,
                   run.offset_error_uT);
+      // Each fit "if held": the per-sample heading RMS over the scored turn
+      // had the fit's (c, W) been adopted when it was applied and kept
+      // (whether or not the stage adopted it), with its errors.
+      const Eigen::Matrix3d w_unit = w_true / std::cbrt(w_true.determinant());
+      for (const auto& [t, g] : fits) {
+        double sum_held = 0;
+        int n_held = 0;
+        for (const SimSample& x : samples) {
+          if (x.time_s < turn_start) continue;
+          const HeadingSolution h = SolveHeading(g.correction * (x.imu.mag_device_uT - g.offset_uT),
+                                                 x.imu.accel_device_mps2, options.heading);
+          if (!h.valid()) continue;
+          const double e = WrapDeg(h.magnetic_heading_deg - x.truth.heading_deg);
+          sum_held += e * e, ++n_held;
+        }
+        std::printf("      t %5.1f fit if held %.3f deg; cov %.2f sigma %.4f sc %.2f F %.1f "
+                    "|W-Wt| %.4f |c-c| %.2f uT '%s'\n",
+                    t, n_held > 0 ? std::sqrt(sum_held / n_held) : NAN, g.coverage,
+                    g.shape_sigma, g.offset_sigma_uT, g.f_ratio, (g.correction - w_unit).norm(),
+                    (g.offset_uT - offset).norm(), g.why_not);
+      }
     }
   }
   return run;
