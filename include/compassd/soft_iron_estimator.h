@@ -82,6 +82,19 @@
 //    figures of eight fill 0.15–0.39 of them on the simulator). An ellipsoid
 //    is observable only from rotations in all directions: one plane of turns
 //    (flat on a table) or a few poses leave components of D unresolved.
+//    A flat turn with ±10° of wobble at 65° of dip fills 12 bins (0.125):
+//    this floor refuses it, and test 3 alone would with a thin margin
+//    (shape_sigma 0.036 at σ = 0.4 µT, shrinking with the sensor's noise;
+//    test/core). The worst seeds of compass-bench --scenario softiron
+//    (a = 0.05 seeds 0, 14; a = 0.15 seeds 0, 15) fill 0.11–0.15 in 3
+//    figures of eight and are refused here, although their fits at the
+//    end of the figures would give the scored turn 1.22–1.79° if held
+//    (COMPASS_BENCH_SOFT_IRON_DEBUG=1, "fit if held") where the stage,
+//    refusing them, scores 2.0–4.9°. A floor of 0.10 (the shipped
+//    config with min_coverage = 0.10 passed to compass-bench --config)
+//    cut the a = 0.15 worst seed from 3.56° to 3.17° and left every other
+//    softiron and broad-softiron figure unchanged, but it would leave flat
+//    turns to test 3 alone, so the floor stays above the ring's share.
 // 3. Conditioning, as a statistical statement: cov θ = σ² H⁻¹ with
 //    σ² = RSS_ellipsoid/(N − 9). (It understates the adjusted estimate's
 //    spread where partial coverage leaves the noise-corrected H_c nearly

@@ -147,6 +147,53 @@ TEST(SoftIronFitTest, TooLittleCoverageIsRefused) {
   EXPECT_STREQ(fit.why_not, "too little coverage of directions");
 }
 
+// Samples binned as the stage bins them: by the direction of the (true)
+// corrected field.
+SoftIronEstimator Binned(const std::vector<Eigen::Vector3d>& m, const Eigen::Matrix3d& w,
+                         const Eigen::Vector3d& c) {
+  SoftIronEstimator estimator;
+  estimator.SetFrame(c, 48.0);
+  for (const Eigen::Vector3d& x : m) estimator.Insert(x, w * (x - c));
+  return estimator;
+}
+
+TEST(SoftIronEstimatorTest, FlatTurnsWithWobbleStayBelowTheCoverageFloor) {
+  // A flat turn with ±10° of wobble at 65° of dip, binned as the stage bins
+  // it (by the corrected field's direction): a ring across the face below
+  // fills 12 of the 96 bins, 0.125. The coverage floor (0.15) is what
+  // refuses it; the conditioning test would too, but with a thin margin
+  // that shrinks with the sensor's noise (shape σ 0.036 on these bins
+  // against 0.03 at σ = 0.4 µT per axis). So min_coverage must stay above
+  // the ring's share: lowering it to 0.10, which would let the worst seeds
+  // of compass-bench --scenario softiron (3 figures of eight filling
+  // 0.11–0.15) adopt earlier, leaves flat turns to conditioning alone.
+  const Eigen::Matrix3d s = SoftIron(0.15, 7);
+  const Eigen::Vector3d c(5, 5, 5);
+  const auto flat = Samples(s, c, 48.0, 3000, 0.4, 7, [](std::mt19937_64* rng, int i) {
+    std::uniform_real_distribution<double> tilt(-0.17, 0.17);
+    const double yaw = 0.05 * i;
+    const double dip = 1.13 + tilt(*rng);  // 65° dip ± 10°
+    return Eigen::Vector3d(std::cos(dip) * std::cos(yaw), std::cos(dip) * std::sin(yaw),
+                           -std::sin(dip));
+  });
+  const SoftIronEstimator estimator =
+      Binned(flat, s.inverse() / std::cbrt(s.inverse().determinant()), c);
+  EXPECT_EQ(estimator.filled_bins(), 12);
+  EXPECT_LT(estimator.coverage(), SoftIronOptions{}.min_coverage);
+  const EllipsoidFitResult fit =
+      estimator.Fit(Eigen::Vector3d::Zero(), 48.0, SoftIronOptions{}, 22.0, 67.0);
+  EXPECT_FALSE(fit.adoptable) << fit.why_not << " coverage " << fit.coverage << " sigma "
+                              << fit.shape_sigma;
+  EXPECT_FALSE(fit.sphere_suffices);
+  EXPECT_STREQ(fit.why_not, "too little coverage of directions");
+  // The second guard, conditioning, refuses the same bins at this noise.
+  SoftIronOptions no_floor;
+  no_floor.min_coverage = 0.01;
+  const EllipsoidFitResult unfloored =
+      estimator.Fit(Eigen::Vector3d::Zero(), 48.0, no_floor, 22.0, 67.0);
+  EXPECT_FALSE(unfloored.adoptable) << unfloored.why_not << " sigma " << unfloored.shape_sigma;
+}
+
 TEST(SoftIronEstimatorTest, BinsAreBoundedAndBalanced) {
   SoftIronEstimator estimator;
   // A resting device: one direction, many samples: one bin, kPerBin samples.
