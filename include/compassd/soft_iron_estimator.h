@@ -78,23 +78,26 @@
 // 1. Samples: a bin weight of at least kMinFitSamples (50), so the
 //    9-parameter fit has ≥ 40 degrees of freedom for its noise estimate.
 // 2. Coverage of directions: the fraction of the kBinCount direction bins
-//    (below) holding a sample is at least min_coverage (default 0.15: 3
-//    figures of eight fill 0.15–0.39 of them on the simulator). An ellipsoid
-//    is observable only from rotations in all directions: one plane of turns
-//    (flat on a table) or a few poses leave components of D unresolved.
-//    A flat turn with ±10° of wobble at 65° of dip fills 12 bins (0.125):
-//    this floor refuses it, and test 3 alone would with a thin margin
-//    (shape_sigma 0.036 at σ = 0.4 µT, shrinking with the sensor's noise;
-//    test/core). The worst seeds of compass-bench --scenario softiron
-//    (a = 0.05 seeds 0, 14; a = 0.15 seeds 0, 15) fill 0.11–0.15 in 3
-//    figures of eight and are refused here, although their fits at the
-//    end of the figures would give the scored turn 1.22–1.79° if held
-//    (COMPASS_BENCH_SOFT_IRON_DEBUG=1, "fit if held") where the stage,
-//    refusing them, scores 2.0–4.9°. A floor of 0.10 (the shipped
-//    config with min_coverage = 0.10 passed to compass-bench --config)
-//    cut the a = 0.15 worst seed from 3.56° to 3.17° and left every other
-//    softiron and broad-softiron figure unchanged, but it would leave flat
-//    turns to test 3 alone, so the floor stays above the ring's share.
+//    (below) holding a sample is at least min_coverage (default 0.14, i.e.
+//    14 of the 96 bins: 3 figures of eight fill 0.11–0.39 of them on the
+//    simulator). An ellipsoid is observable only from rotations in all
+//    directions: one plane of turns (flat on a table) or a few poses leave
+//    components of D unresolved. The floor is set by the flat turn it must
+//    refuse: a flat turn with ±10° of wobble at 65° of dip fills 12 bins
+//    (0.125; test/core), and the floor asks for two more. Test 3 alone
+//    would refuse that ring too, but with a thin margin (shape_sigma 0.036
+//    at σ = 0.4 µT per axis, and it shrinks with the sensor's noise), so
+//    the floor stays above the ring's share. It was 0.15 (15 bins), which
+//    also refused 14-bin fits that test 3 accepts: on compass-bench
+//    --scenario softiron the a = 0.15 seed 0 fills 14 bins in its 3
+//    figures of eight, and its fit there would give the scored turn
+//    1.31–1.45° if held (COMPASS_BENCH_SOFT_IRON_DEBUG=1, "fit if held");
+//    refused until 16.8 s into the motion it scored 3.56°, adopted at
+//    4.8 s 1.53°. Seed 15 (11–12 bins in the figures, 14 late in the
+//    turn) is adopted 18.8 s in: 2.90° → 1.38°. Nothing else moves: floors from
+//    0.10 to 0.14 give the same softiron and broad-softiron tables. The
+//    a = 0.05 seeds 0 and 14 fill 13 bins in the figures (fits 1.19–1.63°
+//    if held) and stay refused, later by test 6.
 // 3. Conditioning, as a statistical statement: cov θ = σ² H⁻¹ with
 //    σ² = RSS_ellipsoid/(N − 9). (It understates the adjusted estimate's
 //    spread where partial coverage leaves the noise-corrected H_c nearly
@@ -174,7 +177,7 @@ struct SoftIronOptions {
   // Must be symmetric positive definite; it is scaled to det W = 1.
   bool use_known_correction = false;
   Eigen::Matrix3d known_correction = Eigen::Matrix3d::Identity();
-  double min_coverage = 0.15;          // fraction of direction bins filled, (0, 1]
+  double min_coverage = 0.14;          // fraction of direction bins filled, (0, 1]
   double max_shape_sigma = 0.03;       // 1-σ bound of the shape parameters, (0, 1]
   double min_f_ratio = 25.0;           // significance of ellipsoid vs sphere, [1, 1e6]
   double max_condition = 2.0;          // condition number of W, [1, 10]

@@ -160,13 +160,11 @@ SoftIronEstimator Binned(const std::vector<Eigen::Vector3d>& m, const Eigen::Mat
 TEST(SoftIronEstimatorTest, FlatTurnsWithWobbleStayBelowTheCoverageFloor) {
   // A flat turn with ±10° of wobble at 65° of dip, binned as the stage bins
   // it (by the corrected field's direction): a ring across the face below
-  // fills 12 of the 96 bins, 0.125. The coverage floor (0.15) is what
-  // refuses it; the conditioning test would too, but with a thin margin
-  // that shrinks with the sensor's noise (shape σ 0.036 on these bins
-  // against 0.03 at σ = 0.4 µT per axis). So min_coverage must stay above
-  // the ring's share: lowering it to 0.10, which would let the worst seeds
-  // of compass-bench --scenario softiron (3 figures of eight filling
-  // 0.11–0.15) adopt earlier, leaves flat turns to conditioning alone.
+  // fills 12 of the 96 bins, 0.125. The coverage floor (0.14: 14 bins) is
+  // what refuses it; the conditioning test would too, but with a thin
+  // margin that shrinks with the sensor's noise (shape σ 0.036 on these
+  // bins against 0.03 at σ = 0.4 µT per axis). So min_coverage must stay
+  // above the ring's share (soft_iron_estimator.h, adoption test 2).
   const Eigen::Matrix3d s = SoftIron(0.15, 7);
   const Eigen::Vector3d c(5, 5, 5);
   const auto flat = Samples(s, c, 48.0, 3000, 0.4, 7, [](std::mt19937_64* rng, int i) {
