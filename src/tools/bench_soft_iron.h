@@ -292,7 +292,8 @@ void RunSoftIronSim(const BenchOptions& options) {
 // sphere alone and the floor, ‖W − W_true‖_F at the end. Then the unmodified
 // trials with the stage on: per-sample heading against the whole-trial
 // ellipsoid fit (the BROAD table's reference) and the truth sphere, and
-// ‖W/∛det W − I‖_F.
+// ‖W/∛det W − I‖_F, each followed by a "why:" line (PrintBroadSoftIronWhy:
+// what those figures measure).
 Eigen::Matrix3d InjectedSoftIron(double condition, int which) {
   const double r = std::sqrt(condition);
   const Eigen::Vector3d axes = Eigen::Vector3d(1.0 / r, 1.0, r) / std::cbrt(1.0);
@@ -416,6 +417,78 @@ BroadSoftIronRun RunBroadSoftIronTrial(const BenchOptions& options, const Replay
   return run;
 }
 
+// What the unmodified rows above can and cannot tell (one line per trial,
+// "why:"). The scored rows are the rests (truth_still), and the RMS is
+// taken about each method's own mean, so a constant offset or shape error
+// at one rest cancels: where the scored rows are ONE rest span, the figure
+// is the magnetometer noise at that pose carried through the correction,
+// σ·g with the noise gain g = |Wᵀ e⊥| / |b_h| (b = W (m − c), b_h its
+// horizontal part, e⊥ the horizontal unit vector across it; a per-axis
+// isotropic σ): the method whose W lengthens b_h at that pose scores lower,
+// whatever its accuracy. Printed: the number of rest spans, the gains of
+// the stage's final (c, W), of the whole-trial ellipsoid (fitted over the
+// rests too, the scored ones included: the table's own field at the rest,
+// up to 3 uT per the data's README, enters its fit), of an ellipsoid over
+// the moving rows only (the definition of the reference) and of the
+// truth sphere; that ellipsoid's score, and how far the stage's final
+// estimate ends from it.
+void PrintBroadSoftIronWhy(const BenchOptions& options, const std::string& trial,
+                           const ReplayRecording& rec, const std::vector<bool>& disturbed_row,
+                           double first_motion, const EllipsoidFit& whole,
+                           const CalibrationEstimate& stage, double stage_rms_deg) {
+  const auto scored = [&](const ReplayRow& row) {
+    return row.truth.still == 1.0 && row.truth.has_heading() && std::abs(row.truth.y_up) < 0.8 &&
+           row.time_s >= first_motion + 15.0;
+  };
+  const auto moving = [&](size_t i) { return !disturbed_row[i] && rec.rows[i].truth.still == 0.0; };
+  const EllipsoidFit moving_fit = FitEllipsoid(rec.rows, FitSphere(rec.rows, moving), moving);
+  if (!moving_fit.ok() || !whole.ok()) return;
+  const auto gain_deg_per_uT = [&](const Eigen::Matrix3d& w, const Eigen::Vector3d& c) {
+    double sum = 0.0;
+    int n = 0;
+    for (const ReplayRow& row : rec.rows) {
+      if (!scored(row)) continue;
+      const Eigen::Vector3d up = row.sample.accel_device_mps2.normalized();
+      const Eigen::Vector3d b = w * (row.sample.mag_device_uT - c);
+      const Eigen::Vector3d b_h = b - up * up.dot(b);
+      const Eigen::Vector3d across = up.cross(b_h).normalized();
+      const double g = (w.transpose() * across).norm() / b_h.norm();
+      sum += g * g, ++n;
+    }
+    return n > 0 ? std::sqrt(sum / n) * 180.0 / M_PI : NAN;
+  };
+  int spans = 0;
+  double last_scored_s = -INFINITY;
+  std::vector<double> moving_diff;
+  for (const ReplayRow& row : rec.rows) {
+    if (!scored(row)) continue;
+    if (row.time_s - last_scored_s > 0.5) ++spans;
+    last_scored_s = row.time_s;
+    const HeadingSolution h = SolveHeading(
+        moving_fit.correction * (row.sample.mag_device_uT - moving_fit.center_uT),
+        row.sample.accel_device_mps2, options.heading);
+    if (h.valid()) moving_diff.push_back(WrapDeg(h.magnetic_heading_deg - row.truth.heading_deg));
+  }
+  double moving_rms = NAN;
+  if (!moving_diff.empty()) {
+    const double mean = CircularMeanDeg(moving_diff);
+    double sum = 0;
+    for (double v : moving_diff) sum += WrapDeg(v - mean) * WrapDeg(v - mean);
+    moving_rms = std::sqrt(sum / moving_diff.size());
+  }
+  const Eigen::Vector3d& truth = rec.rows.back().truth.offset_uT;
+  std::printf("      %s why: scored rows in %d rest span(s); noise gain there (deg per uT of noise) "
+              "stage %.3f, whole-trial ellipsoid %.3f, moving-rows ellipsoid %.3f, truth sphere "
+              "%.3f; moving-rows ellipsoid %.3f deg (stage %+.3f); the stage ends %.3f uT and "
+              "|W - W_mov|_F %.4f from it\n",
+              trial.c_str(), spans, gain_deg_per_uT(stage.soft_iron_correction, stage.offset_uT),
+              gain_deg_per_uT(whole.correction, whole.center_uT),
+              gain_deg_per_uT(moving_fit.correction, moving_fit.center_uT),
+              gain_deg_per_uT(Eigen::Matrix3d::Identity(), truth), moving_rms,
+              stage_rms_deg - moving_rms, (stage.offset_uT - moving_fit.center_uT).norm(),
+              (stage.soft_iron_correction - moving_fit.correction).norm());
+}
+
 void RunBroadSoftIron(const BenchOptions& options) {
   std::printf("\n== BROAD with an injected soft iron (%s): m' = c + S (m - c) about the "
               "recording's own centre; stage on vs sphere only ==\n", options.broad_dir.c_str());
@@ -526,6 +599,8 @@ void RunBroadSoftIron(const BenchOptions& options) {
                 SoftIronDeviation(cal->estimate().soft_iron_correction),
                 si ? static_cast<unsigned long>(si->soft_iron_adoptions()) : 0ul,
                 si ? static_cast<unsigned long>(si->soft_iron_fallbacks()) : 0ul);
+    PrintBroadSoftIronWhy(options, trial, rec, disturbed_row, first_motion, ellipsoid,
+                          cal->estimate(), rms_self(est));
   }
 }
 
