@@ -6,8 +6,9 @@
 // so its per-sample heading is the floor. compass-bench --scenario
 // broad-softiron prints the full table (test/bench/README.md); this test
 // holds the stage to bounds a little wider than what it measured there, and
-// the sphere alone to being far off, so that neither can regress unseen.
-// Skipped (with a message) only when ../shared is absent.
+// the sphere alone to being far off, so that neither can regress unseen;
+// and on the unmodified trials, the stage to ending at the ellipsoid of the
+// trial's moving rows. Skipped (with a message) only when ../shared is absent.
 #include <cmath>
 #include <filesystem>
 #include <string>
@@ -117,6 +118,49 @@ TEST_P(SoftIronBroadTest, LearnsAnInjectedSoftIronOnRealMotion) {
   EXPECT_LT(on.w_error, 0.04);
   // The sphere alone: far off (5.7–8.8 µT, +1.4…+11.3°).
   EXPECT_GT(sphere.heading_above_floor_deg, 1.0);
+}
+
+// The unmodified trials, stage on: the stage's final (c, W) is the ellipsoid
+// of the trial's MOVING rows (the reference), fitted here over all
+// of them at once by the same adjusted fit. Measured here: 0.039 / 0.071 /
+// 0.095 µT and ‖W − W_mov‖_F 0.0014 / 0.0103 / 0.0043 on 03 / 05 / 21
+// (compass-bench --scenario broad-softiron, "why:" lines, against a plain
+// algebraic fit of those rows: 0.036 / 0.049 / 0.111 µT, 0.0010 / 0.0095 /
+// 0.0044; its per-sample heading figures on these trials measure the noise
+// gain of W at the scored rests instead, see there). The bounds fail for
+// the sphere (0.20–0.27 µT, ‖W_mov/∛det − I‖_F 0.022–0.028) and for the
+// whole-trial ellipsoid that also fits the rests, a table with its own
+// field (its centre 0.16 / 0.11 / 0.22 µT from the moving rows' one).
+TEST_P(SoftIronBroadTest, UnmodifiedTrialEndsAtTheMovingRowsEllipsoid) {
+  if (!std::filesystem::is_directory(kBroadDir))
+    GTEST_SKIP() << kBroadDir << " is absent (the shared BROAD recordings, see "
+                 << "/work/shared/README.md): nothing to test against";
+  ReplayRecording rec;
+  std::string error;
+  ASSERT_TRUE(ReadReplayFile(kBroadDir + "/" + GetParam(), &rec, &error)) << error;
+  CalibratorOptions options;
+  options.soft_iron.enabled = true;
+  auto cal = MakeCalibrator(options);
+  VerticalFieldMonitor monitor;
+  std::vector<Eigen::Vector3d> moving;
+  for (const ReplayRow& row : rec.rows) {
+    AddMonitored(cal.get(), &monitor, row.time_s, row.sample.mag_device_uT,
+                 row.sample.accel_device_mps2);
+    if (row.truth.still == 0.0) moving.push_back(row.sample.mag_device_uT);
+  }
+  const Eigen::Vector3d centre = rec.rows.back().truth.offset_uT;
+  const EllipsoidFitResult reference =
+      FitEllipsoid(moving.data(), static_cast<int>(moving.size()), centre,
+                   (moving.front() - centre).norm(), 1.0, options.soft_iron, 10.0, 100.0);
+  ASSERT_TRUE(reference.correction.allFinite() && reference.field_uT > 0.0) << reference.why_not;
+  const double offset_from = (cal->estimate().offset_uT - reference.offset_uT).norm();
+  const double w_from = (cal->estimate().soft_iron_correction - reference.correction).norm();
+  std::printf("%s unmodified: the stage ends %.3f uT and |W - W_mov|_F %.4f from the moving "
+              "rows' ellipsoid (|W_mov/cbrt(det) - I|_F %.4f)\n",
+              GetParam(), offset_from, w_from, SoftIronDeviation(reference.correction));
+  EXPECT_TRUE(cal->estimate().soft_iron_adopted);
+  EXPECT_LT(offset_from, 0.15);
+  EXPECT_LT(w_from, 0.015);
 }
 
 INSTANTIATE_TEST_SUITE_P(Broad, SoftIronBroadTest,
