@@ -476,7 +476,39 @@ void PrintBroadSoftIronWhy(const BenchOptions& options, const std::string& trial
     for (double v : moving_diff) sum += WrapDeg(v - mean) * WrapDeg(v - mean);
     moving_rms = std::sqrt(sum / moving_diff.size());
   }
+  // The moving rows' ellipsoid with a standing magnet's rows trimmed the
+  // way the truth column's sphere is (5 rounds dropping rows whose
+  // | |W (m − c)| − median | exceeds 3 times the median of it): how far from
+  // a sphere the recording itself is, magnets aside.
+  std::vector<bool> kept(rec.rows.size());
+  for (size_t i = 0; i < rec.rows.size(); ++i) kept[i] = moving(i);
+  EllipsoidFit trimmed = moving_fit;
+  for (int round = 0; round < 5 && trimmed.ok(); ++round) {
+    std::vector<double> radius(rec.rows.size()), kept_radius;
+    for (size_t i = 0; i < rec.rows.size(); ++i) {
+      radius[i] = (trimmed.correction * (rec.rows[i].sample.mag_device_uT - trimmed.center_uT)).norm();
+      if (kept[i]) kept_radius.push_back(radius[i]);
+    }
+    if (kept_radius.empty()) break;
+    std::nth_element(kept_radius.begin(), kept_radius.begin() + kept_radius.size() / 2,
+                     kept_radius.end());
+    const double median_radius = kept_radius[kept_radius.size() / 2];
+    std::vector<double> residual;
+    for (size_t i = 0; i < rec.rows.size(); ++i)
+      if (kept[i]) residual.push_back(std::abs(radius[i] - median_radius));
+    std::nth_element(residual.begin(), residual.begin() + residual.size() / 2, residual.end());
+    const double median_residual = residual[residual.size() / 2];
+    for (size_t i = 0; i < rec.rows.size(); ++i)
+      kept[i] = moving(i) && std::abs(radius[i] - median_radius) <= 3.0 * median_residual;
+    trimmed = FitEllipsoid(rec.rows, FitSphere(rec.rows, [&](size_t i) { return kept[i]; }),
+                           [&](size_t i) { return kept[i]; });
+  }
   const Eigen::Vector3d& truth = rec.rows.back().truth.offset_uT;
+  std::printf("      %s why: |W/cbrt(det W) - I|_F of the moving rows' ellipsoid %.4f, "
+              "trimmed as the truth column %.4f (stage %.4f)\n",
+              trial.c_str(), SoftIronDeviation(moving_fit.correction),
+              trimmed.ok() ? SoftIronDeviation(trimmed.correction) : NAN,
+              SoftIronDeviation(stage.soft_iron_correction));
   std::printf("      %s why: scored rows in %d rest span(s); noise gain there (deg per uT of noise) "
               "stage %.3f, whole-trial ellipsoid %.3f, moving-rows ellipsoid %.3f, truth sphere "
               "%.3f; moving-rows ellipsoid %.3f deg (stage %+.3f); the stage ends %.3f uT and "
