@@ -459,7 +459,7 @@ void PrintBroadSoftIronWhy(const BenchOptions& options, const std::string& trial
   };
   int spans = 0;
   double last_scored_s = -INFINITY;
-  std::vector<double> moving_diff;
+  std::vector<double> moving_diff, truth_diff;
   for (const ReplayRow& row : rec.rows) {
     if (!scored(row)) continue;
     if (row.time_s - last_scored_s > 0.5) ++spans;
@@ -467,15 +467,22 @@ void PrintBroadSoftIronWhy(const BenchOptions& options, const std::string& trial
     const HeadingSolution h = SolveHeading(
         moving_fit.correction * (row.sample.mag_device_uT - moving_fit.center_uT),
         row.sample.accel_device_mps2, options.heading);
-    if (h.valid()) moving_diff.push_back(WrapDeg(h.magnetic_heading_deg - row.truth.heading_deg));
+    const HeadingSolution t = SolveHeading(row.sample.mag_device_uT - row.truth.offset_uT,
+                                           row.sample.accel_device_mps2, options.heading);
+    if (!h.valid() || !t.valid()) continue;
+    moving_diff.push_back(WrapDeg(h.magnetic_heading_deg - row.truth.heading_deg));
+    truth_diff.push_back(WrapDeg(t.magnetic_heading_deg - row.truth.heading_deg));
   }
-  double moving_rms = NAN;
-  if (!moving_diff.empty()) {
-    const double mean = CircularMeanDeg(moving_diff);
+  // RMS about a mean: the method's own (as the line above), or the truth
+  // sphere's (the BROAD table's head_raw: its north is the sphere's).
+  const auto rms_about = [](const std::vector<double>& d, const std::vector<double>& ref) -> double {
+    if (d.empty()) return NAN;
+    const double mean = CircularMeanDeg(ref);
     double sum = 0;
-    for (double v : moving_diff) sum += WrapDeg(v - mean) * WrapDeg(v - mean);
-    moving_rms = std::sqrt(sum / moving_diff.size());
-  }
+    for (double v : d) sum += WrapDeg(v - mean) * WrapDeg(v - mean);
+    return std::sqrt(sum / d.size());
+  };
+  const double moving_rms = rms_about(moving_diff, moving_diff);
   // The moving rows' ellipsoid with a standing magnet's rows trimmed the
   // way the truth column's sphere is (5 rounds dropping rows whose
   // | |W (m − c)| − median | exceeds 3 times the median of it): how far from
@@ -519,6 +526,11 @@ void PrintBroadSoftIronWhy(const BenchOptions& options, const std::string& trial
               gain_deg_per_uT(Eigen::Matrix3d::Identity(), truth), moving_rms,
               stage_rms_deg - moving_rms, (stage.offset_uT - moving_fit.center_uT).norm(),
               (stage.soft_iron_correction - moving_fit.correction).norm());
+  std::printf("      %s why: the moving rows' ellipsoid held fixed, about the truth sphere's "
+              "north (the BROAD table's head_raw) %.3f deg, its centre %.3f uT from the truth "
+              "column\n",
+              trial.c_str(), rms_about(moving_diff, truth_diff),
+              (moving_fit.center_uT - truth).norm());
 }
 
 void RunBroadSoftIron(const BenchOptions& options) {
