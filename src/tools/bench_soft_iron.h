@@ -512,10 +512,13 @@ void PrintBroadSoftIronWhy(const BenchOptions& options, const std::string& trial
   }
   const Eigen::Vector3d& truth = rec.rows.back().truth.offset_uT;
   std::printf("      %s why: |W/cbrt(det W) - I|_F of the moving rows' ellipsoid %.4f, "
-              "trimmed as the truth column %.4f (stage %.4f)\n",
+              "trimmed as the truth column %.4f (stage %.4f); the trimmed one's centre %.3f uT "
+              "from the truth column (stage %.3f)\n",
               trial.c_str(), SoftIronDeviation(moving_fit.correction),
               trimmed.ok() ? SoftIronDeviation(trimmed.correction) : NAN,
-              SoftIronDeviation(stage.soft_iron_correction));
+              SoftIronDeviation(stage.soft_iron_correction),
+              trimmed.ok() ? (trimmed.center_uT - truth).norm() : NAN,
+              (stage.offset_uT - truth).norm());
   std::printf("      %s why: scored rows in %d rest span(s); noise gain there (deg per uT of noise) "
               "stage %.3f, whole-trial ellipsoid %.3f, moving-rows ellipsoid %.3f, truth sphere "
               "%.3f; moving-rows ellipsoid %.3f deg (stage %+.3f); the stage ends %.3f uT and "
