@@ -125,6 +125,24 @@
 //     A saved W belongs to the sensor and its mount matrix like the offset:
 //     the daemon stores both in the same file for the same sensor identity.
 //
+// On the unmodified BROAD trials these rules end where the data do
+// (compass-bench --scenario broad-softiron, "why:" lines; the test
+// soft_iron_broad_test holds it): the final (c, W) lies 0.04 / 0.05 /
+// 0.11 µT and ‖ΔW‖_F 0.001 / 0.010 / 0.004 from an ellipsoid fitted over
+// all of the trial's moving rows (03 / 05 / 21), and on 29 W is that of
+// the recording's own ellipsoid with the magnet's rows trimmed (0.031
+// against 0.029 from a sphere), not the magnet's. What the per-sample
+// heading rows there differ by is not these rules: on 03, 21, 29 and 34
+// the scored rows are one rest, so the figure is the noise at that pose
+// through W (its gain |Wᵀe⊥|/|b_h|, printed). Measured with variants
+// patched in, none kept: adopting once and never swapping (03 / 05 / 21
+// 2.583 / 3.102 / 2.722° against 2.534 / 2.824 / 2.680°), kSwapSigmas 10
+// or 30 (05 3.015 / 3.056°), keeping the inner offset on a swap instead
+// of the fit's (05 2.994°), and a novelty spacing of 1.5 µT before the
+// bins (the RLS's own, to keep rests out; 05 2.806° but injected 03 at
+// condition 1.15 +0.166° above the floor against +0.107°; for full bins
+// only +0.163°).
+//
 // REALTIME CONTRACT
 // -----------------
 // AddSample() is noexcept and allocation-free; its cost is the inner
