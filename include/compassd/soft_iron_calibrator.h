@@ -154,7 +154,7 @@
 // and a handoff per refit interval (the fit itself, with the fold of the
 // log, too when it runs inline, without an executor). calibrator_benchmark's
 // BM_SoftIronLoopCostRatio (test/bench/README.md): 114–117 ns per sample
-// against the bare RLS's 64 ns in the same run, 1.77–1.84× over three runs
+// against the bare RLS's 64 ns in the same run, 1.77–1.86× over six runs
 // (fits on an executor); 263 ns, 4.1×, with the fits inline. set_fit_executor() is
 // called outside the loop.
 #ifndef COMPASSD_SOFT_IRON_CALIBRATOR_H_
