@@ -85,13 +85,124 @@ PeerFit NxpStyleEllipsoidFit(const std::vector<Eigen::Vector3d>& m) {
   return fit;
 }
 
+// The accelerometer gate of the dip diagnostic (m/s²): | |a| − g | at most
+// this. The simulator's accelerometer noise is 0.02 m/s² per axis.
+constexpr double kDipGateMps2 = 0.3;
+// The dip spread's clip, in robust standard deviations (see DipConsistency).
+constexpr double kDipClipMads = 0.0;
+
+// COMPASS_BENCH_SOFT_IRON_DEBUG only: the DIP CONSISTENCY of a calibration
+// (c, W) over the samples a stage has seen. While the device turns in a
+// fixed field, the corrected field's component along gravity,
+// z = ĝᵀ W (m − c), is |B| sin(dip) at every orientation; a wrong (c, W)
+// makes it vary with the orientation. ĝ is the accelerometer's direction,
+// used only where | |a| − g | ≤ gate_mps2 (g: the median |a| of the run):
+// linear acceleration tilts it (by |a_lin⊥|/g rad, which the gate does not
+// see) and noise adds to it. Each sample is weighted by 1/(samples in its
+// direction bin), the bin of the stage's own corrected direction when the
+// candidate is scored (`bin_w`, `bin_c`), so one pose held for a while counts
+// once, as in the stage's bins. Reported: the weighted standard deviation of
+// z (µT) and of the dip angle asin(z/|W (m − c)|) (degrees). With an exact
+// (c, W), sd(z) is the magnetometer noise along ĝ (σ) combined with
+// |B_h|·(ĝ's direction error). Exploration switches (debug only; the
+// tables never use them): COMPASS_BENCH_DIP_GATE=<m/s²> replaces
+// kDipGateMps2; COMPASS_BENCH_DIP_ROT=<deg/s> also drops samples whose field
+// direction (about the offset in use) turns faster than that over ±0.1 s;
+// COMPASS_BENCH_DIP_IDEAL_GATE=<m/s²> keeps only samples whose TRUE linear
+// acceleration is at most that (an oracle, simulator only);
+// COMPASS_BENCH_DIP_GATE_TRUTH=1 scores the truth's ĝ on the same samples as
+// the accelerometer's; COMPASS_BENCH_DIP_CLIP=<k> leaves out z beyond k
+// robust standard deviations. test/bench/README.md has what they gave.
+struct DipSample {
+  Eigen::Vector3d mag_uT;
+  Eigen::Vector3d up;  // unit vector along gravity (device frame), the sensor's or the truth's
+  bool gated = false;  // | |a| − g | ≤ the gate
+};
+struct DipSpread {
+  double sd_uT = NAN;
+  double sd_deg = NAN;
+  int n = 0;
+};
+DipSpread DipConsistency(const std::vector<DipSample>& s, size_t end, const Eigen::Vector3d& c,
+                         const Eigen::Matrix3d& w, const Eigen::Vector3d& bin_c,
+                         const Eigen::Matrix3d& bin_w) {
+  std::vector<double> bin_count(SoftIronEstimator::kBinCount, 0.0);
+  std::vector<int> bin(end, -1);
+  for (size_t i = 0; i < end && i < s.size(); ++i) {
+    if (!s[i].gated) continue;
+    const Eigen::Vector3d d = bin_w * (s[i].mag_uT - bin_c);
+    if (!(d.norm() > 0.0)) continue;
+    bin[i] = SoftIronEstimator::BinOf(d);
+    bin_count[static_cast<size_t>(bin[i])] += 1.0;
+  }
+  // Robust to the accelerometer's rare large errors (linear acceleration
+  // across g: up to 20° on the simulator's figures of eight, which the |a|
+  // gate does not see): samples whose z lies more than kDipClipMads robust
+  // standard deviations (1.4826 × the median absolute deviation) from the
+  // median are left out; kDipClipMads ≤ 0 keeps every sample.
+  std::vector<double> zs;
+  for (size_t i = 0; i < end && i < s.size(); ++i)
+    if (bin[i] >= 0) zs.push_back(s[i].up.dot(w * (s[i].mag_uT - c)));
+  double z_median = 0.0, z_clip = INFINITY;
+  const char* clip_env = std::getenv("COMPASS_BENCH_DIP_CLIP");
+  const double clip_mads = clip_env != nullptr ? std::atof(clip_env) : kDipClipMads;
+  if (!zs.empty() && clip_mads > 0.0) {
+    std::vector<double> v = zs;
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    z_median = v[v.size() / 2];
+    for (double& x : v) x = std::abs(x - z_median);
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    z_clip = clip_mads * 1.4826 * v[v.size() / 2];
+  }
+  double sw = 0, sz = 0, szz = 0, sd = 0, sdd = 0;
+  DipSpread r;
+  for (size_t i = 0; i < end && i < s.size(); ++i) {
+    if (bin[i] < 0) continue;
+    const double wt = 1.0 / bin_count[static_cast<size_t>(bin[i])];
+    const Eigen::Vector3d b = w * (s[i].mag_uT - c);
+    const double z = s[i].up.dot(b);
+    if (std::abs(z - z_median) > z_clip) continue;
+    const double dip = std::asin(std::clamp(z / b.norm(), -1.0, 1.0)) * 180.0 / M_PI;
+    sw += wt, sz += wt * z, szz += wt * z * z, sd += wt * dip, sdd += wt * dip * dip, ++r.n;
+  }
+  if (sw > 0.0) {
+    const double mz = sz / sw, md = sd / sw;
+    r.sd_uT = std::sqrt(std::max(0.0, szz / sw - mz * mz));
+    r.sd_deg = std::sqrt(std::max(0.0, sdd / sw - md * md));
+  }
+  return r;
+}
+// The gate (| |a| − g | ≤ gate_mps2, g the median |a|) applied to a run's samples.
+void GateDipSamples(std::vector<DipSample>* s, const std::vector<double>& accel_norm,
+                    double gate_mps2) {
+  std::vector<double> sorted = accel_norm;
+  if (sorted.empty()) return;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  const double g = sorted[sorted.size() / 2];
+  for (size_t i = 0; i < s->size(); ++i) (*s)[i].gated = std::abs(accel_norm[i] - g) <= gate_mps2;
+}
+
+// Over the fits of a set of runs (debug only): the fits where the fit's and
+// the held (c, W)'s heading on the scored turn ("if held", "held if kept")
+// differ by more than kDipDecisiveDeg, and in how many of them the lower dip
+// spread belongs to the lower heading error, with the accelerometer's ĝ and
+// with the truth's.
+constexpr double kDipDecisiveDeg = 0.3;
+struct DipTally {
+  int decisive = 0;
+  int right_accel = 0;
+  int right_truth = 0;
+  std::vector<double> g_error_deg;  // angle between the accelerometer's ĝ and the truth's, gated samples
+};
+
 const SoftIronCalibrator* AsSoftIron(const Calibrator& cal) {
   return dynamic_cast<const SoftIronCalibrator*>(&cal);
 }
 
 SoftIronRun RunSoftIronSeed(const BenchOptions& options, bool stage_on, double a, uint64_t seed,
                             std::vector<cv::Point2d>* raw_norm = nullptr,
-                            std::vector<cv::Point2d>* cal_norm = nullptr) {
+                            std::vector<cv::Point2d>* cal_norm = nullptr,
+                            DipTally* dip_tally = nullptr) {
   std::mt19937_64 offset_rng(900 + seed);
   const Eigen::Vector3d offset = RandomOffset(&offset_rng);
   const Eigen::Matrix3d s = RandomSoftIron(a, seed);
@@ -131,11 +242,32 @@ SoftIronRun RunSoftIronSeed(const BenchOptions& options, bool stage_on, double a
   // COMPASS_BENCH_SOFT_IRON_DEBUG: every fit the stage applied, and when.
   const bool debug = std::getenv("COMPASS_BENCH_SOFT_IRON_DEBUG") != nullptr;
   std::vector<std::pair<double, EllipsoidFitResult>> fits;
+  // The dip consistency of each fit (debug only): the samples so far, with
+  // the accelerometer's ĝ and the truth's, and the (c, W) in use before it.
+  struct FitContext {
+    size_t samples_seen;
+    Eigen::Vector3d held_c;
+    Eigen::Matrix3d held_w;
+  };
+  std::vector<FitContext> fit_context;
+  std::vector<DipSample> dip_accel, dip_truth;
+  std::vector<double> accel_norm;
+  std::vector<Eigen::Vector3d> sample_offset;
   for (const SimSample& x : samples) {
+    const CalibrationEstimate before = debug ? cal->estimate() : CalibrationEstimate{};
     AddMonitored(cal.get(), &monitor, x.time_s, x.imu.mag_device_uT, x.imu.accel_device_mps2);
+    if (debug) {
+      dip_accel.push_back({x.imu.mag_device_uT, x.imu.accel_device_mps2.normalized(), false});
+      dip_truth.push_back(
+          {x.imu.mag_device_uT, x.truth.q_world_device.conjugate() * Eigen::Vector3d::UnitZ(), true});
+      accel_norm.push_back(x.imu.accel_device_mps2.norm());
+      sample_offset.push_back(before.offset_uT);
+    }
     if (const SoftIronCalibrator* si = debug ? AsSoftIron(*cal) : nullptr;
-        si != nullptr && si->soft_iron_fits() != fits.size())
+        si != nullptr && si->soft_iron_fits() != fits.size()) {
       fits.emplace_back(x.time_s, si->last_fit());
+      fit_context.push_back({dip_accel.size(), before.offset_uT, before.soft_iron_correction});
+    }
     const Eigen::Vector3d est_mag = cal->estimate().Correct(x.imu.mag_device_uT);
     const Eigen::Vector3d tru_mag = w_true * (x.imu.mag_device_uT - x.truth.offset_uT);
     if (raw_norm != nullptr && cal_norm != nullptr) {
@@ -195,7 +327,53 @@ SoftIronRun RunSoftIronSeed(const BenchOptions& options, bool stage_on, double a
       // had the fit's (c, W) been adopted when it was applied and kept
       // (whether or not the stage adopted it), with its errors.
       const Eigen::Matrix3d w_unit = w_true / std::cbrt(w_true.determinant());
-      for (const auto& [t, g] : fits) {
+      const char* gate_env = std::getenv("COMPASS_BENCH_DIP_GATE");
+      GateDipSamples(&dip_accel, accel_norm, gate_env ? std::atof(gate_env) : kDipGateMps2);
+      if (const char* e = std::getenv("COMPASS_BENCH_DIP_ROT"); e != nullptr)
+        for (size_t i = 0; i < dip_accel.size(); ++i) {
+          const size_t j = i >= 10 ? i - 10 : 0, k = std::min(i + 10, dip_accel.size() - 1);
+          const Eigen::Vector3d c_i = sample_offset[i];
+          const Eigen::Vector3d u0 = (samples[j].imu.mag_device_uT - c_i).normalized();
+          const Eigen::Vector3d u1 = (samples[k].imu.mag_device_uT - c_i).normalized();
+          const double rate = std::acos(std::clamp(u0.dot(u1), -1.0, 1.0)) * 180.0 / M_PI /
+                              std::max(1e-3, samples[k].time_s - samples[j].time_s);
+          dip_accel[i].gated = dip_accel[i].gated && rate <= std::atof(e);
+        }
+      if (std::getenv("COMPASS_BENCH_DIP_IDEAL_GATE") != nullptr)
+        for (size_t i = 0; i < dip_accel.size(); ++i)
+          dip_accel[i].gated = samples[i].truth.linear_accel_world_mps2.norm() <=
+                               std::atof(std::getenv("COMPASS_BENCH_DIP_IDEAL_GATE"));
+      std::vector<double> g_error_deg;
+      for (size_t i = 0; i < dip_accel.size(); ++i)
+        if (dip_accel[i].gated)
+          g_error_deg.push_back(std::acos(std::clamp(dip_accel[i].up.dot(dip_truth[i].up), -1.0, 1.0)) *
+                                180.0 / M_PI);
+      if (dip_tally != nullptr)
+        dip_tally->g_error_deg.insert(dip_tally->g_error_deg.end(), g_error_deg.begin(),
+                                      g_error_deg.end());
+      std::sort(g_error_deg.begin(), g_error_deg.end());
+      if (!g_error_deg.empty())
+        std::printf("      dip: %zu of %zu samples gated; the accelerometer's g is off the truth's "
+                    "by median %.2f, 90th / 99th percentile %.2f / %.2f, max %.2f deg there\n",
+                    g_error_deg.size(), dip_accel.size(), g_error_deg[g_error_deg.size() / 2],
+                    g_error_deg[g_error_deg.size() * 9 / 10],
+                    g_error_deg[g_error_deg.size() * 99 / 100], g_error_deg.back());
+      if (std::getenv("COMPASS_BENCH_DIP_GATE_TRUTH") != nullptr)
+        for (size_t i = 0; i < dip_truth.size(); ++i) dip_truth[i].gated = dip_accel[i].gated;
+      for (size_t k = 0; k < fits.size(); ++k) {
+        const double t = fits[k].first;
+        const EllipsoidFitResult& g = fits[k].second;
+        const FitContext& ctx = fit_context[k];
+        const auto dip = [&](const std::vector<DipSample>& d, const Eigen::Vector3d& c,
+                             const Eigen::Matrix3d& wc) {
+          return DipConsistency(d, ctx.samples_seen, c, wc, ctx.held_c, ctx.held_w);
+        };
+        const DipSpread af = dip(dip_accel, g.offset_uT, g.correction);
+        const DipSpread ah = dip(dip_accel, ctx.held_c, ctx.held_w);
+        const DipSpread at = dip(dip_accel, offset, w_unit);
+        const DipSpread tf = dip(dip_truth, g.offset_uT, g.correction);
+        const DipSpread th = dip(dip_truth, ctx.held_c, ctx.held_w);
+        const DipSpread tt = dip(dip_truth, offset, w_unit);
         double sum_held = 0;
         int n_held = 0;
         for (const SimSample& x : samples) {
@@ -211,6 +389,29 @@ SoftIronRun RunSoftIronSeed(const BenchOptions& options, bool stage_on, double a
                     t, n_held > 0 ? std::sqrt(sum_held / n_held) : NAN, g.coverage,
                     g.shape_sigma, g.offset_sigma_uT, g.f_ratio, (g.correction - w_unit).norm(),
                     (g.offset_uT - offset).norm(), g.why_not);
+        double sum_kept = 0;
+        int n_kept = 0;
+        for (const SimSample& x : samples) {
+          if (x.time_s < turn_start) continue;
+          const HeadingSolution h = SolveHeading(ctx.held_w * (x.imu.mag_device_uT - ctx.held_c),
+                                                 x.imu.accel_device_mps2, options.heading);
+          if (!h.valid()) continue;
+          const double e = WrapDeg(h.magnetic_heading_deg - x.truth.heading_deg);
+          sum_kept += e * e, ++n_kept;
+        }
+        std::printf("        dip sd (uT) fit / held / truth: accel g %.3f / %.3f / %.3f "
+                    "(%.2f / %.2f / %.2f deg, n %d of %zu), true g %.3f / %.3f / %.3f; "
+                    "held if kept %.3f deg\n",
+                    af.sd_uT, ah.sd_uT, at.sd_uT, af.sd_deg, ah.sd_deg, at.sd_deg, af.n,
+                    ctx.samples_seen, tf.sd_uT, th.sd_uT, tt.sd_uT,
+                    n_kept > 0 ? std::sqrt(sum_kept / n_kept) : NAN);
+        const double fit_deg = n_held > 0 ? std::sqrt(sum_held / n_held) : NAN;
+        const double kept_deg = n_kept > 0 ? std::sqrt(sum_kept / n_kept) : NAN;
+        if (dip_tally != nullptr && std::abs(fit_deg - kept_deg) > kDipDecisiveDeg) {
+          ++dip_tally->decisive;
+          if ((fit_deg < kept_deg) == (af.sd_uT < ah.sd_uT)) ++dip_tally->right_accel;
+          if ((fit_deg < kept_deg) == (tf.sd_uT < th.sd_uT)) ++dip_tally->right_truth;
+        }
       }
     }
   }
@@ -240,8 +441,10 @@ void RunSoftIronSim(const BenchOptions& options) {
     std::vector<double> on_raw, on_filt, off_raw, off_filt, tr_raw, tr_filt, adopt_s, adopt_fig,
         dev, werr, off_err, on_off_err;
     int adopted = 0;
+    DipTally dip;
     for (int seed = 0; seed < seeds; ++seed) {
-      const SoftIronRun on = RunSoftIronSeed(options, true, a, static_cast<uint64_t>(seed));
+      const SoftIronRun on =
+          RunSoftIronSeed(options, true, a, static_cast<uint64_t>(seed), nullptr, nullptr, &dip);
       const SoftIronRun off = RunSoftIronSeed(options, false, a, static_cast<uint64_t>(seed));
       on_raw.push_back(on.heading_raw_rms_deg), on_filt.push_back(on.heading_filtered_rms_deg);
       off_raw.push_back(off.heading_raw_rms_deg), off_filt.push_back(off.heading_filtered_rms_deg);
@@ -268,6 +471,18 @@ void RunSoftIronSim(const BenchOptions& options) {
                 adopted, seeds, MedianOf(adopt_s), MedianOf(adopt_fig), MaxOf(adopt_s),
                 MaxOf(adopt_fig), MedianOf(dev), MaxOf(dev), MedianOf(werr), MaxOf(werr),
                 MedianOf(on_off_err), MaxOf(on_off_err), MedianOf(off_err), MaxOf(off_err));
+    if (std::getenv("COMPASS_BENCH_SOFT_IRON_DEBUG") != nullptr && dip.decisive > 0)
+      std::printf("           dip: of the fits whose heading if held differs from the held "
+                  "(c, W)'s by > %.1f deg (%d), the lower dip spread picks the better one in %d "
+                  "with the accelerometer's g, %d with the truth's; the accelerometer's g on the "
+                  "gated samples is off by median %.2f, 90th percentile %.2f deg\n",
+                  kDipDecisiveDeg, dip.decisive, dip.right_accel, dip.right_truth,
+                  MedianOf(dip.g_error_deg),
+                  [&] {
+                    std::vector<double> v = dip.g_error_deg;
+                    std::sort(v.begin(), v.end());
+                    return v.empty() ? NAN : v[v.size() * 9 / 10];
+                  }());
   }
   {  // Flat-only motion from a fresh start: not observable, must not adopt.
     int adopted = 0;
@@ -368,9 +583,23 @@ BroadSoftIronRun RunBroadSoftIronTrial(const BenchOptions& options, const Replay
   uint64_t seen_fits = 0, seen_relearns = 0;
   bool was_disturbed = false, was_bad = true;
   double episode_start = 0.0, episode_max_residual = 0.0;
+  // The dip consistency of each fit over the rows so far (DipConsistency):
+  // the fit, the (c, W) in use before it and the truth (c, S⁻¹).
+  std::vector<DipSample> dip;
+  std::vector<double> dip_near, dip_far;  // dip sd fit / truth, fits < 2 µT and ≥ 2 µT off
+  int dip_decisive = 0, dip_right = 0;
+  if (debug) {
+    std::vector<double> accel_norm;
+    for (const ReplayRow& row : distorted) {
+      dip.push_back({row.sample.mag_device_uT, row.sample.accel_device_mps2.normalized(), false});
+      accel_norm.push_back(row.sample.accel_device_mps2.norm());
+    }
+    GateDipSamples(&dip, accel_norm, kDipGateMps2);
+  }
   for (const ReplayRow& row : rec.rows) {
     const Eigen::Vector3d& c = row.truth.offset_uT;
     const Eigen::Vector3d m = c + s * (row.sample.mag_device_uT - c);
+    const CalibrationEstimate before = debug ? cal->estimate() : CalibrationEstimate{};
     const SampleVerdict verdict =
         AddMonitored(cal.get(), &monitor, row.time_s, m, row.sample.accel_device_mps2);
     if (std::isnan(first_motion) && row.truth.still == 0.0) first_motion = row.time_s;
@@ -391,6 +620,28 @@ BroadSoftIronRun RunBroadSoftIronTrial(const BenchOptions& options, const Replay
                     (d->correction() - w_true / std::cbrt(w_true.determinant())).norm(),
                     static_cast<unsigned long>(d->soft_iron_adoptions()),
                     std::string(ToString(cal->estimate().state)).c_str());
+        const size_t seen = static_cast<size_t>(&row - rec.rows.data()) + 1;
+        const Eigen::Matrix3d w_unit = w_true / std::cbrt(w_true.determinant());
+        const DipSpread df =
+            DipConsistency(dip, seen, f.offset_uT, f.correction, before.offset_uT,
+                           before.soft_iron_correction);
+        const DipSpread dh = DipConsistency(dip, seen, before.offset_uT, before.soft_iron_correction,
+                                            before.offset_uT, before.soft_iron_correction);
+        const DipSpread dt = DipConsistency(dip, seen, c, w_unit, before.offset_uT,
+                                            before.soft_iron_correction);
+        const double fit_off = (f.offset_uT - c).norm(), held_off = (before.offset_uT - c).norm();
+        if (fit_off < 100.0) {
+          (fit_off < 2.0 ? dip_near : dip_far).push_back(df.sd_uT / dt.sd_uT);
+          if (std::abs(fit_off - held_off) > 0.5) {
+            ++dip_decisive;
+            if ((fit_off < held_off) == (df.sd_uT < dh.sd_uT)) ++dip_right;
+          }
+        }
+        std::printf("        dip sd (uT) fit / held / truth %.3f / %.3f / %.3f (%.2f / %.2f / "
+                    "%.2f deg, n %d of %zu); |c_held-c| %.2f |W_held-Wt| %.4f |W_fit-Wt| %.4f\n",
+                    df.sd_uT, dh.sd_uT, dt.sd_uT, df.sd_deg, dh.sd_deg, dt.sd_deg, df.n, seen,
+                    (before.offset_uT - c).norm(), (before.soft_iron_correction - w_unit).norm(),
+                    (f.correction - w_unit).norm());
       }
       if (d->relearn_count() != seen_relearns) {
         seen_relearns = d->relearn_count();
@@ -431,6 +682,20 @@ BroadSoftIronRun RunBroadSoftIronTrial(const BenchOptions& options, const Replay
     for (double v : d) sum += WrapDeg(v - mean) * WrapDeg(v - mean);
     return std::sqrt(sum / d.size());
   };
+  if (debug) {
+    const auto range = [](std::vector<double> v) {
+      std::sort(v.begin(), v.end());
+      return v.empty() ? std::string("none")
+                       : std::to_string(v.size()) + " fits, median " +
+                             std::to_string(v[v.size() / 2]).substr(0, 5) + " (" +
+                             std::to_string(v.front()).substr(0, 5) + "-" +
+                             std::to_string(v.back()).substr(0, 5) + ")";
+    };
+    std::printf("      dip: fits < 2 uT from the truth: dip sd fit/truth %s; >= 2 uT: %s; of the "
+                "fits whose centre error differs from the held one's by > 0.5 uT (%d), the lower "
+                "dip spread picks the nearer in %d\n",
+                range(dip_near).c_str(), range(dip_far).c_str(), dip_decisive, dip_right);
+  }
   run.settle_s = std::isnan(last_bad) ? 0.0 : last_bad - first_motion;
   run.settle_ellipsoid_s =
       std::isnan(last_bad_ellipsoid) ? 0.0 : last_bad_ellipsoid - first_motion;
