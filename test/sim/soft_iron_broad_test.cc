@@ -91,15 +91,20 @@ Outcome RunTrial(const ReplayRecording& rec, const Eigen::Matrix3d& s, bool stag
   return o;
 }
 
-class SoftIronBroadTest : public ::testing::TestWithParam<const char*> {};
+// Each test reads its trial in SetUp (skipped when ../shared is absent).
+class SoftIronBroadTest : public ::testing::TestWithParam<const char*> {
+ protected:
+  void SetUp() override {
+    if (!std::filesystem::is_directory(kBroadDir))
+      GTEST_SKIP() << kBroadDir << " is absent (the shared BROAD recordings, see "
+                   << "/work/shared/README.md): nothing to test against";
+    std::string error;
+    ASSERT_TRUE(ReadReplayFile(kBroadDir + "/" + GetParam(), &rec, &error)) << error;
+  }
+  ReplayRecording rec;
+};
 
 TEST_P(SoftIronBroadTest, LearnsAnInjectedSoftIronOnRealMotion) {
-  if (!std::filesystem::is_directory(kBroadDir))
-    GTEST_SKIP() << kBroadDir << " is absent (the shared BROAD recordings, see "
-                 << "/work/shared/README.md): nothing to test against";
-  ReplayRecording rec;
-  std::string error;
-  ASSERT_TRUE(ReadReplayFile(kBroadDir + "/" + GetParam(), &rec, &error)) << error;
   const Eigen::Matrix3d s = InjectedSoftIron();
   const Outcome on = RunTrial(rec, s, true);
   const Outcome sphere = RunTrial(rec, s, false);
@@ -132,12 +137,6 @@ TEST_P(SoftIronBroadTest, LearnsAnInjectedSoftIronOnRealMotion) {
 // whole-trial ellipsoid that also fits the rests, a table with its own
 // field (its centre 0.16 / 0.11 / 0.22 µT from the moving rows' one).
 TEST_P(SoftIronBroadTest, UnmodifiedTrialEndsAtTheMovingRowsEllipsoid) {
-  if (!std::filesystem::is_directory(kBroadDir))
-    GTEST_SKIP() << kBroadDir << " is absent (the shared BROAD recordings, see "
-                 << "/work/shared/README.md): nothing to test against";
-  ReplayRecording rec;
-  std::string error;
-  ASSERT_TRUE(ReadReplayFile(kBroadDir + "/" + GetParam(), &rec, &error)) << error;
   CalibratorOptions options;
   options.soft_iron.enabled = true;
   auto cal = MakeCalibrator(options);
