@@ -4,8 +4,8 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cctype>
 #include <fstream>
-#include <regex>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -54,22 +54,39 @@ std::vector<LogEvent> DaemonLikeEvents(int samples) {
   return events;
 }
 
-// The string fields declared in src/lcm/types/<type>.lcm, in order
-// (comments removed first).
+// The string fields declared in src/lcm/types/<type>.lcm, in order: the
+// identifier after each `string` token, comments skipped. (A hand scan:
+// GCC 12 reports a false -Wmaybe-uninitialized inside std::regex under
+// -fsanitize=address.)
 std::vector<std::string> DeclaredStringFields(const std::string& type) {
   const std::string path = std::string(COMPASSD_SOURCE_DIR) + "/src/lcm/types/" + type + ".lcm";
   std::ifstream in(path);
   EXPECT_TRUE(in.good()) << path;
   std::stringstream text;
   text << in.rdbuf();
-  std::string source = text.str();
-  source = std::regex_replace(source, std::regex(R"(/\*[\s\S]*?\*/)"), " ");
-  source = std::regex_replace(source, std::regex(R"(//[^\n]*)"), " ");
+  const std::string source = text.str();
+  auto is_word = [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; };
+  std::vector<std::string> tokens;
+  for (size_t i = 0; i < source.size();) {
+    if (source.compare(i, 2, "//") == 0) {
+      i = source.find('\n', i);
+      if (i == std::string::npos) break;
+    } else if (source.compare(i, 2, "/*") == 0) {
+      i = source.find("*/", i + 2);
+      if (i == std::string::npos) break;
+      i += 2;
+    } else if (is_word(source[i])) {
+      size_t end = i;
+      while (end < source.size() && is_word(source[end])) ++end;
+      tokens.push_back(source.substr(i, end - i));
+      i = end;
+    } else {
+      ++i;
+    }
+  }
   std::vector<std::string> names;
-  const std::regex field(R"(\bstring\s+(\w+))");
-  for (auto it = std::sregex_iterator(source.begin(), source.end(), field);
-       it != std::sregex_iterator(); ++it) {
-    names.push_back((*it)[1].str());
+  for (size_t k = 0; k + 1 < tokens.size(); ++k) {
+    if (tokens[k] == "string") names.push_back(tokens[k + 1]);
   }
   return names;
 }
