@@ -374,39 +374,32 @@ SoftIronRun RunSoftIronSeed(const BenchOptions& options, bool stage_on, double a
         const DipSpread tf = dip(dip_truth, g.offset_uT, g.correction);
         const DipSpread th = dip(dip_truth, ctx.held_c, ctx.held_w);
         const DipSpread tt = dip(dip_truth, offset, w_unit);
-        double sum_held = 0;
-        int n_held = 0;
-        for (const SimSample& x : samples) {
-          if (x.time_s < turn_start) continue;
-          const HeadingSolution h = SolveHeading(g.correction * (x.imu.mag_device_uT - g.offset_uT),
-                                                 x.imu.accel_device_mps2, options.heading);
-          if (!h.valid()) continue;
-          const double e = WrapDeg(h.magnetic_heading_deg - x.truth.heading_deg);
-          sum_held += e * e, ++n_held;
-        }
+        // The scored turn's per-sample heading RMS with (c, W) held fixed.
+        const auto turn_rms_deg = [&](const Eigen::Vector3d& c, const Eigen::Matrix3d& wc) {
+          double sum_deg2 = 0;
+          int scored = 0;
+          for (const SimSample& x : samples) {
+            if (x.time_s < turn_start) continue;
+            const HeadingSolution h = SolveHeading(wc * (x.imu.mag_device_uT - c),
+                                                   x.imu.accel_device_mps2, options.heading);
+            if (!h.valid()) continue;
+            const double e = WrapDeg(h.magnetic_heading_deg - x.truth.heading_deg);
+            sum_deg2 += e * e, ++scored;
+          }
+          return scored > 0 ? std::sqrt(sum_deg2 / scored) : NAN;
+        };
+        const double fit_deg = turn_rms_deg(g.offset_uT, g.correction);
+        const double kept_deg = turn_rms_deg(ctx.held_c, ctx.held_w);
         std::printf("      t %5.1f fit if held %.3f deg; cov %.2f sigma %.4f sc %.2f F %.1f "
                     "|W-Wt| %.4f |c-c| %.2f uT '%s'\n",
-                    t, n_held > 0 ? std::sqrt(sum_held / n_held) : NAN, g.coverage,
+                    t, fit_deg, g.coverage,
                     g.shape_sigma, g.offset_sigma_uT, g.f_ratio, (g.correction - w_unit).norm(),
                     (g.offset_uT - offset).norm(), g.why_not);
-        double sum_kept = 0;
-        int n_kept = 0;
-        for (const SimSample& x : samples) {
-          if (x.time_s < turn_start) continue;
-          const HeadingSolution h = SolveHeading(ctx.held_w * (x.imu.mag_device_uT - ctx.held_c),
-                                                 x.imu.accel_device_mps2, options.heading);
-          if (!h.valid()) continue;
-          const double e = WrapDeg(h.magnetic_heading_deg - x.truth.heading_deg);
-          sum_kept += e * e, ++n_kept;
-        }
         std::printf("        dip sd (uT) fit / held / truth: accel g %.3f / %.3f / %.3f "
                     "(%.2f / %.2f / %.2f deg, n %d of %zu), true g %.3f / %.3f / %.3f; "
                     "held if kept %.3f deg\n",
                     af.sd_uT, ah.sd_uT, at.sd_uT, af.sd_deg, ah.sd_deg, at.sd_deg, af.n,
-                    ctx.samples_seen, tf.sd_uT, th.sd_uT, tt.sd_uT,
-                    n_kept > 0 ? std::sqrt(sum_kept / n_kept) : NAN);
-        const double fit_deg = n_held > 0 ? std::sqrt(sum_held / n_held) : NAN;
-        const double kept_deg = n_kept > 0 ? std::sqrt(sum_kept / n_kept) : NAN;
+                    ctx.samples_seen, tf.sd_uT, th.sd_uT, tt.sd_uT, kept_deg);
         if (dip_tally != nullptr && std::abs(fit_deg - kept_deg) > kDipDecisiveDeg) {
           ++dip_tally->decisive;
           if ((fit_deg < kept_deg) == (af.sd_uT < ah.sd_uT)) ++dip_tally->right_accel;
@@ -430,6 +423,15 @@ double MaxOf(const std::vector<double>& v) {
   for (double x : v)
     if (!std::isnan(x)) m = std::isnan(m) ? x : std::max(m, x);
   return m;
+}
+// RMS of the headings `d` (degrees) about the circular mean of `ref`: the
+// method's own mean (ref = d), or another's north; NaN when d is empty.
+double RmsAboutMeanDeg(const std::vector<double>& d, const std::vector<double>& ref) {
+  if (d.empty()) return NAN;
+  const double mean = CircularMeanDeg(ref);
+  double sum = 0;
+  for (double v : d) sum += WrapDeg(v - mean) * WrapDeg(v - mean);
+  return std::sqrt(sum / d.size());
 }
 
 void RunSoftIronSim(const BenchOptions& options) {
@@ -675,13 +677,6 @@ BroadSoftIronRun RunBroadSoftIronTrial(const BenchOptions& options, const Replay
       }
     }
   }
-  auto rms_about = [](const std::vector<double>& d, const std::vector<double>& ref) -> double {
-    if (d.empty()) return NAN;
-    const double mean = CircularMeanDeg(ref);
-    double sum = 0;
-    for (double v : d) sum += WrapDeg(v - mean) * WrapDeg(v - mean);
-    return std::sqrt(sum / d.size());
-  };
   if (debug) {
     const auto range = [](std::vector<double> v) {
       std::sort(v.begin(), v.end());
@@ -700,8 +695,8 @@ BroadSoftIronRun RunBroadSoftIronTrial(const BenchOptions& options, const Replay
   run.settle_ellipsoid_s =
       std::isnan(last_bad_ellipsoid) ? 0.0 : last_bad_ellipsoid - first_motion;
   run.disturbed_share = static_cast<double>(disturbed) / static_cast<double>(rec.rows.size());
-  run.head_raw_deg = rms_about(est_diff, floor_diff);
-  run.floor_raw_deg = rms_about(floor_diff, floor_diff);
+  run.head_raw_deg = RmsAboutMeanDeg(est_diff, floor_diff);
+  run.floor_raw_deg = RmsAboutMeanDeg(floor_diff, floor_diff);
   run.scored = static_cast<int>(est_diff.size());
   const Eigen::Matrix3d w = cal->estimate().soft_iron_correction;
   run.w_error = (w - w_true / std::cbrt(w_true.determinant())).norm();
@@ -767,14 +762,7 @@ void PrintBroadSoftIronWhy(const BenchOptions& options, const std::string& trial
   }
   // RMS about a mean: the method's own (as the line above), or the truth
   // sphere's (the BROAD table's head_raw: its north is the sphere's).
-  const auto rms_about = [](const std::vector<double>& d, const std::vector<double>& ref) -> double {
-    if (d.empty()) return NAN;
-    const double mean = CircularMeanDeg(ref);
-    double sum = 0;
-    for (double v : d) sum += WrapDeg(v - mean) * WrapDeg(v - mean);
-    return std::sqrt(sum / d.size());
-  };
-  const double moving_rms = rms_about(moving_diff, moving_diff);
+  const double moving_rms = RmsAboutMeanDeg(moving_diff, moving_diff);
   // The moving rows' ellipsoid with a standing magnet's rows trimmed the
   // way the truth column's sphere is (5 rounds dropping rows whose
   // | |W (m − c)| − median | exceeds 3 times the median of it): how far from
@@ -824,7 +812,7 @@ void PrintBroadSoftIronWhy(const BenchOptions& options, const std::string& trial
   std::printf("      %s why: the moving rows' ellipsoid held fixed, about the truth sphere's "
               "north (the BROAD table's head_raw) %.3f deg, its centre %.3f uT from the truth "
               "column\n",
-              trial.c_str(), rms_about(moving_diff, truth_diff),
+              trial.c_str(), RmsAboutMeanDeg(moving_diff, truth_diff),
               (moving_fit.center_uT - truth).norm());
 }
 
@@ -922,13 +910,7 @@ void RunBroadSoftIron(const BenchOptions& options) {
       tru.push_back(WrapDeg(t.magnetic_heading_deg - row.truth.heading_deg));
       if (l.valid()) ell.push_back(WrapDeg(l.magnetic_heading_deg - row.truth.heading_deg));
     }
-    auto rms_self = [](const std::vector<double>& d) -> double {
-      if (d.empty()) return NAN;
-      const double mean = CircularMeanDeg(d);
-      double sum = 0;
-      for (double v : d) sum += WrapDeg(v - mean) * WrapDeg(v - mean);
-      return std::sqrt(sum / d.size());
-    };
+    auto rms_self = [](const std::vector<double>& d) { return RmsAboutMeanDeg(d, d); };
     const SoftIronCalibrator* si = AsSoftIron(*cal);
     std::printf("    trial %s: stage %.3f deg, whole-trial ellipsoid %.3f (diff %+.3f), truth "
                 "sphere %.3f (diff %+.3f); |W/cbrt(det W) - I|_F %.4f; adoptions %lu, "
