@@ -365,7 +365,10 @@ class SoftIronEstimator {
   };
   static void ClearSums(Bin* bins) noexcept;
   static void FoldInto(Bin* bins, const SoftIronLogBatch& batch) noexcept;
-  static void SumMoments(const Bin* bins, SoftIronMoments* out) noexcept;
+  // *out: the moments of `bins`, with the weight, frame and coverage the
+  // batch carries (as of its last sample).
+  static void SumMoments(const Bin* bins, const SoftIronLogBatch& batch,
+                         SoftIronMoments* out) noexcept;
   SoftIronLogBatch CurrentBatch() const noexcept;
 
   // The sums (FoldLog's side; their own copy of the weights for fading).

@@ -472,15 +472,11 @@ SoftIronLogBatch SoftIronEstimator::TakeLog() noexcept {
 
 void SoftIronEstimator::FoldLog(const SoftIronLogBatch& batch, SoftIronMoments* out) noexcept {
   FoldInto(bins_, batch);
-  if (out == nullptr) return;
-  SumMoments(bins_, out);
-  out->weight = batch.weight;
-  out->frame_centre_uT = batch.frame_centre_uT;
-  out->frame_scale_uT = batch.frame_scale_uT;
-  out->coverage = batch.coverage;
+  if (out != nullptr) SumMoments(bins_, batch, out);
 }
 
-void SoftIronEstimator::SumMoments(const Bin* bins, SoftIronMoments* out) noexcept {
+void SoftIronEstimator::SumMoments(const Bin* bins, const SoftIronLogBatch& batch,
+                                   SoftIronMoments* out) noexcept {
   MonomialVector sums = MonomialVector::Zero();
   for (int b = 0; b < kBinCount; ++b)
     if (bins[b].weight > 0.0) sums.noalias() += (1.0 / bins[b].scale) * bins[b].sums;
@@ -490,22 +486,22 @@ void SoftIronEstimator::SumMoments(const Bin* bins, SoftIronMoments* out) noexce
       out->moments(i, j) = sums[kMonomialTable.index[kExp[i][0] + kExp[j][0]]
                                                      [kExp[i][1] + kExp[j][1]]
                                                      [kExp[i][2] + kExp[j][2]]];
+  out->weight = batch.weight;
+  out->frame_centre_uT = batch.frame_centre_uT;
+  out->frame_scale_uT = batch.frame_scale_uT;
+  out->coverage = batch.coverage;
 }
 
 void SoftIronEstimator::TakeMoments(SoftIronMoments* out) const noexcept {
   const SoftIronLogBatch batch = CurrentBatch();
   if (batch.count == 0 && !batch.clear_first) {
-    SumMoments(bins_, out);
+    SumMoments(bins_, batch, out);
   } else {  // the current log folded into a copy of the sums
     Bin folded[kBinCount];
     std::copy(bins_, bins_ + kBinCount, folded);
     FoldInto(folded, batch);
-    SumMoments(folded, out);
+    SumMoments(folded, batch, out);
   }
-  out->weight = batch.weight;
-  out->frame_centre_uT = batch.frame_centre_uT;
-  out->frame_scale_uT = batch.frame_scale_uT;
-  out->coverage = batch.coverage;
 }
 
 EllipsoidFitResult SoftIronEstimator::Fit(const Eigen::Vector3d&, double,
